@@ -1,0 +1,32 @@
+# Two commands do everything on a fresh machine (Python, pip and gcc are all it needs).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+
+.PHONY: run test install derive clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	rm -f $(VENV)/.installed-* && touch $(STAMP)
+
+install: $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/impactdamper limit-cycle
+	$(BIN)/impactdamper solve --d0 1.6 --rm 0.08 --chi 0.8
+	$(BIN)/impactdamper simulate --d0 1.6 --rm 0.08 --chi 0.8 --periods 300
+
+test: $(STAMP)
+	$(BIN)/impactdamper derive --check
+	$(BIN)/python -m pytest
+
+derive: $(STAMP)
+	$(BIN)/impactdamper derive
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

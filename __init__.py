@@ -1,0 +1,28 @@
+"""impactdamper: friction-driven oscillators controlled by impact dampers.
+
+Importable API (non-dimensional units inside, SI at the rig boundary):
+
+    from impactdamper import Params, solve, limit_cycle, continue_in_d0
+
+Attributes load lazily so that `impactdamper derive` works before generated/ exists.
+"""
+__version__ = "0.1.0"
+
+_API = {
+    "Params": "impactdamper.runtime.params",
+    "Rig": "impactdamper.runtime.params",
+    "limit_cycle": "impactdamper.runtime.analytic",
+    "solve": "impactdamper.runtime.analytic",
+    "continue_in_d0": "impactdamper.runtime.analytic",
+}
+
+
+def __getattr__(name):
+    if name in _API:
+        import importlib
+
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'impactdamper' has no attribute {name!r}")
+
+
+__all__ = sorted(_API)

@@ -1,0 +1,198 @@
+"""The `impactdamper` command line. Every computing command takes --json [OUT]."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError
+
+
+def write_atomic(path: Path, text: str):
+    """Write via a temporary file in the same folder, then rename: never a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def _clean(obj):
+    """JSON-safe: NaN/inf become null (JSON has no NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def emit(args, data: dict, human: str):
+    if args.json is None:
+        print(human)
+        return
+    text = json.dumps(_clean(data), indent=2) + "\n"
+    if args.json == "-":
+        sys.stdout.write(text)
+    else:
+        write_atomic(Path(args.json), text)
+        print(f"wrote {args.json}", file=sys.stderr)
+
+
+def _number(name, lo=None, hi=None, lo_open=False):
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            raise argparse.ArgumentTypeError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {v}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"{name} must be <= {hi}, got {v}")
+        return v
+
+    return parse
+
+
+def _add_json(p):
+    p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
+                   help="machine-readable output: to stdout, or to the file OUT (written atomically)")
+
+
+def _add_friction(p):
+    g = p.add_argument_group("friction model, eq. (6) (default: the paper's eq. (12))")
+    g.add_argument("--alpha", type=_number("alpha"), default=PAPER_ALPHA, help="linear coefficient (< 0)")
+    g.add_argument("--beta", type=_number("beta"), default=PAPER_BETA, help="quadratic coefficient")
+    g.add_argument("--gamma", type=_number("gamma"), default=PAPER_GAMMA, help="cubic coefficient (> 0)")
+
+
+def _add_damper(p, rm_default=None):
+    g = p.add_argument_group("impact damper (non-dimensional)")
+    g.add_argument("--d0", type=_number("d0", 0, lo_open=True), required=True, help="half clearance d/(2 x0), > 0")
+    g.add_argument("--rm", type=_number("rm", 0), required=rm_default is None, default=rm_default,
+                   help="mass ratio m/M, >= 0")
+    g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), required=True,
+                   help="coefficient of restitution, 0 < chi <= 1")
+
+
+def _friction(args):
+    return {"alpha": args.alpha, "beta": args.beta, "gamma": args.gamma}
+
+
+# --- commands -------------------------------------------------------------------------------
+def cmd_derive(args):
+    from ..derivation import emit as gen
+
+    if args.report:
+        from ..derivation.report import format_table, rows
+
+        table = rows()
+        emit(args, {"equations": table}, format_table(table))
+        return 0
+    if args.check:
+        bad = gen.check(Path(args.out) if args.out else gen.GENERATED_DIR)
+        if bad:
+            for name, diff in bad:
+                print(f"generated/{name} differs from the derivation:\n{diff}", file=sys.stderr)
+            print("error: generated/ is out of date; run `impactdamper derive` and commit the result", file=sys.stderr)
+            return 1
+        print("generated/ matches the derivation")
+        return 0
+    written = gen.emit(Path(args.out) if args.out else gen.GENERATED_DIR)
+    print("regenerated: " + (", ".join(written) if written else "nothing changed"))
+    return 0
+
+
+def cmd_limit_cycle(args):
+    from ..runtime.analytic import limit_cycle
+    from ..runtime.params import Params
+
+    p = Params(**_friction(args))
+    lc = limit_cycle(p)
+    rig = PAPER_RIG
+    data = {**lc, "A1_mm": rig.metres(lc["A1"]) * 1e3, "peak_to_peak_mm": rig.metres(lc["peak_to_peak"]) * 1e3,
+            "mean_shift_mm": rig.metres(lc["mean_shift"]) * 1e3, "frequency_Hz": rig.hertz(1.0),
+            "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}, "params": p.as_dict()}
+    human = (f"A1 = {lc['A1']:.5f} (non-dimensional), eq. (11)\n"
+             f"paper's rig (x0 = {rig.x0 * 1e3:g} mm): A1 = {data['A1_mm']:.3f} mm, peak-to-peak "
+             f"{data['peak_to_peak_mm']:.3f} mm, mean shift {data['mean_shift_mm']:.3f} mm, "
+             f"{data['frequency_Hz']:.2f} Hz")
+    emit(args, data, human)
+    return 0
+
+
+def cmd_solve(args):
+    from ..runtime.analytic import solve
+    from ..runtime.params import Params
+
+    sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))
+    d = sol.as_dict()
+    if sol.ok:
+        human = (f"a = {sol.a:.6f}  Omega = {sol.Omega:.6f}  tau1 = {sol.tau1:.6f}  Ac/Au = {sol.Ac_over_Au:.4f}\n"
+                 f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}")
+    else:
+        human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
+    emit(args, d, human)
+    return 0 if sol.ok else 3
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
+    ap.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("derive", help="regenerate generated/ from derivation/ (or --check, --report)",
+                       description="Run the SymPy derivation and emit the numba kernels into generated/.")
+    m = p.add_mutually_exclusive_group()
+    m.add_argument("--check", action="store_true", help="exit 1 if generated/ differs from what the derivation emits")
+    m.add_argument("--report", action="store_true", help="printed vs derived form of every equation touched")
+    p.add_argument("--out", help="target folder instead of generated/ (for tests)")
+    _add_json(p)
+    p.set_defaults(func=cmd_derive)
+
+    p = sub.add_parser("limit-cycle", help="eq. (11): amplitude of the uncontrolled limit cycle",
+                       description="Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
+    _add_friction(p)
+    _add_json(p)
+    p.set_defaults(func=cmd_limit_cycle)
+
+    p = sub.add_parser("solve", help="two-impact periodic solution by equivalent linearization",
+                       description="Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), "
+                                   "recover the other unknowns and check the solution is a two-impact motion. "
+                                   "Exit status 3 when no valid solution is found.")
+    _add_damper(p)
+    _add_friction(p)
+    _add_json(p)
+    p.set_defaults(func=cmd_solve)
+    return ap
+
+
+def main(argv=None):
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,213 @@
+"""The paper's analytical method at run time: eq. (11), and the two-impact periodic solution.
+
+The 3-equation residual, its Jacobian and the recovery of the 8 eliminated unknowns are generated
+kernels (generated/periodic.py); here they are solved with scipy.optimize.root, checked, and
+continued in d0. All quantities non-dimensional.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.optimize import root
+
+from ..derivation.periodic import RECOVERED
+from ..generated import averaging as gen_avg
+from ..generated import periodic as gen_per
+from .params import Params
+
+RESIDUAL_TOL = 1e-9
+
+
+def limit_cycle(params: Params = Params()) -> dict:
+    """Eq. (11): the averaged limit-cycle amplitude A1 and the first-order mean shift."""
+    A1 = gen_avg.limit_cycle_amplitude(params.alpha, params.gamma)
+    return {"A1": A1, "peak_to_peak": 2 * A1, "mean_shift": gen_avg.averaged_mean_shift(A1, params.beta)}
+
+
+def residual(y, params: Params):
+    out = np.empty(3)
+    gen_per.periodic_residual(y[0], y[1], y[2], *params.kernel_args, out)
+    return out
+
+
+def jacobian(y, params: Params):
+    out = np.empty((3, 3))
+    gen_per.periodic_jacobian(y[0], y[1], y[2], *params.kernel_args, out)
+    return out
+
+
+def recover(y, params: Params) -> dict:
+    out = np.empty(len(RECOVERED))
+    gen_per.recover_unknowns(y[0], y[1], y[2], *params.kernel_args, out)
+    return dict(zip(RECOVERED, out.tolist()))
+
+
+@dataclass
+class Solution:
+    """A two-impact periodic solution and whether it is what it claims to be."""
+
+    a: float
+    Omega: float
+    tau1: float
+    Ac_over_Au: float
+    rho1: float
+    rho2: float
+    v1: float
+    v2: float
+    c1: float
+    d1: float
+    c2: float
+    d2: float
+    converged: bool
+    valid: bool
+    residual_norm: float
+    problems: list = field(default_factory=list)
+    params: dict = field(default_factory=dict)
+
+    @property
+    def ok(self):
+        return self.converged and self.valid
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def _piecewise_motion(y, un, n=400):
+    """x1 and the secondary's x2 on both flights, from eq. (15) and constant secondary velocity."""
+    a, Om, t1 = y
+    T = 2 * math.pi / Om
+    ta = np.linspace(0, t1, n)[1:-1]
+    tb = np.linspace(t1, T, n)[1:-1]
+
+    def x(c, d, rho, tt):
+        w = math.sqrt(1 - rho * rho)
+        return np.exp(-rho * tt) * (c * np.cos(w * tt) + d * np.sin(w * tt))
+
+    xa = x(un["c1"], un["d1"], un["rho1"], ta)
+    xb = x(un["c2"], un["d2"], un["rho2"], tb)
+    return ta, xa, tb, xb
+
+
+def check_solution(y, params: Params, un: dict) -> list:
+    """Reasons the solution is not a two-impact-per-cycle motion (empty list: it is)."""
+    a, Om, t1 = (float(v) for v in y)
+    problems = []
+    if not (a > 0 and Om > 0):
+        problems.append(f"a = {a:.4g} and Omega = {Om:.4g} must be positive")
+        return problems
+    T = 2 * math.pi / Om
+    if not 0 < t1 < T:
+        problems.append(f"tau1 = {t1:.4g} outside (0, 2 pi/Omega = {T:.4g})")
+    if not un["v1"] < 0 < un["v2"]:
+        problems.append(f"need v1 < 0 < v2, got v1 = {un['v1']:.4g}, v2 = {un['v2']:.4g}")
+    for r in ("rho1", "rho2"):
+        if not abs(un[r]) < 1:
+            problems.append(f"|{r}| = {abs(un[r]):.4g} >= 1 (no oscillatory piece)")
+    if problems:
+        return problems
+    if not un["q_tau1"] - un["v1"] > 0:
+        problems.append("the secondary does not approach the left wall at tau1 (relative velocity <= 0)")
+    if not un["v2"] - un["q_T"] > 0:
+        problems.append("the secondary does not approach the right wall at 2 pi/Omega")
+    ta, xa, tb, xb = _piecewise_motion(y, un)
+    # the single-harmonic picture (24) needs one primary oscillation per cycle; roots with
+    # Omega ~ wd/2, wd/3, ... have several oscillations between impacts (sub-harmonic motions)
+    wd = math.sqrt(1 - min(1.0, 0.5 * (un["rho1"] ** 2 + un["rho2"] ** 2)))
+    if round(wd / Om) != 1:
+        problems.append(f"Omega = {Om:.4g} holds {wd / Om:.2f} primary oscillations per cycle, not one")
+    d0 = params.d0
+    x2a = un["c1"] + d0 + un["v1"] * ta  # leaves the right wall at tau = 0
+    x2b = un["x_tau1"] - d0 + un["v2"] * (tb - t1)  # leaves the left wall at tau1
+    worst = max(np.max(np.abs(xa - x2a)), np.max(np.abs(xb - x2b)))
+    if worst >= d0 * (1 + 1e-9):
+        problems.append(f"the secondary leaves the clearance between impacts (|x1 - x2| reaches {worst:.4g} > d0 = {d0:.4g})")
+    return problems
+
+
+def _make_solution(y, params, converged, rnorm, extra_problems=()):
+    un = recover(y, params)
+    problems = list(extra_problems)
+    if converged:
+        problems += check_solution(y, params, un)
+    A1 = limit_cycle(params)["A1"]
+    return Solution(
+        a=float(y[0]), Omega=float(y[1]), tau1=float(y[2]), Ac_over_Au=float(y[0]) / A1,
+        rho1=un["rho1"], rho2=un["rho2"], v1=un["v1"], v2=un["v2"],
+        c1=un["c1"], d1=un["d1"], c2=un["c2"], d2=un["d2"],
+        converged=converged, valid=converged and not problems, residual_norm=rnorm,
+        problems=problems, params=params.as_dict(),
+    )
+
+
+def _root(y0, params):
+    with np.errstate(all="ignore"):
+        sol = root(lambda y: residual(y, params), np.asarray(y0, float), jac=lambda y: jacobian(y, params),
+                   method="hybr", options={"xtol": 1e-12})
+    y = sol.x
+    rnorm = float(np.linalg.norm(residual(y, params))) if np.all(np.isfinite(y)) else math.inf
+    converged = bool(np.isfinite(rnorm) and rnorm < RESIDUAL_TOL)
+    return y, converged, rnorm, sol.message
+
+
+def default_guesses(params: Params):
+    """Starts from the uncontrolled limit cycle downwards: the branch the damped motion grows from
+    (smaller roots exist too; see README, 'Analytical solution branches')."""
+    A1 = limit_cycle(params)["A1"]
+    for frac in (0.95, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1):
+        for Om in (0.95, 0.92, 0.98):
+            yield (frac * A1, Om, math.pi / Om)
+
+
+def solve(d0: float | None = None, rm: float | None = None, chi: float | None = None, *,
+          params: Params | None = None, guess=None, **friction) -> Solution:
+    """Two-impacts-per-cycle periodic solution (section 5.2) for the given parameters.
+
+    Tries `guess` (a, Omega, tau1) first, then a fixed set of starts. Always returns a Solution;
+    `converged` and `valid` (with `problems`) say whether to trust it.
+    """
+    if params is None:
+        params = Params(d0=d0, rm=rm, chi=chi, **friction)
+    if params.rm == 0:
+        y = (limit_cycle(params)["A1"], 1.0, math.pi)
+        return _make_solution(y, params, False, math.inf, ["rm = 0: no impact damper, no impacts (see limit-cycle)"])
+    best = None
+    if guess is not None:
+        y, converged, rnorm, msg = _root(guess, params)
+        best = _make_solution(y, params, converged, rnorm, [] if converged else [f"solver did not converge: {msg}"])
+        if best.ok:
+            return best
+    # cold start: of all valid roots from the fixed starts, the largest amplitude (upper branch)
+    valid = []
+    for y0 in default_guesses(params):
+        y, converged, rnorm, msg = _root(y0, params)
+        if converged:
+            sol = _make_solution(y, params, True, rnorm)
+            if sol.valid:
+                valid.append(sol)
+            elif best is None or not best.converged:
+                best = sol
+        elif best is None or (not best.converged and rnorm < best.residual_norm):
+            best = _make_solution(y if np.all(np.isfinite(y)) else np.asarray(y0), params, False, rnorm,
+                                  [f"solver did not converge: {msg} (residual {rnorm:.3g})"])
+    if valid:
+        return max(valid, key=lambda sol: sol.a)
+    return best
+
+
+def continue_in_d0(d0_values, rm: float, chi: float, *, progress=None, **friction) -> list:
+    """Solutions along d0 on the upper branch (the one connected to the uncontrolled limit cycle).
+
+    Each d0 is solved from the fixed starts and the largest valid root kept, so the sweep moves
+    onto the upper branch where it appears; `guess` is kept for fast warm re-solves.
+    """
+    out, guess = [], None
+    for i, d0 in enumerate(d0_values):
+        params = Params(d0=float(d0), rm=rm, chi=chi, **friction)
+        sol = solve(params=params)  # cold: the largest valid root
+        guess = (sol.a, sol.Omega, sol.tau1) if sol.ok else None
+        out.append(sol)
+        if progress:
+            progress(i + 1)
+    return out
