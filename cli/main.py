@@ -148,10 +148,37 @@ def cmd_solve(args):
     return 0 if sol.ok else 3
 
 
+def cmd_simulate(args):
+    from ..runtime.params import Params
+    from ..runtime.simulate import simulate
+
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
+                 keep_series=args.series)
+    rig = PAPER_RIG
+    d = r.as_dict(series=args.series)
+    d["rig_units"] = {"peak_to_peak_mm": rig.metres(2 * r.amplitude) * 1e3, "mean_mm": rig.metres(r.mean) * 1e3,
+                      "frequency_Hz": rig.hertz(r.Omega), "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}}
+    human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
+             f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
+             f"start = {r.start}  status: {r.status}\n"
+             f"paper's rig: peak-to-peak {d['rig_units']['peak_to_peak_mm']:.2f} mm, mean {d['rig_units']['mean_mm']:.3f} mm, "
+             f"{d['rig_units']['frequency_Hz']:.3f} Hz")
+    emit(args, d, human)
+    return 0 if r.status == "ok" else 4
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one `error:` line, exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {message}\n")
+
+
 def build_parser():
-    ap = argparse.ArgumentParser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
+    ap = _Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("derive", help="regenerate generated/ from derivation/ (or --check, --report)",
                        description="Run the SymPy derivation and emit the numba kernels into generated/.")
@@ -176,6 +203,24 @@ def build_parser():
     _add_friction(p)
     _add_json(p)
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("simulate", help="event-driven simulation of eq. (13) with impacts",
+                       description="Integrate the oscillator with the impact damper (Dormand-Prince 5(4), impacts "
+                                   "located on the dense output) and measure the steady state over the last part of "
+                                   "the run. --rm 0 is the uncontrolled oscillator of section 2. Exit status 4 when a "
+                                   "safety limit stopped the run.")
+    _add_damper(p, rm_default=None)
+    p.add_argument("--start", default="limit-cycle",
+                   help="'limit-cycle' (default: damper engaged on the grown oscillation, secondary centred at rest), "
+                        "'rest' (primary displaced by 0.01 x0), or x1,y1,x2,y2")
+    p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
+                   help="natural periods (2 pi) to integrate (default 400)")
+    p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
+                   help="fraction of the run, at its end, that is measured (default 0.25)")
+    p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
+    _add_friction(p)
+    _add_json(p)
+    p.set_defaults(func=cmd_simulate)
     return ap
 
 

@@ -1,0 +1,164 @@
+"""Direct simulation of the oscillator with an impact damper, and steady-state measures.
+
+Non-dimensional throughout. `simulate` runs the integrator from a start state and measures the
+last part of the run (after the transient): amplitude (half peak-to-peak of x1), a1 (first
+harmonic), Omega (interpolated spectral peak), mean, impacts per cycle and the impact pattern.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from . import integrator as ig
+from .analytic import limit_cycle
+from .params import InputError, Params
+
+SAMPLES_PER_PERIOD = 64  # of the natural period 2 pi: resolves the harmonics that matter
+
+
+@dataclass
+class SimResult:
+    amplitude: float
+    a1: float
+    Omega: float
+    mean: float
+    impacts_per_cycle: float
+    pattern: str
+    Ac_over_Au: float
+    status: str
+    n_impacts: int
+    periods: float
+    measured_from: float
+    params: dict
+    start: str
+    steps: int
+    time: np.ndarray | None = field(default=None, repr=False)
+    x1: np.ndarray | None = field(default=None, repr=False)
+    impact_times: np.ndarray | None = field(default=None, repr=False)
+    impact_walls: np.ndarray | None = field(default=None, repr=False)
+
+    def as_dict(self, series=False):
+        d = {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray) and v is not None}
+        if series:
+            d["time"] = self.time.tolist()
+            d["x1"] = self.x1.tolist()
+            f, p = power_spectrum(self.time, self.x1)
+            d["spectrum"] = {"Omega": f.tolist(), "power": p.tolist()}
+        return d
+
+
+def power_spectrum(t, x):
+    """One-sided power spectrum of x - mean with a Hann window; frequencies in rad per unit tau."""
+    x = np.asarray(x) - np.mean(x)
+    w = np.hanning(len(x))
+    X = np.fft.rfft(x * w)
+    freq = 2 * np.pi * np.fft.rfftfreq(len(x), t[1] - t[0])
+    return freq, (np.abs(X) ** 2) / np.sum(w**2)
+
+
+def dominant_frequency(t, x):
+    """Spectral peak, refined by a parabola through the log-power at the peak and its neighbours."""
+    freq, p = power_spectrum(t, x)
+    i = int(np.argmax(p[1:]) + 1)
+    if 1 <= i < len(p) - 1 and np.all(p[i - 1:i + 2] > 0):
+        lm, l0, lp = np.log(p[i - 1:i + 2])
+        denom = lm - 2 * l0 + lp
+        shift = 0.5 * (lm - lp) / denom if denom != 0 else 0.0
+        return float(freq[i] + shift * (freq[1] - freq[0]))
+    return float(freq[i])
+
+
+def first_harmonic(t, x, Omega):
+    """Amplitude of the Omega component by least squares on [1, cos, sin]."""
+    M = np.column_stack([np.ones_like(t), np.cos(Omega * t), np.sin(Omega * t)])
+    c, *_ = np.linalg.lstsq(M, x, rcond=None)
+    return float(math.hypot(c[1], c[2]))
+
+
+def impact_pattern(walls) -> str:
+    """The shortest repeating block of the wall sequence (R/L), from the end of the run."""
+    s = "".join("R" if w == 1 else "L" for w in walls if abs(w) == 1)
+    if not s:
+        return ""
+    tail = s[-min(len(s), 60):]
+    for n in range(1, len(tail) // 2 + 1):
+        if all(tail[i] == tail[i % n] for i in range(len(tail))):
+            block = tail[:n]
+            # canonical rotation: start with R where possible
+            rots = [block[i:] + block[:i] for i in range(n)]
+            return min(rots, key=lambda b: (b[0] != "R", b))
+    return "irregular"
+
+
+def start_state(start, params: Params, settle_periods=150):
+    """(state, mode, label) for 'limit-cycle', 'rest' or an explicit 'x1,y1,x2,y2'."""
+    if isinstance(start, str) and start == "rest":
+        # primary displaced by 0.01 x0, all at rest: the oscillation builds up as in the experiment
+        return np.array([0.01, 0.0, 0.01, 0.0]), "rest"
+    if isinstance(start, str) and start == "limit-cycle":
+        # the fully grown uncontrolled oscillation (simulated, not the averaged one), then the
+        # secondary is released at rest, centred between the walls
+        A1 = limit_cycle(params)["A1"]
+        par = np.array(params.with_(rm=0.0).kernel_args, float)
+        T = settle_periods * 2 * math.pi
+        out = ig.integrate(np.array([A1, 0.0, 0.0, 0.0]), ig.NO_DAMPER, T, 0.0, 1.0, 1, par,
+                           1e-10, 1e-12, 0.1, 1, 10**7, 0.0)
+        y = out[5].copy()
+        y[2], y[3] = y[0], 0.0
+        return y, "limit-cycle"
+    try:
+        vals = [float(v) for v in (start.split(",") if isinstance(start, str) else start)]
+    except ValueError:
+        vals = []
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--start must be 'limit-cycle', 'rest' or four numbers x1,y1,x2,y2; got {start!r}")
+    y = np.array(vals)
+    if params.rm > 0 and abs(y[0] - y[2]) > params.d0:
+        raise InputError(f"start state puts the secondary outside the walls: |x1 - x2| = {abs(y[0] - y[2]):.4g} > d0 = {params.d0}")
+    return y, "explicit"
+
+
+def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
+             max_events=None, keep_series=False, chatter_speed=1e-6) -> SimResult:
+    """Integrate `periods` natural periods (2 pi each) and measure the last `measure_fraction`.
+
+    chatter_speed: relative speed after an impact below which the secondary is taken to ride on
+    the wall (units x0 omega; well above the integrator's velocity noise of about rtol)."""
+    if not periods > 0:
+        raise InputError(f"--periods must be > 0, got {periods}")
+    if not 0 < measure_fraction <= 1:
+        raise InputError(f"measure fraction must be in (0, 1], got {measure_fraction}")
+    y0, label = start_state(start, params)
+    mode = ig.NO_DAMPER if params.rm == 0 else ig.FREE
+    T = periods * 2 * math.pi
+    t0 = T * (1 - measure_fraction)
+    dt = 2 * math.pi / SAMPLES_PER_PERIOD
+    n = int(math.floor((T - t0) / dt)) + 1
+    if max_events is None:
+        max_events = int(50 * periods + 1000)
+    par = np.array(params.kernel_args, float)
+    samples, ev_t, ev_w, ev_v, nev, y, mode_end, t_end, status, steps = ig.integrate(
+        y0, mode, T, t0, dt, n, par, rtol, atol, 0.1, max_events, 10**8, chatter_speed)
+    ok = ~np.isnan(samples[:, 0])
+    tt = t0 + dt * np.arange(n)
+    tt, x = tt[ok], samples[ok, 0]
+    A1 = limit_cycle(params)["A1"]
+    if len(x) < 16:
+        nan = float("nan")
+        return SimResult(nan, nan, nan, nan, nan, "", nan, ig.STATUS_TEXT[status], int(nev), periods, t0,
+                         params.as_dict(), label, int(steps))
+    amplitude = 0.5 * float(x.max() - x.min())
+    Om = dominant_frequency(tt, x)
+    win = (ev_t >= tt[0]) & (np.abs(ev_w) == 1)
+    cycles = (tt[-1] - tt[0]) * Om / (2 * math.pi)
+    ipc = float(np.count_nonzero(win) / cycles) if cycles > 0 else float("nan")
+    return SimResult(
+        amplitude=amplitude, a1=first_harmonic(tt, x, Om), Omega=Om, mean=float(np.mean(x)),
+        impacts_per_cycle=ipc, pattern=impact_pattern(ev_w[win]), Ac_over_Au=amplitude / A1,
+        status=ig.STATUS_TEXT[status], n_impacts=int(np.count_nonzero(np.abs(ev_w) == 1)), periods=periods,
+        measured_from=t0, params=params.as_dict(), start=label, steps=int(steps),
+        time=tt if keep_series else None, x1=x if keep_series else None,
+        impact_times=ev_t if keep_series else None, impact_walls=ev_w if keep_series else None,
+    )
