@@ -168,6 +168,29 @@ def cmd_simulate(args):
     return 0 if r.status == "ok" else 4
 
 
+def cmd_orbit(args):
+    from ..runtime.orbit import find_orbit
+    from ..runtime.params import Params
+
+    guess = None
+    if args.guess:
+        try:
+            guess = [float(v) for v in args.guess.split(",")]
+            assert len(guess) == 3
+        except (ValueError, AssertionError):
+            raise InputError(f"--guess must be three numbers x1,y1,y2 (state just after a right-wall impact), got {args.guess!r}") from None
+    o = find_orbit(Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)), pattern=args.pattern, guess=guess)
+    if o.converged:
+        mods = ", ".join(f"{abs(complex(*m)):.4g}" for m in o.multipliers)
+        human = (f"periodic orbit {o.pattern}: Omega = {o.Omega:.6f}  tau1 = {o.tau1:.6f}  a1 = {o.a1:.5f}  "
+                 f"Ac/Au = {o.Ac_over_Au:.4f}\n|multipliers| = {mods}: "
+                 + ("STABLE" if o.stable else "UNSTABLE: the simulated steady state is another motion"))
+    else:
+        human = f"no periodic orbit with pattern {o.pattern}: {o.message}"
+    emit(args, o.as_dict(), human)
+    return 0 if o.converged else 3
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one `error:` line, exit status 2."""
 
@@ -221,6 +244,18 @@ def build_parser():
     _add_friction(p)
     _add_json(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("orbit", help="exact periodic orbit by shooting, with Floquet multipliers",
+                       description="Newton on the impact return map (section: just after a right-wall impact) for "
+                                   "the impact pattern given, started from the analytical solution. Multipliers are "
+                                   "eigenvalues of the return map's Jacobian (finite differences); stable when all "
+                                   "|multiplier| < 1. Exit status 3 when no orbit is found.")
+    _add_damper(p)
+    p.add_argument("--pattern", default="RL", help="walls hit in one period, starting with R (default RL)")
+    p.add_argument("--guess", help="x1,y1,y2 just after the right-wall impact (default: from `solve`)")
+    _add_friction(p)
+    _add_json(p)
+    p.set_defaults(func=cmd_orbit)
     return ap
 
 

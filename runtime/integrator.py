@@ -140,12 +140,13 @@ def _find_crossing(mode, y0, K, h, par, which, tmp):
 
 @numba.njit(cache=True)
 def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rtol, atol, max_step,
-              max_events, max_steps, chatter_speed):
+              max_events, max_steps, chatter_speed, stop_after=0):
     """Integrate from tau = 0 to t_end.
 
     Returns (samples (n_samples x 4) of the state at t_sample0 + k dt_sample, impact times,
     impact walls (+1 right, -1 left, +2/-2 start of carrying, +3/-3 release), closing speeds,
     number of events, final state, final mode, final time, status, steps taken).
+    stop_after > 0 ends the run right after that many impacts (return maps).
     """
     y = y_init.copy()
     mode = mode_init
@@ -240,6 +241,8 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
             y[1], y[3] = post[0], post[1]
             ev_t[nev], ev_w[nev], ev_v[nev] = t, wall, closing
             nev += 1
+            if stop_after > 0 and nev >= stop_after:
+                break
             # accumulation: relative speed below the integrator's noise floor, or a repeat impact
             # on the same wall within 1e-9 (impacts crowd towards a finite time: chatter)
             crowded = nev >= 2 and ev_w[nev - 2] == wall and t - ev_t[nev - 2] < 1e-9
