@@ -20,6 +20,7 @@ run: $(STAMP)
 	$(BIN)/impactdamper limit-cycle
 	$(BIN)/impactdamper solve --d0 1.6 --rm 0.08 --chi 0.8
 	$(BIN)/impactdamper simulate --d0 1.6 --rm 0.08 --chi 0.8 --periods 300
+	$(BIN)/impactdamper orbit --d0 1.6 --rm 0.08 --chi 0.8
 
 test: $(STAMP)
 	$(BIN)/impactdamper derive --check

@@ -78,13 +78,23 @@ def _add_friction(p):
     g.add_argument("--gamma", type=_number("gamma"), default=PAPER_GAMMA, help="cubic coefficient (> 0)")
 
 
-def _add_damper(p, rm_default=None):
+def _add_damper(p):
     g = p.add_argument_group("impact damper (non-dimensional)")
     g.add_argument("--d0", type=_number("d0", 0, lo_open=True), required=True, help="half clearance d/(2 x0), > 0")
-    g.add_argument("--rm", type=_number("rm", 0), required=rm_default is None, default=rm_default,
-                   help="mass ratio m/M, >= 0")
+    g.add_argument("--rm", type=_number("rm", 0), required=True, help="mass ratio m/M, >= 0")
     g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), required=True,
                    help="coefficient of restitution, 0 < chi <= 1")
+
+
+def _subcommand(sub, name, func, help, description, damper=False):
+    """A computing command: optional damper parameters, the friction model, --json."""
+    p = sub.add_parser(name, help=help, description=description)
+    if damper:
+        _add_damper(p)
+    _add_friction(p)
+    _add_json(p)
+    p.set_defaults(func=func)
+    return p
 
 
 def _friction(args):
@@ -212,27 +222,19 @@ def build_parser():
     _add_json(p)
     p.set_defaults(func=cmd_derive)
 
-    p = sub.add_parser("limit-cycle", help="eq. (11): amplitude of the uncontrolled limit cycle",
-                       description="Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
-    _add_friction(p)
-    _add_json(p)
-    p.set_defaults(func=cmd_limit_cycle)
+    _subcommand(sub, "limit-cycle", cmd_limit_cycle, "eq. (11): amplitude of the uncontrolled limit cycle",
+                "Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
 
-    p = sub.add_parser("solve", help="two-impact periodic solution by equivalent linearization",
-                       description="Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), "
-                                   "recover the other unknowns and check the solution is a two-impact motion. "
-                                   "Exit status 3 when no valid solution is found.")
-    _add_damper(p)
-    _add_friction(p)
-    _add_json(p)
-    p.set_defaults(func=cmd_solve)
+    _subcommand(sub, "solve", cmd_solve, "two-impact periodic solution by equivalent linearization",
+                "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
+                "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
+                "found.", damper=True)
 
-    p = sub.add_parser("simulate", help="event-driven simulation of eq. (13) with impacts",
-                       description="Integrate the oscillator with the impact damper (Dormand-Prince 5(4), impacts "
-                                   "located on the dense output) and measure the steady state over the last part of "
-                                   "the run. --rm 0 is the uncontrolled oscillator of section 2. Exit status 4 when a "
-                                   "safety limit stopped the run.")
-    _add_damper(p, rm_default=None)
+    p = _subcommand(sub, "simulate", cmd_simulate, "event-driven simulation of eq. (13) with impacts",
+                    "Integrate the oscillator with the impact damper (Dormand-Prince 5(4), impacts located on the "
+                    "dense output) and measure the steady state over the last part of the run. --rm 0 is the "
+                    "uncontrolled oscillator of section 2. Exit status 4 when a safety limit stopped the run.",
+                    damper=True)
     p.add_argument("--start", default="limit-cycle",
                    help="'limit-cycle' (default: damper engaged on the grown oscillation, secondary centred at rest), "
                         "'rest' (primary displaced by 0.01 x0), or x1,y1,x2,y2")
@@ -241,21 +243,14 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
-    _add_friction(p)
-    _add_json(p)
-    p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("orbit", help="exact periodic orbit by shooting, with Floquet multipliers",
-                       description="Newton on the impact return map (section: just after a right-wall impact) for "
-                                   "the impact pattern given, started from the analytical solution. Multipliers are "
-                                   "eigenvalues of the return map's Jacobian (finite differences); stable when all "
-                                   "|multiplier| < 1. Exit status 3 when no orbit is found.")
-    _add_damper(p)
+    p = _subcommand(sub, "orbit", cmd_orbit, "exact periodic orbit by shooting, with Floquet multipliers",
+                    "Newton on the impact return map (section: just after a right-wall impact) for the impact "
+                    "pattern given, started from the analytical solution. Multipliers are eigenvalues of the return "
+                    "map's Jacobian (finite differences); stable when all |multiplier| < 1. Exit status 3 when no "
+                    "orbit is found.", damper=True)
     p.add_argument("--pattern", default="RL", help="walls hit in one period, starting with R (default RL)")
     p.add_argument("--guess", help="x1,y1,y2 just after the right-wall impact (default: from `solve`)")
-    _add_friction(p)
-    _add_json(p)
-    p.set_defaults(func=cmd_orbit)
     return ap
 
 

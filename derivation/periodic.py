@@ -193,14 +193,13 @@ def reduced_program() -> Program:
     ct, st = prog.let("ct2", sp.cos(w2 * tau1)), prog.let("st2", sp.sin(w2 * tau1))
     C2 = prog.let("c2", E2 * (X1 * ct - (P1 + r2 * X1) / w2 * st))
     D2 = prog.let("d2", E2 * (X1 * st + (P1 + r2 * X1) / w2 * ct))
-    XT = prog.let("x_T", P11 * X1 + P12 * P1)
+    prog.let("x_T", P11 * X1 + P12 * P1)  # (16) holds by construction; kept for recovery and checks
     QT = prog.let("q_T", P21 * X1 + P22 * P1)
     P0 = prog.let("p_0", -r1 * C1 + w1 * D1)
     re1, im1 = fourier_piece(C1, D1, r1, w1, 0, tau1)
     re2, im2 = fourier_piece(C2, D2, r2, w2, tau1, T)
     re = prog.let("fourier_re", re1 + re2)
     im = prog.let("fourier_im", im1 + im2)
-    del XT  # (16) holds by construction; x_T is kept as a named step for recovery/checks
     prog.outputs = [
         (P0 - V1) + chi * (QT - V2),  # (18)
         P0 + rm * V1 - (QT + rm * V2),  # (20)

@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 64c6c5cf12145b9e. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 76c509e38ecc5100. Do not edit: change derivation/ and regenerate.
 """Equations of motion and impact law for the simulator (section 5.1).
 
 Source: derivation/model.py.
