@@ -163,6 +163,19 @@ def cmd_simulate(args):
     from ..runtime.simulate import simulate
 
     p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    if args.starts:
+        from ..runtime.simulate import attractors
+
+        def progress(i):
+            print(f"\rstart {i}/{args.starts}", end="", file=sys.stderr, flush=True)
+
+        groups = attractors(p, args.starts, periods=args.periods, progress=progress)
+        print(file=sys.stderr)
+        lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
+        lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
+                  f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
+        emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
+        return 0
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
                  keep_series=args.series)
     rig = PAPER_RIG
@@ -243,6 +256,9 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
+    p.add_argument("--starts", type=int, default=0, metavar="N",
+                   help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
+                        "distinct steady states instead")
 
     p = _subcommand(sub, "orbit", cmd_orbit, "exact periodic orbit by shooting, with Floquet multipliers",
                     "Newton on the impact return map (section: just after a right-wall impact) for the impact "

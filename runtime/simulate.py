@@ -162,3 +162,32 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
         time=tt if keep_series else None, x1=x if keep_series else None,
         impact_times=ev_t if keep_series else None, impact_walls=ev_w if keep_series else None,
     )
+
+
+def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None) -> list:
+    """Simulate from `n_starts` starts ('limit-cycle', 'rest', then seeded random states) and
+    group the steady states by impact pattern and amplitude (to 1 % of A1)."""
+    if n_starts < 1:
+        raise InputError(f"--starts must be >= 1, got {n_starts}")
+    A1 = limit_cycle(params)["A1"]
+    rng = np.random.default_rng(seed)
+    starts = ["limit-cycle", "rest"][:n_starts]
+    while len(starts) < n_starts:
+        x1, y1 = rng.uniform(-A1, A1, 2)
+        x2 = x1 + rng.uniform(-params.d0, params.d0) if params.rm > 0 else x1
+        starts.append([x1, y1, x2, 0.0])
+    groups = []
+    for i, st in enumerate(starts):
+        r = simulate(params, start=st, periods=periods)
+        label = st if isinstance(st, str) else ",".join(f"{v:.4g}" for v in st)
+        for g in groups:
+            if g["pattern"] == r.pattern and abs(g["amplitude"] - r.amplitude) < 0.01 * A1:
+                g["starts"].append(label)
+                break
+        else:
+            groups.append({"amplitude": r.amplitude, "Ac_over_Au": r.Ac_over_Au, "Omega": r.Omega,
+                           "pattern": r.pattern, "impacts_per_cycle": r.impacts_per_cycle, "status": r.status,
+                           "starts": [label]})
+        if progress:
+            progress(i + 1)
+    return groups

@@ -118,3 +118,14 @@ def test_no_damper_is_uncontrolled():
     a = simulate(Params(rm=0.0, d0=0.5), periods=200)
     b = simulate(Params(rm=0.0, d0=2.0), periods=200)
     assert a.amplitude == b.amplitude and a.n_impacts == 0
+
+
+def test_coexisting_attractors_are_listed():
+    # d0 = 0.4, rm = 0.15: from rest the motion stays small, from the grown limit cycle it stays
+    # large (seen also with the solve_ivp reference: Ac/Au 0.106 vs 0.947)
+    from impactdamper.runtime.simulate import attractors
+
+    groups = attractors(Params(d0=0.4, rm=0.15, chi=0.8), 2, periods=400)
+    amps = sorted(g["Ac_over_Au"] for g in groups)
+    assert len(groups) == 2
+    assert amps[0] < 0.3 and amps[1] > 0.8
