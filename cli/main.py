@@ -199,9 +199,10 @@ def cmd_orbit(args):
     if args.guess:
         try:
             guess = [float(v) for v in args.guess.split(",")]
-            assert len(guess) == 3
-        except (ValueError, AssertionError):
-            raise InputError(f"--guess must be three numbers x1,y1,y2 (state just after a right-wall impact), got {args.guess!r}") from None
+        except ValueError:
+            guess = []
+        if len(guess) != 3:
+            raise InputError(f"--guess must be three numbers x1,y1,y2 (state just after a right-wall impact), got {args.guess!r}")
     o = find_orbit(Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)), pattern=args.pattern, guess=guess)
     if o.converged:
         mods = ", ".join(f"{abs(complex(*m)):.4g}" for m in o.multipliers)

@@ -25,7 +25,7 @@ STATUS_TEXT = {OK: "ok", MAX_EVENTS: "stopped: too many impacts (safety limit)",
 EVENT_TOL = 1e-12  # in tau; the issue asks for 1e-10
 SAMPLES_PER_STEP = 8  # sign checks of each gap inside a step
 
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+# Butcher tableau (the stage times c are not needed: the equations are autonomous)
 _A = np.array([
     [0, 0, 0, 0, 0],
     [1 / 5, 0, 0, 0, 0],
@@ -45,6 +45,11 @@ _P = np.array([
     [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
     [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
 ])
+
+
+def impact_letters(walls) -> str:
+    """Event codes as letters: R/L for impacts on the right/left wall, ? for carry/release."""
+    return "".join("R" if w == 1 else "L" if w == -1 else "?" for w in walls)
 
 
 @numba.njit(cache=True)
@@ -99,7 +104,7 @@ def _g_at(mode, y0, K, h, theta, par, which, tmp):
 def _find_crossing(mode, y0, K, h, par, which, tmp):
     """Smallest theta in (0, 1] where guard `which` becomes negative, or -1."""
     ns = SAMPLES_PER_STEP
-    g_prev = _g_at(mode, y0, K, h, 0.0, par, which, tmp)
+    dense(y0, K, h, 0.0, tmp)
     r_prev = guard_rate(mode, tmp, which)
     th_prev = 0.0
     for j in range(1, ns + 1):
@@ -134,7 +139,7 @@ def _find_crossing(mode, y0, K, h, par, which, tmp):
                 else:
                     lo = m
             return hi
-        g_prev, r_prev, th_prev = g, r, th
+        r_prev, th_prev = r, th
     return -1.0
 
 

@@ -19,20 +19,26 @@ import numpy as np
 from . import integrator as ig
 from .analytic import limit_cycle, solve
 from .params import InputError, Params
+from .simulate import first_harmonic
 
 
 class ReturnMapError(RuntimeError):
     pass
 
 
+def section_to_state(u, params: Params):
+    """(x1, x1', x2') just after a right-wall impact -> the full state (x1, x1', x2, x2')."""
+    return np.array([u[0], u[1], u[0] + params.d0, u[2]])
+
+
 def return_map(u, params: Params, pattern: str, rtol=1e-12, atol=1e-14, t_max=200.0):
     """P(u) and the time of flight, or ReturnMapError if the pattern is not followed."""
-    y0 = np.array([u[0], u[1], u[0] + params.d0, u[2]])
     n = len(pattern)
     par = np.array(params.kernel_args, float)
-    out = ig.integrate(y0, ig.FREE, t_max, 0.0, 1.0, 1, par, rtol, atol, 0.1, n + 2, 10**7, 1e-6, n)
-    ev_t, ev_w, y, status = out[1], out[2], out[5], out[8]
-    walls = "".join("R" if w == 1 else "L" if w == -1 else "?" for w in ev_w)
+    out = ig.integrate(section_to_state(u, params), ig.FREE, t_max, 0.0, 1.0, 1, par, rtol, atol, 0.1, n + 2,
+                       10**7, 1e-6, n)
+    ev_t, ev_w, y = out[1], out[2], out[5]
+    walls = ig.impact_letters(ev_w)
     if walls != pattern:
         raise ReturnMapError(f"impacts {walls or 'none'} do not follow the pattern {pattern}")
     return np.array([y[0], y[1], y[3]]), float(ev_t[-1])
@@ -101,21 +107,18 @@ def find_orbit(params: Params, pattern="RL", guess=None, tol=1e-10, max_iter=30)
     nan = float("nan")
     if not converged:
         return Orbit(False, nan, nan, nan, nan, nan, [], None, pattern, list(map(float, u)), nan, msg, params.as_dict())
-    Pu, T = return_map(u, params, seq)
-    J = return_map_jacobian(u, params, seq)
-    mult = np.linalg.eigvals(J)
+    # Pu, T: the return map at the converged u, from the last iteration
+    mult = np.linalg.eigvals(return_map_jacobian(u, params, seq))
     # one period sampled densely for a1, amplitude and tau1
-    y0 = np.array([u[0], u[1], u[0] + params.d0, u[2]])
     nS = 2048
-    out = ig.integrate(y0, ig.FREE, T, 0.0, T / nS, nS, np.array(params.kernel_args, float), 1e-12, 1e-14,
+    out = ig.integrate(section_to_state(u, params), ig.FREE, T, 0.0, T / nS, nS, np.array(params.kernel_args, float), 1e-12, 1e-14,
                        0.1, len(seq) + 2, 10**7, 1e-6, len(seq))
     t = np.arange(nS) * T / nS
     x = out[0][:, 0]
     ok = ~np.isnan(x)
     Om = 2 * math.pi / T
-    c = np.linalg.lstsq(np.column_stack([np.ones(ok.sum()), np.cos(Om * t[ok]), np.sin(Om * t[ok])]), x[ok], rcond=None)[0]
     A1 = limit_cycle(params)["A1"]
     amp = 0.5 * float(np.nanmax(x) - np.nanmin(x))
-    return Orbit(True, Om, float(out[1][0]), float(math.hypot(c[1], c[2])), amp, amp / A1,
+    return Orbit(True, Om, float(out[1][0]), first_harmonic(t[ok], x[ok], Om), amp, amp / A1,
                  [[float(m.real), float(m.imag)] for m in mult], bool(np.max(np.abs(mult)) < 1), pattern,
                  list(map(float, u)), float(np.linalg.norm(Pu - u)), msg, params.as_dict())

@@ -79,7 +79,7 @@ def first_harmonic(t, x, Omega):
 
 def impact_pattern(walls) -> str:
     """The shortest repeating block of the wall sequence (R/L), from the end of the run."""
-    s = "".join("R" if w == 1 else "L" for w in walls if abs(w) == 1)
+    s = ig.impact_letters(walls).replace("?", "")
     if not s:
         return ""
     tail = s[-min(len(s), 60):]
@@ -93,7 +93,7 @@ def impact_pattern(walls) -> str:
 
 
 def start_state(start, params: Params, settle_periods=150):
-    """(state, mode, label) for 'limit-cycle', 'rest' or an explicit 'x1,y1,x2,y2'."""
+    """(state, label) for 'limit-cycle', 'rest' or an explicit 'x1,y1,x2,y2'."""
     if isinstance(start, str) and start == "rest":
         # primary displaced by 0.01 x0, all at rest: the oscillation builds up as in the experiment
         return np.array([0.01, 0.0, 0.01, 0.0]), "rest"
