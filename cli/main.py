@@ -191,26 +191,77 @@ def cmd_simulate(args):
     return 0 if r.status == "ok" else 4
 
 
+def parse_range(name, text):
+    """'start:stop:step' (stop included) or 'a,b,c' -> list of floats."""
+    try:
+        if ":" in text:
+            a, b, h = (float(v) for v in text.split(":"))
+            if not (h > 0 and b >= a):
+                raise ValueError
+            n = int(math.floor((b - a) / h + 1e-9)) + 1
+            vals = [a + i * h for i in range(n)]
+        else:
+            vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"{name} must be start:stop:step with step > 0 and stop >= start, or a comma list; "
+                         f"got {text!r}") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{name} must hold finite numbers; got {text!r}")
+    return [round(v, 12) for v in vals]
+
+
+def _orbit_line(o):
+    mods = ", ".join(f"{abs(complex(*m)):.4g}" for m in o.multipliers)
+    return (f"periodic orbit {o.pattern}: Omega = {o.Omega:.6f}  tau1 = {o.tau1:.6f}  a1 = {o.a1:.5f}  "
+            f"Ac/Au = {o.Ac_over_Au:.4f}\n|multipliers| = {mods}: "
+            + ("STABLE" if o.stable else "UNSTABLE: the simulated steady state is another motion"))
+
+
 def cmd_orbit(args):
-    from ..runtime.orbit import find_orbit
+    from ..runtime.orbit import continue_orbit, find_orbit, guess_from_simulation
     from ..runtime.params import Params
 
-    guess = None
-    if args.guess:
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    pattern = args.pattern or "RL"
+    if args.cont:
+        if args.guess != "analytic":
+            raise InputError("--continue starts from the analytic solution; it cannot be combined with --guess")
+        d0s = parse_range("--continue", args.cont)
+        if min(d0s) <= 0:
+            raise InputError("--continue: d0 values must be > 0")
+
+        def progress(i):
+            print(f"\rd0 {i}/{len(d0s)}", end="", file=sys.stderr, flush=True)
+
+        orbits = continue_orbit(p, d0s, pattern, progress=progress)
+        print(file=sys.stderr)
+        lines = [f"{'d0':>6} {'Omega':>9} {'Ac/Au':>7} {'max|mult|':>10}  verdict"]
+        for d0, o in zip(d0s, orbits):
+            if o.converged:
+                mx = max(abs(complex(*m)) for m in o.multipliers)
+                lines.append(f"{d0:6.3f} {o.Omega:9.6f} {o.Ac_over_Au:7.4f} {mx:10.4g}  {'stable' if o.stable else 'UNSTABLE'}")
+            else:
+                lines.append(f"{d0:6.3f} {'-':>9} {'-':>7} {'-':>10}  no orbit: {o.message}")
+        emit(args, {"pattern": pattern, "orbits": [dict(o.as_dict(), d0=d0) for d0, o in zip(d0s, orbits)]},
+             "\n".join(lines))
+        return 0
+    if args.guess == "analytic":
+        guess = None
+    elif args.guess == "simulate":
+        sim_pattern, guess = guess_from_simulation(p, start=args.start)
+        if args.pattern and args.pattern != sim_pattern:
+            raise InputError(f"the simulation settles to the pattern {sim_pattern}, not --pattern {args.pattern}")
+        pattern = sim_pattern
+    else:
         try:
             guess = [float(v) for v in args.guess.split(",")]
         except ValueError:
             guess = []
-        if len(guess) != 3:
-            raise InputError(f"--guess must be three numbers x1,y1,y2 (state just after a right-wall impact), got {args.guess!r}")
-    o = find_orbit(Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)), pattern=args.pattern, guess=guess)
-    if o.converged:
-        mods = ", ".join(f"{abs(complex(*m)):.4g}" for m in o.multipliers)
-        human = (f"periodic orbit {o.pattern}: Omega = {o.Omega:.6f}  tau1 = {o.tau1:.6f}  a1 = {o.a1:.5f}  "
-                 f"Ac/Au = {o.Ac_over_Au:.4f}\n|multipliers| = {mods}: "
-                 + ("STABLE" if o.stable else "UNSTABLE: the simulated steady state is another motion"))
-    else:
-        human = f"no periodic orbit with pattern {o.pattern}: {o.message}"
+        if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
+            raise InputError("--guess must be 'analytic', 'simulate' or three numbers x1,y1,y2 (the state just after "
+                             f"a right-wall impact), got {args.guess!r}")
+    o = find_orbit(p, pattern=pattern, guess=guess)
+    human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
     emit(args, o.as_dict(), human)
     return 0 if o.converged else 3
 
@@ -263,11 +314,18 @@ def build_parser():
 
     p = _subcommand(sub, "orbit", cmd_orbit, "exact periodic orbit by shooting, with Floquet multipliers",
                     "Newton on the impact return map (section: just after a right-wall impact) for the impact "
-                    "pattern given, started from the analytical solution. Multipliers are eigenvalues of the return "
-                    "map's Jacobian (finite differences); stable when all |multiplier| < 1. Exit status 3 when no "
-                    "orbit is found.", damper=True)
-    p.add_argument("--pattern", default="RL", help="walls hit in one period, starting with R (default RL)")
-    p.add_argument("--guess", help="x1,y1,y2 just after the right-wall impact (default: from `solve`)")
+                    "pattern given, started from the analytical solution, from a simulation's steady state, or from a "
+                    "state. Multipliers are eigenvalues of the return map's Jacobian (variational equations and "
+                    "saltation matrices); stable when all |multiplier| < 1. Exit status 3 when no orbit is found.",
+                    damper=True)
+    p.add_argument("--pattern", help="walls hit in one period, starting with R (default RL; with --guess simulate: "
+                                     "the simulation's)")
+    p.add_argument("--guess", default="analytic",
+                   help="'analytic' (default: the two-impact solution of `solve`), 'simulate' (the motion a simulation "
+                        "settles to, with its pattern), or x1,y1,y2 just after a right-wall impact")
+    p.add_argument("--start", default="limit-cycle", help="start of the simulation for --guess simulate")
+    p.add_argument("--continue", dest="cont", metavar="D0_RANGE",
+                   help="continue the orbit in d0 over start:stop:step (stop included), each from the previous one")
     return ap
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import averaging, linearization, model, periodic
+from . import averaging, linearization, model, periodic, saltation
 from .codegen import Kernel, derivation_hash, render_module
 
 TEMPLATE = "numba_module.py.j2"
@@ -99,6 +99,13 @@ def _oscillator_module():
         Kernel("wall_gaps", "Distances to the right and left wall: an impact when one reaches 0.",
                [(model.x1, "primary displacement"), (model.x2, "secondary displacement")] + _params(model.d0),
                list(model.wall_gaps()), output_doc="(gap to right wall, gap to left wall)"),
+        Kernel("impact_saltation",
+               "Saltation matrix of an impact (either wall: the gap normal cancels), pre-impact state, 4x4.",
+               st + fr + _params(model.rm, model.chi), list(saltation.impact_saltation("right")),
+               output_shape=(4, 4)),
+        Kernel("section_projection",
+               "Projection of a post-impact perturbation onto the right-wall section along the flow, 4x4.",
+               st + fr, list(saltation.section_projection()), output_shape=(4, 4)),
     ]
 
 
@@ -110,7 +117,7 @@ MODULES = {
     "periodic.py": ("Two-impact periodic solution: eliminated 3-equation system (section 5.2).",
                     "derivation/periodic.py", _periodic_module),
     "oscillator.py": ("Equations of motion and impact law for the simulator (section 5.1).",
-                      "derivation/model.py", _oscillator_module),
+                      "derivation/model.py, derivation/saltation.py", _oscillator_module),
 }
 
 

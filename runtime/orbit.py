@@ -6,20 +6,25 @@ orbit of the paper) back to the next right-wall impact. A periodic orbit is a fi
 its Floquet multipliers are the eigenvalues of DP, and it is stable when all lie inside the unit
 circle.
 
-DP is computed by central finite differences of P (the saltation-matrix linearization is not
-implemented yet); Newton uses that same DP.
+DP is the product of the flow's variational matrices between impacts and the saltation matrices
+at impacts (derivation/saltation.py), projected onto the section at the end; Newton and the
+multipliers use it. `return_map_jacobian_fd` (central finite differences of P) is kept as the
+independent check the tests compare it with.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
 
+import numba
 import numpy as np
+from scipy.integrate import solve_ivp
 
+from ..generated import oscillator as osc
 from . import integrator as ig
 from .analytic import limit_cycle, solve
 from .params import InputError, Params
-from .simulate import first_harmonic
+from .simulate import first_harmonic, start_state
 
 
 class ReturnMapError(RuntimeError):
@@ -44,7 +49,62 @@ def return_map(u, params: Params, pattern: str, rtol=1e-12, atol=1e-14, t_max=20
     return np.array([y[0], y[1], y[3]]), float(ev_t[-1])
 
 
-def return_map_jacobian(u, params, pattern, h=1e-6):
+@numba.njit(cache=True)
+def _variational_rhs(t, z, par):
+    """d/dtau of (state, Phi): state' = f(state), Phi' = Df(state) Phi, Phi 4x4 row-major."""
+    y = z[:4]
+    out = np.empty(20)
+    out[:4] = np.array(osc.free_flight_rhs(y[0], y[1], y[2], y[3], par[0], par[1], par[2]))
+    J = np.empty((4, 4))
+    osc.free_flight_jacobian(y[0], y[1], y[2], y[3], par[0], par[1], par[2], J)
+    out[4:] = (J @ z[4:].reshape(4, 4)).ravel()
+    return out
+
+
+def _flow_with_variations(y, duration, par, rtol=1e-12, atol=1e-14):
+    z0 = np.concatenate([y, np.eye(4).ravel()])
+    sol = solve_ivp(_variational_rhs, (0.0, duration), z0, method="DOP853", rtol=rtol, atol=atol, args=(par,))
+    if not sol.success:
+        raise ReturnMapError(f"variational integration failed: {sol.message}")
+    z = sol.y[:, -1]
+    return z[:4], z[4:].reshape(4, 4)
+
+
+# section coordinates u = (x1, x1', x2') <-> full-state perturbations on the right wall
+_EMBED = np.array([[1.0, 0, 0], [0, 1, 0], [1, 0, 0], [0, 0, 1]])
+_SELECT = np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+def return_map_jacobian(u, params: Params, pattern: str):
+    """DP at u from variational equations and saltation matrices (Floquet multipliers = eig DP).
+
+    The impact times come from the event-driven integrator; between impacts the state and its
+    variational matrix are integrated together; each impact contributes its saltation matrix.
+    """
+    par = np.array(params.kernel_args, float)
+    al, be, ga, _, rm, chi = par
+    out = ig.integrate(section_to_state(u, params), ig.FREE, 200.0, 0.0, 1.0, 1, par, 1e-12, 1e-14, 0.1,
+                       len(pattern) + 2, 10**7, 1e-6, len(pattern))
+    times = out[1]
+    if ig.impact_letters(out[2]) != pattern:
+        raise ReturnMapError(f"impacts {ig.impact_letters(out[2]) or 'none'} do not follow the pattern {pattern}")
+    y = section_to_state(u, params)
+    D = np.eye(4)
+    S = np.empty((4, 4))
+    t_prev = 0.0
+    for t_imp in times:
+        y, Phi = _flow_with_variations(y, t_imp - t_prev, par)
+        osc.impact_saltation(y[0], y[1], y[2], y[3], al, be, ga, rm, chi, S)
+        D = S @ Phi @ D
+        y[1], y[3] = osc.impact_map(y[1], y[3], rm, chi)
+        t_prev = t_imp
+    Pi = np.empty((4, 4))
+    osc.section_projection(y[0], y[1], y[2], y[3], al, be, ga, Pi)
+    return _SELECT @ Pi @ D @ _EMBED
+
+
+def return_map_jacobian_fd(u, params, pattern, h=1e-6):
+    """DP by central finite differences of P: the independent check of return_map_jacobian."""
     J = np.empty((3, 3))
     for j in range(3):
         e = np.zeros(3)
@@ -80,6 +140,56 @@ def _analytic_guess(params):
     # just after the right-wall impact at tau = 0: x1 = c1, x1' = -rho1 c1 + wd1 d1, x2' = v1
     w1 = math.sqrt(1 - sol.rho1**2)
     return np.array([sol.c1, -sol.rho1 * sol.c1 + w1 * sol.d1, sol.v1])
+
+
+def guess_from_simulation(params: Params, start="limit-cycle", periods=300):
+    """(pattern, section state) of the motion a simulation settles to, for shooting from it.
+
+    Simulates `periods`, then follows the next impacts: the state just after a right-wall impact
+    is the guess, and the shortest repeating block of the walls hit after it is the pattern.
+    """
+    par = np.array(params.kernel_args, float)
+    y, _ = start_state(start, params)
+    out = ig.integrate(y, ig.FREE, periods * 2 * math.pi, 0.0, 1.0, 1, par, 1e-10, 1e-12, 0.1, 10**6, 10**8, 1e-6)
+    y, mode = out[5], out[6]
+    if mode != ig.FREE:
+        raise InputError("the simulated motion ends with the secondary carried on a wall (chatter): not an impact orbit")
+    n_look = 41
+    out = ig.integrate(y, ig.FREE, 500.0, 0.0, 1.0, 1, par, 1e-12, 1e-14, 0.1, n_look + 2, 10**7, 1e-6, n_look)
+    letters = ig.impact_letters(out[2])
+    if "?" in letters or "R" not in letters:
+        raise InputError(f"the simulated motion is not a sequence of free impacts (walls: {letters or 'none'})")
+    i0 = letters.index("R")
+    after = letters[i0 + 1:]
+    for n in range(1, len(after) // 2 + 1):
+        if all(after[j] == after[j % n] for j in range(len(after))) and after[n - 1] == "R":
+            break
+    else:
+        raise InputError(f"the simulated motion does not repeat within {n_look} impacts (walls: {letters})")
+    y_r = ig.integrate(y, ig.FREE, 500.0, 0.0, 1.0, 1, par, 1e-12, 1e-14, 0.1, i0 + 3, 10**7, 1e-6, i0 + 1)[5]
+    return "R" + after[: n - 1], np.array([y_r[0], y_r[1], y_r[3]])
+
+
+def continue_orbit(params: Params, d0_values, pattern="RL", progress=None) -> list:
+    """Orbits along d0, each Newton started from the previous orbit (natural continuation).
+
+    Where the previous orbit does not converge at the next d0 (a fold, or a pattern change), the
+    analytic start is tried before giving up on that point.
+    """
+    out, u = [], None
+    for i, d0 in enumerate(d0_values):
+        p = params.with_(d0=float(d0))
+        o = find_orbit(p, pattern, guess=u) if u is not None else None
+        if o is None or not o.converged:
+            try:
+                o = find_orbit(p, pattern)
+            except InputError as exc:  # no analytic start at this d0
+                o = Orbit(False, *[float("nan")] * 5, [], None, pattern, [], float("nan"), str(exc), p.as_dict())
+        u = o.section_state if o.converged else None
+        out.append(o)
+        if progress:
+            progress(i + 1)
+    return out
 
 
 def find_orbit(params: Params, pattern="RL", guess=None, tol=1e-10, max_iter=30) -> Orbit:

@@ -43,3 +43,13 @@ def test_impact_map_conserves_momentum_and_reverses_relative_velocity():
     p, s = model.impact_map(q, w)
     assert sp.simplify(p + model.rm * s - (q + model.rm * w)) == 0
     assert sp.simplify((p - s) + model.chi * (q - w)) == 0
+
+
+def test_saltation_is_the_same_for_both_walls():
+    # the gap normal enters numerator and denominator: one kernel serves both walls
+    import sympy as sp
+
+    from impactdamper.derivation import saltation
+
+    diff = saltation.impact_saltation("right") - saltation.impact_saltation("left")
+    assert sp.simplify(diff) == sp.zeros(4, 4)
