@@ -4,26 +4,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
+from ..runtime.files import write_atomic
 from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError
-
-
-def write_atomic(path: Path, text: str):
-    """Write via a temporary file in the same folder, then rename: never a half-written file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def _clean(obj):
@@ -266,6 +251,44 @@ def cmd_orbit(args):
     return 0 if o.converged else 3
 
 
+def _warn(warnings):
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
+def cmd_convert(args):
+    from ..runtime.convert import colas2019
+
+    csv_path, json_path = colas2019(args.file, args.out)
+    emit(args, {"csv": str(csv_path), "rig": str(json_path)}, f"wrote {csv_path} and {json_path}")
+    return 0
+
+
+def cmd_identify(args):
+    from ..runtime.identify import identify, model_vs_measurement
+    from ..runtime.recording import load_recording
+
+    rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
+    fit = identify(rec, fit_omega=not args.rig_frequency)
+    _warn(fit["warnings"])
+    if args.plot:
+        from ..runtime.plots import plot_identification
+
+        plot_identification(args.plot, *model_vs_measurement(rec, fit, fit_omega=not args.rig_frequency), fit)
+        fit["plot"] = args.plot
+    m = fit["methods"]
+    lines = [f"{'method':>10} {'alpha':>10} {'beta':>10} {'gamma':>10} {'x0 (mm)':>9} {'fit error':>9}"]
+    for k in ("paper", "weak_form"):
+        f = m[k]
+        lines.append(f"{k:>10} {f['alpha']:10.5g} {f['beta']:10.5g} {f['gamma']:10.5g} {f['x0'] * 1e3:9.4f} {f['fit_error']:9.4f}")
+    lines.append(f"estimate (weak_form): alpha = {fit['alpha']:.5g}, beta = {fit['beta']:.5g}, gamma = {fit['gamma']:.5g}; "
+                 f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
+    if "source" in fit:
+        lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
+    emit(args, fit, "\n".join(lines))
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one `error:` line, exit status 2."""
 
@@ -326,6 +349,28 @@ def build_parser():
     p.add_argument("--start", default="limit-cycle", help="start of the simulation for --guess simulate")
     p.add_argument("--continue", dest="cont", metavar="D0_RANGE",
                    help="continue the orbit in d0 over start:stop:step (stop included), each from the previous one")
+    p = sub.add_parser("convert", help="convert a published dataset to the recording format",
+                       description="Convert a recording of a published dataset into NAME.csv + NAME.json "
+                                   "(../shared/docs/recording-format.md), keeping the source's attribution in the JSON.")
+    p.add_argument("dataset", choices=["colas2019"], help="colas2019: npusteln/stickslip .mat files (Colas et al. 2019)")
+    p.add_argument("file", help="the source file, e.g. k168Nm_v4300.mat")
+    p.add_argument("--out", required=True, help="output folder")
+    _add_json(p)
+    p.set_defaults(func=cmd_convert)
+
+    p = sub.add_parser("identify", help="identify alpha, beta, gamma (and x0) from a displacement recording",
+                       description="Fit the friction coefficients of eq. (6) to a recording: the paper's method "
+                                   "(backward differences at 256 Hz, least squares) and a weak-form fit (de-spiked, "
+                                   "Savitzky-Golay velocity, integrated against test functions); the weak-form "
+                                   "estimate is reported as alpha, beta, gamma.")
+    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
+    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
+    p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
+    p.add_argument("--rig-frequency", action="store_true",
+                   help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
+    p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
+    _add_json(p)
+    p.set_defaults(func=cmd_identify)
     return ap
 
 
