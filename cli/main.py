@@ -251,6 +251,38 @@ def cmd_orbit(args):
     return 0 if o.converged else 3
 
 
+def cmd_sweep(args):
+    from ..runtime.sweep import Progress, grid, sweep, write_csv
+
+    d0s = parse_range("--d0", args.d0)
+    rms = parse_range("--rm", args.rm)
+    chis = parse_range("--chi", args.chi)
+    for name, vals, ok, what in (("--d0", d0s, lambda v: v > 0, "> 0"), ("--rm", rms, lambda v: v >= 0, ">= 0"),
+                                 ("--chi", chis, lambda v: 0 < v <= 1, "in (0, 1]")):
+        bad = [v for v in vals if not ok(v)]
+        if bad:
+            raise InputError(f"{name}: every value must be {what}; got {bad[0]}")
+    starts = args.start.split(",")
+    for st in starts:
+        if st not in ("limit-cycle", "rest"):
+            raise InputError(f"--start for a sweep must be limit-cycle, rest or both (comma list); got {st!r}")
+    if args.method != "numeric" and args.start != "limit-cycle":
+        raise InputError("--start applies to --method numeric only")
+    cases = grid(d0s, rms, chis, starts if args.method == "numeric" else ["limit-cycle"])
+    if args.backend == "dask" and not args.scheduler:
+        raise InputError("--backend dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
+    rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
+                 scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
+                 threads=args.threads)
+    write_csv(args.out, rows)
+    from collections import Counter
+
+    counts = Counter(r["status"] for r in rows)
+    summary = {"out": args.out, "cases": len(rows), "statuses": dict(counts)}
+    emit(args, summary, f"wrote {args.out}: {len(rows)} cases; " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
+    return 0
+
+
 def _warn(warnings):
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -349,6 +381,24 @@ def build_parser():
     p.add_argument("--start", default="limit-cycle", help="start of the simulation for --guess simulate")
     p.add_argument("--continue", dest="cont", metavar="D0_RANGE",
                    help="continue the orbit in d0 over start:stop:step (stop included), each from the previous one")
+    p = _subcommand(sub, "sweep", cmd_sweep, "sweep d0 x rm x chi by solve, simulate or orbit; one CSV row per case",
+                    "Run many cases and write one CSV row per case (parameters, measures, status). Ranges are "
+                    "start:stop:step with stop included, or comma lists. The local backend runs numeric cases in "
+                    "parallel threads (numba prange); --backend dask sends chunks of cases to a dask.distributed "
+                    "cluster.")
+    p.add_argument("--method", choices=["analytic", "numeric", "orbit"], default="numeric")
+    p.add_argument("--d0", required=True, help="range start:stop:step or list, e.g. 0.2:2.4:0.05")
+    p.add_argument("--rm", required=True, help="range or list, e.g. 0.08,0.1,0.12,0.15")
+    p.add_argument("--chi", required=True, help="range or list, e.g. 0.5,0.6,0.7,0.8")
+    p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
+                   help="natural periods integrated per numeric case; the last quarter is measured (default 400)")
+    p.add_argument("--start", default="limit-cycle", help="numeric start(s): limit-cycle, rest, or limit-cycle,rest")
+    p.add_argument("--out", required=True, help="CSV file to write (atomically)")
+    p.add_argument("--backend", choices=["local", "dask"], default="local")
+    p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
+    p.add_argument("--threads", type=int, help="numba threads for the local backend (default: all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
     p = sub.add_parser("convert", help="convert a published dataset to the recording format",
                        description="Convert a recording of a published dataset into NAME.csv + NAME.json "
                                    "(../shared/docs/recording-format.md), keeping the source's attribution in the JSON.")

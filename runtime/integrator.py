@@ -101,6 +101,23 @@ def _g_at(mode, y0, K, h, theta, par, which, tmp):
 
 
 @numba.njit(cache=True)
+def _clear_of_wall(y0, y1, K, h, par, which):
+    """True when the gap cannot reach 0 inside the step: a cheap test that skips the search.
+
+    The gap's rate is minus the relative velocity; the secondary's velocity is constant in free
+    flight and the primary's changes by at most about h |acceleration| within a step, so
+    |rate| <= max(|rate at the ends|) + h max(|acceleration at the ends|). With a 1.5 margin, a gap
+    larger than h times that bound at the start, and positive at the end, stays positive.
+    """
+    g0 = guard(FREE, y0, par, which)
+    g1 = guard(FREE, y1, par, which)
+    if g1 <= 0.0:
+        return False
+    r = max(abs(y0[3] - y0[1]), abs(y1[3] - y1[1])) + h * max(abs(K[0, 1]), abs(K[6, 1]))
+    return g0 > 1.5 * h * r
+
+
+@numba.njit(cache=True)
 def _find_crossing(mode, y0, K, h, par, which, tmp):
     """Smallest theta in (0, 1] where guard `which` becomes negative, or -1."""
     ns = SAMPLES_PER_STEP
@@ -214,6 +231,8 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
         if mode != NO_DAMPER:
             nguard = 2 if mode == FREE else 1
             for which in range(nguard):
+                if mode == FREE and _clear_of_wall(y, ynew, K, h, par, which):
+                    continue
                 th = _find_crossing(mode, y, K, h, par, which, tmp)
                 if th > 0.0 and (theta_ev < 0.0 or th < theta_ev):
                     theta_ev, which_ev = th, which

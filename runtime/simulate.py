@@ -120,35 +120,60 @@ def start_state(start, params: Params, settle_periods=150):
     return y, "explicit"
 
 
-def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
-             max_events=None, keep_series=False, chatter_speed=1e-6) -> SimResult:
-    """Integrate `periods` natural periods (2 pi each) and measure the last `measure_fraction`.
+@dataclass
+class Case:
+    """One integration to run: what `simulate` and the sweeps hand to the integrator."""
 
-    chatter_speed: relative speed after an impact below which the secondary is taken to ride on
-    the wall (units x0 omega; well above the integrator's velocity noise of about rtol)."""
+    params: Params
+    y0: np.ndarray
+    mode: int
+    start: str
+    T: float  # end time (tau)
+    t0: float  # first sample of the measured window
+    dt: float
+    n: int  # samples in the measured window
+    max_events: int
+    periods: float
+
+
+def prepare(params: Params, start="limit-cycle", periods=400, measure_fraction=0.25, max_events=None,
+            start_cache=None) -> Case:
+    """The case for `periods` natural periods (2 pi each) with the last `measure_fraction` measured.
+
+    start_cache: dict reused across calls, so the grown uncontrolled oscillation that the
+    'limit-cycle' start needs is integrated once per friction law (sweeps)."""
     if not periods > 0:
         raise InputError(f"--periods must be > 0, got {periods}")
     if not 0 < measure_fraction <= 1:
         raise InputError(f"measure fraction must be in (0, 1], got {measure_fraction}")
-    y0, label = start_state(start, params)
-    mode = ig.NO_DAMPER if params.rm == 0 else ig.FREE
+    key = (start, params.friction) if isinstance(start, str) else None
+    if start_cache is not None and key in start_cache:
+        y0, label = start_cache[key]
+        y0 = y0.copy()
+    else:
+        y0, label = start_state(start, params)
+        if start_cache is not None and key is not None:
+            start_cache[key] = (y0.copy(), label)
     T = periods * 2 * math.pi
     t0 = T * (1 - measure_fraction)
     dt = 2 * math.pi / SAMPLES_PER_PERIOD
     n = int(math.floor((T - t0) / dt)) + 1
     if max_events is None:
         max_events = int(50 * periods + 1000)
-    par = np.array(params.kernel_args, float)
-    samples, ev_t, ev_w, ev_v, nev, y, mode_end, t_end, status, steps = ig.integrate(
-        y0, mode, T, t0, dt, n, par, rtol, atol, 0.1, max_events, 10**8, chatter_speed)
-    ok = ~np.isnan(samples[:, 0])
-    tt = t0 + dt * np.arange(n)
-    tt, x = tt[ok], samples[ok, 0]
+    return Case(params, y0, ig.NO_DAMPER if params.rm == 0 else ig.FREE, label, T, t0, dt, n, max_events, periods)
+
+
+def measure(case: Case, x, ev_t, ev_w, nev, status, steps, keep_series=False) -> SimResult:
+    """Steady-state measures from the measured window's samples of x1 and the impacts."""
+    params = case.params
+    tt = case.t0 + case.dt * np.arange(case.n)
+    ok = ~np.isnan(x)
+    tt, x = tt[ok], x[ok]
     A1 = limit_cycle(params)["A1"]
     if len(x) < 16:
         nan = float("nan")
-        return SimResult(nan, nan, nan, nan, nan, "", nan, ig.STATUS_TEXT[status], int(nev), periods, t0,
-                         params.as_dict(), label, int(steps))
+        return SimResult(nan, nan, nan, nan, nan, "", nan, ig.STATUS_TEXT[status], int(nev), case.periods, case.t0,
+                         params.as_dict(), case.start, int(steps))
     amplitude = 0.5 * float(x.max() - x.min())
     Om = dominant_frequency(tt, x)
     win = (ev_t >= tt[0]) & (np.abs(ev_w) == 1)
@@ -157,11 +182,25 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
     return SimResult(
         amplitude=amplitude, a1=first_harmonic(tt, x, Om), Omega=Om, mean=float(np.mean(x)),
         impacts_per_cycle=ipc, pattern=impact_pattern(ev_w[win]), Ac_over_Au=amplitude / A1,
-        status=ig.STATUS_TEXT[status], n_impacts=int(np.count_nonzero(np.abs(ev_w) == 1)), periods=periods,
-        measured_from=t0, params=params.as_dict(), start=label, steps=int(steps),
+        status=ig.STATUS_TEXT[status], n_impacts=int(nev), periods=case.periods,
+        measured_from=case.t0, params=params.as_dict(), start=case.start, steps=int(steps),
         time=tt if keep_series else None, x1=x if keep_series else None,
         impact_times=ev_t if keep_series else None, impact_walls=ev_w if keep_series else None,
     )
+
+
+def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
+             max_events=None, keep_series=False, chatter_speed=1e-6) -> SimResult:
+    """Integrate `periods` natural periods (2 pi each) and measure the last `measure_fraction`.
+
+    chatter_speed: relative speed after an impact below which the secondary is taken to ride on
+    the wall (units x0 omega; well above the integrator's velocity noise of about rtol)."""
+    c = prepare(params, start, periods, measure_fraction, max_events)
+    samples, ev_t, ev_w, ev_v, nev, y, mode_end, t_end, status, steps = ig.integrate(
+        c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(params.kernel_args, float), rtol, atol, 0.1, c.max_events,
+        10**8, chatter_speed)
+    n_impacts = int(np.count_nonzero(np.abs(ev_w) == 1))
+    return measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
 
 
 def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None) -> list:
