@@ -1,14 +1,16 @@
 """The paper's analytical method at run time: eq. (11), and the two-impact periodic solution.
 
 The 3-equation residual, its Jacobian and the recovery of the 8 eliminated unknowns are generated
-kernels (generated/periodic.py); here they are solved with scipy.optimize.root, checked, and
-continued in d0. All quantities non-dimensional.
+kernels (generated/periodic.py); here they are solved, checked, and continued in d0: from a warm
+guess by a compiled damped Newton iteration (falling back to scipy), from cold starts by
+scipy.optimize.root (hybr). All quantities non-dimensional.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
 
+import numba
 import numpy as np
 from scipy.optimize import root
 
@@ -151,6 +153,52 @@ def _root(y0, params):
     return y, converged, rnorm, sol.message
 
 
+@numba.njit(cache=True)
+def _newton(y0, par, tol, max_iter):
+    """Damped Newton on the generated residual and Jacobian: (y, converged, residual norm)."""
+    y = y0.copy()
+    r = np.empty(3)
+    J = np.empty((3, 3))
+    r_try = np.empty(3)
+    gen_per.periodic_residual(y[0], y[1], y[2], par[0], par[1], par[2], par[3], par[4], par[5], r)
+    norm = np.sqrt(np.sum(r * r))
+    for _ in range(max_iter):
+        if not np.isfinite(norm):
+            break
+        if norm < tol:
+            return y, True, norm
+        gen_per.periodic_jacobian(y[0], y[1], y[2], par[0], par[1], par[2], par[3], par[4], par[5], J)
+        if not np.all(np.isfinite(J)):
+            break
+        step = np.linalg.solve(J, -r)
+        lam = 1.0
+        improved = False
+        for _ in range(12):  # halve the step until the residual falls
+            yt = y + lam * step
+            gen_per.periodic_residual(yt[0], yt[1], yt[2], par[0], par[1], par[2], par[3], par[4], par[5], r_try)
+            nt = np.sqrt(np.sum(r_try * r_try))
+            if np.isfinite(nt) and nt < norm:
+                y, r[:], norm, improved = yt, r_try, nt, True
+                break
+            lam *= 0.5
+        if not improved:
+            break
+    return y, norm < tol, norm
+
+
+def _warm_root(y0, params):
+    """From a nearby solution: compiled Newton first (a few microseconds), scipy's hybr if it fails."""
+    y0 = np.asarray(y0, float)
+    if np.all(np.isfinite(y0)):
+        try:
+            y, ok, rnorm = _newton(y0, np.array(params.kernel_args, float), RESIDUAL_TOL * 0.1, 30)
+        except Exception:  # a singular Jacobian: leave it to hybr
+            ok = False
+        if ok:
+            return y, True, float(rnorm), "converged"
+    return _root(y0, params)
+
+
 def default_guesses(params: Params):
     """Starts from the uncontrolled limit cycle downwards: the branch the damped motion grows from
     (smaller roots exist too; see README, 'Analytical solution branches')."""
@@ -174,7 +222,7 @@ def solve(d0: float | None = None, rm: float | None = None, chi: float | None = 
         return _make_solution(y, params, False, math.inf, ["rm = 0: no impact damper, no impacts (see limit-cycle)"])
     best = None
     if guess is not None:
-        y, converged, rnorm, msg = _root(guess, params)
+        y, converged, rnorm, msg = _warm_root(guess, params)
         best = _make_solution(y, params, converged, rnorm, [] if converged else [f"solver did not converge: {msg}"])
         if best.ok:
             return best

@@ -61,7 +61,7 @@ class Params:
         return replace(self, **kw)
 
     def as_dict(self):
-        return asdict(self)
+        return {f: getattr(self, f) for f in ("alpha", "beta", "gamma", "d0", "rm", "chi")}
 
 
 @dataclass(frozen=True)
