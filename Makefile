@@ -16,11 +16,9 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
+# the paper as a report: reproduction/report.md, its figures and the CSV behind each
 run: $(STAMP)
-	$(BIN)/impactdamper limit-cycle
-	$(BIN)/impactdamper solve --d0 1.6 --rm 0.08 --chi 0.8
-	$(BIN)/impactdamper simulate --d0 1.6 --rm 0.08 --chi 0.8 --periods 300
-	$(BIN)/impactdamper orbit --d0 1.6 --rm 0.08 --chi 0.8
+	$(BIN)/impactdamper reproduce --out reproduction
 
 test: $(STAMP)
 	$(BIN)/impactdamper derive --check

@@ -283,6 +283,14 @@ def cmd_sweep(args):
     return 0
 
 
+def cmd_reproduce(args):
+    from ..runtime.reproduce import reproduce
+
+    path = reproduce(args.out, quick=args.quick, log=lambda m: print(m, file=sys.stderr))
+    emit(args, {"report": str(path)}, f"report: {path}")
+    return 0
+
+
 def _warn(warnings):
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -399,6 +407,15 @@ def build_parser():
     p.add_argument("--threads", type=int, help="numba threads for the local backend (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    p = sub.add_parser("reproduce", help="the paper as a report: report.md with figures and their CSV data",
+                       description="Reproduce the paper: Table 1, eq. (11), Figs. 5-6, 9, 10-11 (all chi and rm, with "
+                                   "exact orbits and their stability), the conclusions checked one by one, sensitivity "
+                                   "to chi, and friction identification (synthetic and real recordings).")
+    p.add_argument("--out", default="reproduction", help="output folder (default: reproduction/)")
+    p.add_argument("--quick", action="store_true", help="coarse grids: a few minutes on 2 cores")
+    _add_json(p)
+    p.set_defaults(func=cmd_reproduce)
+
     p = sub.add_parser("convert", help="convert a published dataset to the recording format",
                        description="Convert a recording of a published dataset into NAME.csv + NAME.json "
                                    "(../shared/docs/recording-format.md), keeping the source's attribution in the JSON.")
@@ -437,6 +454,12 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not an input problem: one line, and the way to see more
+        if args.debug:
+            raise
+        print(f"error: internal error ({type(exc).__name__}: {exc}); run with --debug for the traceback, and please "
+              "report it", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -28,3 +28,89 @@ def plot_identification(path, t, measured, model, fit):
                  f"fit error {fit['methods']['weak_form']['fit_error']:.3f}", fontsize=9)
     ax.legend(fontsize=8, loc="upper right")
     save(fig, path)
+
+
+def time_and_spectrum(path, t_build, x_build, t_steady, x_steady, f_hz, power, title):
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.4), gridspec_kw={"width_ratios": [2, 1, 1.2]})
+    ax[0].plot(t_build, x_build, lw=0.6)
+    ax[0].set(xlabel="t (s)", ylabel="x (mm)", title="from rest (as the experiment)")
+    n = min(len(t_steady), int(1.0 / (t_steady[1] - t_steady[0])))
+    ax[1].plot(t_steady[-n:] - t_steady[-n], x_steady[-n:], lw=0.8)
+    ax[1].set(xlabel="t (s)", title="steady state, last second")
+    ax[2].semilogy(f_hz, power + 1e-30, lw=0.8)
+    ax[2].set(xlabel="f (Hz)", ylabel="power", xlim=(0, 40), title="power spectrum (steady state)")
+    fig.suptitle(title, fontsize=9)
+    save(fig, path)
+
+
+def fig9(path, panels):
+    fig, ax = plt.subplots(len(panels), 2, figsize=(11, 3 * len(panels)))
+    for row, (label, t, x, f, p) in zip(ax, panels):
+        row[0].plot(t - t[0], x, lw=0.8)
+        row[0].set(xlabel="tau", ylabel="x1 (units of x0)", title=label)
+        row[1].semilogy(f, p + 1e-30, lw=0.8)
+        row[1].set(xlabel="Omega (units of sqrt(k/M))", ylabel="power", xlim=(0, 6), title="power spectrum")
+    fig.tight_layout()
+    save(fig, path)
+
+
+def _xy(rows, method, chi, rm, start=None, where=None):
+    pts = sorted((r["d0"], float(r["Ac_over_Au"])) for r in rows
+                 if r["method"] == method and r["chi"] == chi and r["rm"] == rm
+                 and (start is None or r["start"] == start) and r["Ac_over_Au"] != ""
+                 and (where is None or where(r)))
+    return [p[0] for p in pts], [p[1] for p in pts]
+
+
+def ac_grid(path, rows, chis, rms):
+    fig, ax = plt.subplots(len(chis), len(rms), figsize=(3.4 * len(rms), 2.8 * len(chis)), sharex=True, sharey=True)
+    for i, chi in enumerate(chis):
+        for j, rm in enumerate(rms):
+            a = ax[i, j]
+            # markers, not a line: the largest valid root jumps between branches along d0
+            a.plot(*_xy(rows, "analytic", chi, rm, where=lambda r: r["status"] == "converged"), "+", color="k",
+                   ms=6, label="analytical (largest valid root)")
+            a.plot(*_xy(rows, "numeric", chi, rm, "limit-cycle"), "o", ms=3, color="C0", label="numerical, limit-cycle start")
+            a.plot(*_xy(rows, "numeric", chi, rm, "rest"), "x", ms=3, color="C1", label="numerical, from rest")
+            a.plot(*_xy(rows, "orbit", chi, rm, where=lambda r: r["stable"] is True), "s", ms=4, color="C2",
+                   label="exact RL orbit, stable")
+            a.plot(*_xy(rows, "orbit", chi, rm, where=lambda r: r["stable"] is False), "s", ms=4, mfc="none",
+                   color="C3", label="exact RL orbit, unstable")
+            a.set_title(f"chi = {chi}, rm = {rm}", fontsize=9)
+            a.set_ylim(0, 1.1)
+            if i == len(chis) - 1:
+                a.set_xlabel("d0")
+            if j == 0:
+                a.set_ylabel("Ac/Au")
+    ax[0, 0].legend(fontsize=6, loc="lower left")
+    fig.tight_layout()
+    save(fig, path)
+
+
+def chi_bands(path, rows, rms, d0s):
+    import numpy as np
+
+    fig, ax = plt.subplots(1, len(rms), figsize=(3.6 * len(rms), 3.2), sharey=True)
+    widths = {}
+    for j, rm in enumerate(rms):
+        a = ax[j]
+        for (lo, mid, hi), color, name in (((0.65, 0.7, 0.75), "C0", "steel-steel 0.7"), ((0.55, 0.6, 0.65), "C3", "Al-Al 0.6")):
+            curves = []
+            for chi in (lo, mid, hi):
+                x, y = _xy(rows, "numeric", chi, rm, "limit-cycle")
+                curves.append(dict(zip(x, y)))
+            xs = [d for d in d0s if all(d in c for c in curves)]
+            ys = np.array([[c[d] for c in curves] for d in xs])
+            if len(xs):
+                a.fill_between(xs, ys.min(axis=1), ys.max(axis=1), color=color, alpha=0.25, label=f"{name} +- 0.05")
+                a.plot(xs, ys[:, 1], "-", color=color, lw=1)
+                widths[f"{name}, rm {rm}"] = float(np.mean(ys.max(axis=1) - ys.min(axis=1)))
+            xa, ya = _xy(rows, "analytic", mid, rm, where=lambda r: r["status"] == "converged")
+            a.plot(xa, ya, "+", color=color, ms=6)
+        a.set(title=f"rm = {rm}", xlabel="d0", ylim=(0, 1.1))
+    ax[0].set_ylabel("Ac/Au")
+    fig.suptitle("numeric bands over chi +- 0.05 (line: nominal chi); +: analytic at nominal chi", fontsize=9)
+    ax[0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    save(fig, path)
+    return widths

@@ -65,7 +65,8 @@ def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter
 
 def grid(d0s, rms, chis, starts=("limit-cycle",)):
     """All combinations, in a fixed order (chi, rm, d0, start)."""
-    return [dict(d0=d0, rm=rm, chi=chi, start=s) for chi, rm, d0, s in itertools.product(chis, rms, d0s, starts)]
+    return [dict(d0=float(d0), rm=float(rm), chi=float(chi), start=s)
+            for chi, rm, d0, s in itertools.product(chis, rms, d0s, starts)]
 
 
 def _row(method, case, periods, **kw):
@@ -204,8 +205,8 @@ def write_csv(path, rows):
     w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: (repr(v) if isinstance(v, float) and math.isfinite(v) else
-                        ("" if isinstance(v, float) else v)) for k, v in r.items()})
+        w.writerow({k: (repr(float(v)) if isinstance(v, (float, np.floating)) and math.isfinite(v) else
+                        ("" if isinstance(v, (float, np.floating)) else v)) for k, v in r.items()})
     write_atomic(path, buf.getvalue())
 
 
