@@ -291,6 +291,28 @@ def cmd_reproduce(args):
     return 0
 
 
+def cmd_diagnose(args):
+    from ..runtime.diagnose import diagnose
+    from ..runtime.recording import load_recording
+
+    rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
+    _warn(rec.warnings)
+    d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
+                 plots_dir=args.plots)
+    v = d["verdict"]
+    lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
+             f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
+    lines.append("where: " + d["mismatch"]["summary"])
+    for c in d["candidates"]:
+        if c["applicable"]:
+            lines.append(f"  {c['effect']:<22} delta BIC {c['delta_bic']:10.1f}  RMS gain {c['gain'] * 100:6.1f} %  "
+                         f"held-out gain {c['cv_gain'] * 100:6.1f} %" + ("  <- accepted" if c["accepted"] else ""))
+        else:
+            lines.append(f"  {c['effect']:<22} not applicable: {c['note']}")
+    emit(args, d, "\n".join(lines))
+    return 0
+
+
 def _warn(warnings):
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -407,6 +429,19 @@ def build_parser():
     p.add_argument("--threads", type=int, help="numba threads for the local backend (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    p = sub.add_parser("diagnose", help="find the physics the model leaves out, from a recording",
+                       description="Calibrate the paper's model to a recording piece by piece (between impacts, at "
+                                   "impacts), locate where it misfits, test candidate physics (derivation/"
+                                   "extensions.py) by BIC with a noise model and held-out data, and say which effect "
+                                   "is missing, none, or unexplained.")
+    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
+    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
+    p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
+    p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
+    p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
+    _add_json(p)
+    p.set_defaults(func=cmd_diagnose)
+
     p = sub.add_parser("reproduce", help="the paper as a report: report.md with figures and their CSV data",
                        description="Reproduce the paper: Table 1, eq. (11), Figs. 5-6, 9, 10-11 (all chi and rm, with "
                                    "exact orbits and their stability), the conclusions checked one by one, sensitivity "
@@ -451,6 +486,8 @@ def main(argv=None):
             raise
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a reader that stopped (head): not an error
+        return 0
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import averaging, linearization, model, periodic, saltation
+from . import averaging, extensions, linearization, model, periodic, saltation
 from .codegen import Kernel, derivation_hash, render_module
 
 TEMPLATE = "numba_module.py.j2"
@@ -109,6 +109,15 @@ def _oscillator_module():
     ]
 
 
+def _extensions_module():
+    out = []
+    for eff in extensions.EFFECTS:
+        for name, (args, exprs, doc) in eff.kernels.items():
+            out.append(Kernel(f"{eff.id}_{name}", f"{eff.id}: {doc}.", list(args), list(exprs),
+                              output_doc=doc))
+    return out
+
+
 MODULES = {
     "averaging.py": ("Averaged limit cycle of the uncontrolled oscillator (section 2.2).",
                      "derivation/averaging.py", _averaging_module),
@@ -118,6 +127,8 @@ MODULES = {
                     "derivation/periodic.py", _periodic_module),
     "oscillator.py": ("Equations of motion and impact law for the simulator (section 5.1).",
                       "derivation/model.py, derivation/saltation.py", _oscillator_module),
+    "extensions.py": ("Candidate physics the paper's model leaves out (impactdamper diagnose).",
+                      "derivation/extensions.py", _extensions_module),
 }
 
 

@@ -74,7 +74,9 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
         smooth = savgol_filter(x, window, 3)
         r = np.abs(x - smooth)
         sigma = 1.4826 * np.median(r) + 1e-300
-        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & ~bad
+        # a spike stands alone: its neighbours fit; a kink (an impact) spreads its residual over several
+        nb = np.maximum(np.roll(r, 1), np.roll(r, -1))
+        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & (r > 1.8 * nb) & ~bad
         if not new.any():
             break
         bad |= new

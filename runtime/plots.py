@@ -114,3 +114,46 @@ def chi_bands(path, rows, rms, d0s):
     fig.tight_layout()
     save(fig, path)
     return widths
+
+
+def diagnosis(folder, ctx, best):
+    """recording.png (signal, impacts, stick phases), residual.png (before/after), where.png (localization)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    folder = Path(folder)
+    t, x = ctx.t, ctx.x
+    fig, ax = plt.subplots(figsize=(11, 3.2))
+    ax.plot(t, x * 1e3, lw=0.5, color="0.3", label="recording (de-spiked)")
+    if ctx.imp is not None and len(ctx.imp.t):
+        ax.plot(ctx.imp.t, ctx.imp.x * 1e3, "|", color="C1", ms=8, label="impacts found")
+    if best is not None and best.get("_mask") is not None:
+        m = best["_mask"]
+        ax.fill_between(t, (x.min()) * 1e3, (x.max()) * 1e3, where=m, color="C2", alpha=0.25, lw=0,
+                        label="stick phases (moves with the belt)")
+    ax.set(xlabel="t (s)", ylabel="X (mm)", title=f"{ctx.rec.path}")
+    ax.legend(fontsize=7, loc="upper right")
+    save(fig, folder / "recording.png")
+    g0 = ctx.groups["free_flight"] if best is None else ctx.groups[best["group"]]
+    fig, ax = plt.subplots(figsize=(11, 3.2))
+    xs = np.arange(len(g0.r)) if g0.name != "free_flight" else t[ctx.wf.centres]
+    ax.plot(xs, g0.r * 1e6, ".", ms=2, color="C3", label=f"paper's model (RMS {g0.rms * 1e6:.3g} um)")
+    if best is not None:
+        g = best["_group"]
+        ax.plot(xs[: len(g.r)], g.r * 1e6, ".", ms=2, color="C0", label=f"with {best['effect']} (RMS {g.rms * 1e6:.3g} um)")
+    ax.plot(xs, g0.sigma * 1e6, "-", color="k", lw=0.6, label="noise level")
+    ax.plot(xs, -g0.sigma * 1e6, "-", color="k", lw=0.6)
+    ax.set(xlabel="t (s)" if g0.name == "free_flight" else f"{g0.name} residual index", ylabel="residual (um)",
+           title=f"{g0.name} residual before and after")
+    ax.legend(fontsize=7, loc="upper right")
+    save(fig, folder / "residual.png")
+    gf = ctx.groups["free_flight"]
+    c = ctx.wf.centres
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.2))
+    ax[0].plot(ctx.v[c] / (x0 * w), gf.r / gf.sigma, ".", ms=2)
+    ax[0].set(xlabel="u' (velocity, x0 omega)", ylabel="residual / noise", title="free-flight residual against velocity")
+    ax[1].plot((x[c] - ctx.offset[c]) / x0, gf.r / gf.sigma, ".", ms=2)
+    ax[1].set(xlabel="u (displacement, x0)", title="against displacement")
+    save(fig, folder / "where.png")

@@ -1,0 +1,147 @@
+# Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
+# Derivation hash: ee6236d26ce57190. Do not edit: change derivation/ and regenerate.
+"""Candidate physics the paper's model leaves out (impactdamper diagnose).
+
+Source: derivation/extensions.py.
+All quantities are non-dimensional (time omega*t, displacement / x0, velocity / (x0*omega)).
+"""
+import math
+
+import numba
+
+
+@numba.njit(cache=True, fastmath=False)
+def secondary_friction_features(u, up, w):
+    """secondary_friction: d f / d(c_drag, mu_drag).
+
+    Arguments, in order:
+        u: displacement
+        up: velocity
+        w: relative velocity of the secondary
+    Returns: d f / d(c_drag, mu_drag)
+    """
+    return (-w, -math.tanh(100.0*w))
+
+
+@numba.njit(cache=True, fastmath=False)
+def secondary_friction_secondary_acceleration(w, rm, c_drag, mu_drag):
+    """secondary_friction: y2'' of the secondary: drag / rm.
+
+    Arguments, in order:
+        w: relative velocity
+        rm: mass ratio m/M
+        c_drag: viscous drag
+        mu_drag: dry drag
+    Returns: y2'' of the secondary: drag / rm
+    """
+    return -(c_drag*w + mu_drag*math.tanh(100.0*w))/rm
+
+
+@numba.njit(cache=True, fastmath=False)
+def contact_compliance_contact_ramp_during(s, Tc):
+    """contact_compliance: displacement response to a unit velocity change, 0 <= s <= Tc.
+
+    Arguments, in order:
+        s: time since contact start
+        Tc: contact duration
+    Returns: displacement response to a unit velocity change, 0 <= s <= Tc
+    """
+    _t0 = math.pi*s
+    return -(1.0/2.0)*(Tc*math.sin(_t0/Tc) - _t0)/math.pi
+
+
+@numba.njit(cache=True, fastmath=False)
+def contact_compliance_contact_ramp_after(s, Tc):
+    """contact_compliance: the same for s > Tc (s - Tc/2).
+
+    Arguments, in order:
+        s: time since contact start
+        Tc: contact duration
+    Returns: the same for s > Tc (s - Tc/2)
+    """
+    return -(1.0/2.0)*Tc + s
+
+
+@numba.njit(cache=True, fastmath=False)
+def restitution_velocity_impact_map(pre_primary, pre_secondary, rm, chi0, chi1):
+    """restitution_velocity: (primary, secondary) velocity after.
+
+    Arguments, in order:
+        pre_primary: primary velocity before
+        pre_secondary: secondary velocity before
+        rm: mass ratio m/M
+        chi0: chi0
+        chi1: chi1
+    Returns: (primary, secondary) velocity after
+    """
+    _t0 = 1.0/(rm + 1.0)
+    _t1 = pre_secondary*rm
+    _t2 = chi0*pre_primary
+    _t3 = chi1*abs(pre_primary - pre_secondary)
+    _t4 = _t3*pre_primary
+    _t5 = _t1 + pre_primary
+    return (_t0*(-_t1*_t3 + _t1*chi0 - _t2*rm + _t4*rm + _t5), _t0*(_t2 + _t3*pre_secondary - _t4 + _t5 - chi0*pre_secondary))
+
+
+@numba.njit(cache=True, fastmath=False)
+def stick_slip_slip_velocity(up, v_belt):
+    """stick_slip: slip velocity.
+
+    Arguments, in order:
+        up: velocity
+        v_belt: belt speed
+    Returns: slip velocity
+    """
+    return -up + v_belt
+
+
+@numba.njit(cache=True, fastmath=False)
+def stick_slip_release_margin(u, s_static):
+    """stick_slip: > 0 while static friction holds a stuck mass.
+
+    Arguments, in order:
+        u: displacement
+        s_static: static level
+    Returns: > 0 while static friction holds a stuck mass
+    """
+    return s_static - u
+
+
+@numba.njit(cache=True, fastmath=False)
+def spring_nonlinearity_features(u, up, w):
+    """spring_nonlinearity: d f / d(kappa2, kappa3).
+
+    Arguments, in order:
+        u: displacement
+        up: velocity
+        w: relative velocity of the secondary
+    Returns: d f / d(kappa2, kappa3)
+    """
+    return (((u)*(u)), ((u)*(u)*(u)))
+
+
+@numba.njit(cache=True, fastmath=False)
+def clearance_asymmetry_wall_gaps(x1, x2, d0, e):
+    """clearance_asymmetry: (gap to right wall, gap to left wall).
+
+    Arguments, in order:
+        x1: primary displacement
+        x2: secondary displacement
+        d0: half clearance
+        e: wall offset
+    Returns: (gap to right wall, gap to left wall)
+    """
+    return (d0 + e + x1 - x2, d0 - e - x1 + x2)
+
+
+@numba.njit(cache=True, fastmath=False)
+def friction_higher_order_features(u, up, w):
+    """friction_higher_order: d f / d(delta4, delta5).
+
+    Arguments, in order:
+        u: displacement
+        up: velocity
+        w: relative velocity of the secondary
+    Returns: d f / d(delta4, delta5)
+    """
+    return (((up)*(up)*(up)*(up)), up**5.0)
