@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy.signal import savgol_filter
 
@@ -39,9 +40,13 @@ from .recording import Recording
 DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
 MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
-MISFIT = 1.5  # baseline RMS / noise RMS above which a group is said not to fit
-MIN_EXPLAINED = 0.6  # share of the excess misfit an effect must remove to be named
-SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+MISFIT = {"free_flight": 1.5, "impact_shape": 1.5,
+          # the impact law's noise model is the roughest (impact times taken to a third of a sample): on
+          # clean catalogue recordings its misfit reaches 1.6, so it needs more before it is a mismatch
+          "impact_law": 2.0}
+MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
+SUPPORT_DAMPER = 0.2
+Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped  # test-function support (natural periods) with impacts: it must fit between them
 
 
 # --- numerics shared by the groups ------------------------------------------------------------
@@ -71,8 +76,13 @@ class Group:
     where: dict = field(default_factory=dict)  # per residual: time, phase, u, u' ... for localization
 
     @property
+    def z2(self):
+        """Squared residuals over noise, capped at Z_CAP^2: one leftover spike cannot decide a group."""
+        return np.minimum((self.r / self.sigma) ** 2, Z_CAP**2)
+
+    @property
     def chi2(self):
-        return float(np.sum((self.r / self.sigma) ** 2) * self.n_eff / max(1, len(self.r)))
+        return float(np.sum(self.z2) * self.n_eff / max(1, len(self.r)))
 
     @property
     def rms(self):
@@ -80,7 +90,12 @@ class Group:
 
     @property
     def misfit(self):
-        return float(np.sqrt(np.mean((self.r / self.sigma) ** 2))) if len(self.r) else 0.0
+        """RMS of residual / noise without the worst 2 % (an undetected grazing impact, a leftover spike):
+        missing physics shows in many residuals, not in a few."""
+        if not len(self.r):
+            return 0.0
+        z2 = np.sort(self.z2)
+        return float(np.sqrt(np.mean(z2[: max(1, int(np.ceil(0.98 * len(z2))))])))
 
 
 class WeakForm:
@@ -172,6 +187,7 @@ class Impacts:
     Tc: float = 0.0
     sigma_x: float = 0.0
     dt: float = 0.0
+    t_sigma: np.ndarray | None = None  # standard error of each impact time, s
 
 
 def _jump_statistic(x, W, dt):
@@ -228,7 +244,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
     """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump."""
     dt = float(t[1] - t[0])
     n_side = 2 * W
-    res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk = [], [], [], [], [], [], [], []
+    res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
     span = t[-1] - t[0]
     mids = np.concatenate([[0], (peaks[1:] + peaks[:-1]) // 2, [len(t) - 1]])
     for k, (i, wall) in enumerate(zip(peaks, walls)):
@@ -262,8 +278,12 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
                     c2 = a + gr * (b - a)
                     f2 = local(c2)[0]
             best = local(0.5 * (a + b))
+            h = 0.05 * dt
+            curv = (local(0.5 * (a + b) + h)[0] - 2 * best[0] + local(0.5 * (a + b) - h)[0]) / h**2
+            sig_tau = math.sqrt(2 * sigma_x**2 / curv) if curv > 0 else dt
         else:
             best = local(0.0)
+            sig_tau = dt
         rss, tau, coef, V = best
         cov = np.linalg.pinv(V.T @ V) * sigma_x**2
         res_t.append(t[i] + tau)
@@ -272,13 +292,14 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
         res_vb.append(coef[1])
         res_dv.append(coef[5])
         res_sig.append(math.sqrt(max(cov[5, 5], 1e-30)))
+        res_stau.append(sig_tau)
         r = xs - V @ coef
         shape.append(r)
         shape_blk.append(np.full(len(r), int((t[i] - t[0]) / span * 8) % 2))
     cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
     return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
                    np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
-                   sigma_x, dt)
+                   sigma_x, dt, np.array(res_stau))
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,
@@ -308,6 +329,53 @@ def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None,
             if np.any(rel > hR + 0.05 * half_clearance) or np.any(rel < -hL - 0.05 * half_clearance):
                 ok[k] = False
     return v0, v1, ok
+
+
+@numba.njit(cache=True)
+def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, out_end):
+    """Secondary flights under guide drag (generated kernel), each shot to reach the next wall position.
+
+    Integrates y2' = a(y2 - y1(t)) with the primary's measured velocity y1 (samples from t0, step dt),
+    semi-implicit steps of dt/2; the start velocity of each flight by secant iterations."""
+    n = len(t_imp) - 1
+    for k in range(n):
+        T = t_imp[k + 1] - t_imp[k]
+        target = pos[k + 1] - pos[k]
+        steps = max(2, int(T / (0.5 * dt)))
+        h = T / steps
+
+        def run(v0):
+            x, v = 0.0, v0
+            for j in range(steps):
+                tj = t_imp[k] + (j + 0.5) * h
+                f = (tj - t0) / dt
+                i = int(f)
+                if i < 0:
+                    i = 0
+                if i >= len(v1) - 1:
+                    i = len(v1) - 2
+                fr = f - i
+                y1 = v1[i] * (1 - fr) + v1[i + 1] * fr
+                a = ext.secondary_friction_secondary_acceleration((v - y1) / x0w, rm, 0.0, mu_nd) * x0w2
+                v += h * a
+                x += h * v
+            return x, v
+
+        va = target / T
+        vb = va + 0.01 * (abs(va) + 0.01)
+        xa, _ = run(va)
+        xb, _ = run(vb)
+        for _ in range(30):
+            if xb == xa:
+                break
+            vc = vb - (xb - target) * (vb - va) / (xb - xa)
+            va, xa = vb, xb
+            vb = vc
+            xb, _ = run(vb)
+            if abs(xb - target) < 1e-12:
+                break
+        out_start[k] = vb
+        out_end[k] = run(vb)[1]
 
 
 def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", theta=None):
@@ -353,7 +421,7 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", theta=N
     # the flights' velocities come from wall positions at impacts, each known to about the noise level
     # wall positions at the impacts: the noise, and the impact time's error (a third of a sample)
     # times the relative speed
-    dts = imp.dt / 3
+    dts = imp.dt / 3  # (the local fits' own time errors, imp.t_sigma, are smaller: model error dominates)
     sx = np.sqrt(imp.sigma_x**2 + (np.abs(wv) * dts) ** 2)
     dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
     s_dv2 = sx * np.sqrt(2 / dt_prev**2 + 2 / dt_next**2)
@@ -604,11 +672,30 @@ def candidate_secondary_friction(ctx: Ctx):
     def flights(mu):
         return secondary_flights(ctx.imp, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x, decel=mu * 9.81)
 
-    q, g, err, cv = _impact_law_scan(ctx, 0.0, 1.0, flights)
     rig = ctx.rec.rig
     to_nd = rig.secondary_mass_kg * 9.81 / (rig.spring_stiffness_N_per_m * ctx.coef["x0"])
-    return dict(group=g, k=1, params={"mu": q, "mu_drag": q * to_nd}, errors={"mu": err, "mu_drag": err * to_nd},
-                cv_gain=cv)
+    x0w = ctx.coef["x0"] * ctx.coef["omega"]
+    base = secondary_flights(ctx.imp, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x)
+    pos = ctx.imp.x + np.where(ctx.imp.wall > 0, ctx.half_clearance, -ctx.half_clearance)
+
+    def flights(mu):
+        # the drag depends on the secondary's velocity relative to the primary's, which changes along a
+        # flight (and can make the secondary ride with the guide): each flight is integrated and shot
+        vs, ve = np.empty(len(pos) - 1), np.empty(len(pos) - 1)
+        _dragged_flights(ctx.imp.t, pos, ctx.t[0], ctx.dt, ctx.v, ctx.rm, mu * to_nd, x0w,
+                         x0w * ctx.coef["omega"], vs, ve)
+        return vs, ve, base[2]
+
+    q, g, err, cv = _impact_law_scan(ctx, 0.0, 1.0, flights)
+    params, errors = {"mu": q, "mu_drag": q * to_nd}, {"mu": err, "mu_drag": err * to_nd}
+    groups = {"impact_law": g}
+    # the guide is part of the primary: between impacts it feels the reaction of the same drag
+    ff = candidate_free_flight(ctx, "secondary_friction", ("c_drag", "mu_drag"), True)
+    if ff is not None:
+        groups["free_flight"] = ff["group"]
+        params.update({"c_drag (free flight)": ff["params"]["c_drag"], "mu_drag (free flight)": ff["params"]["mu_drag"]})
+        errors.update({"c_drag (free flight)": ff["errors"]["c_drag"], "mu_drag (free flight)": ff["errors"]["mu_drag"]})
+    return dict(groups=groups, k=3 if ff is not None else 1, params=params, errors=errors, cv_gain=cv)
 
 
 def candidate_compliance(ctx: Ctx):
@@ -836,7 +923,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
     log("baseline: " + ", ".join(f"{k} misfit {v['misfit']:.2f}" for k, v in base.items()))
     mismatch = localize(ctx)
     cands = []
-    worst_group = max(ctx.groups.values(), key=lambda g: g.misfit)
+    # the group that misfits most, relative to what counts as a misfit for it
+    worst_group = max(ctx.groups.values(), key=lambda g: g.misfit / MISFIT[g.name])
     for eid in EFFECT_IDS:
         res = FITTERS[eid](ctx)
         groups = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
@@ -850,7 +938,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
         dchi2, n_tot = 0.0, 0.0
         for name, g in groups.items():
             g0 = ctx.groups[name]
-            dchi2 += g0.n_eff * (float(np.mean((g0.r / g0.sigma) ** 2)) - float(np.mean((g.r / g.sigma) ** 2)))
+            dchi2 += g0.n_eff * (float(np.mean(g0.z2)) - float(np.mean(g.z2)))
             n_tot += g0.n_eff
         dbic = dchi2 - res["k"] * math.log(max(n_tot, 2))
         # it must act on the worst-fitting group and remove most of its excess misfit (above noise)
@@ -859,7 +947,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
         explained = ((g0.misfit**2 - g.misfit**2) / max(g0.misfit**2 - 1, 1e-12)) if main == worst_group.name else 0.0
         gain = 1 - g.rms / g0.rms if g0.rms > 0 else 0.0
         accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
-                        and worst_group.misfit > MISFIT and explained > MIN_EXPLAINED)
+                        and worst_group.misfit > MISFIT[worst_group.name] and explained > MIN_EXPLAINED)
         cands.append({"effect": eid, "applicable": True, "group": main, "groups": sorted(groups),
                       "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
                       "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
@@ -874,7 +962,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
         verdict = {"effect": best["effect"], "explanation": explain(best["effect"], best["params"], best["errors"]),
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
                    "delta_bic": best["delta_bic"], "units": "m"}
-    elif worst_group.misfit <= MISFIT:
+    elif worst_group.misfit <= MISFIT[worst_group.name]:
         best = None
         verdict = {"effect": "none", "explanation": "the paper's model fits to within the measurement noise "
                    f"(largest misfit {worst_group.misfit:.2f} x noise, in {worst_group.name})",

@@ -61,9 +61,12 @@ def _odd(n, lo=5):
 def remove_spikes(x, window, threshold=6.0, passes=8):
     """Replace isolated impulsive samples by interpolation between their neighbours.
 
-    Residuals from a Savitzky-Golay cubic follow the motion's curvature, unlike a median filter's,
-    so peaks of the oscillation are not mistaken for spikes. A spike also pulls the fit at its
-    neighbours, so only the largest residual within a window is flagged per pass.
+    Two tests, either flags a sample:
+    - its residual from a Savitzky-Golay cubic (which follows the motion's curvature, unlike a median
+      filter) is the largest within a window and stands alone (a spike pulls the fit at its
+      neighbours less than at itself; a kink, i.e. an impact, spreads its residual);
+    - its second difference is large and its neighbours' are of opposite sign and about half its size:
+      the signature of one displaced sample, even right next to an impact.
     Returns (cleaned x, spike indices).
     """
     from scipy.ndimage import maximum_filter1d
@@ -74,9 +77,17 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
         smooth = savgol_filter(x, window, 3)
         r = np.abs(x - smooth)
         sigma = 1.4826 * np.median(r) + 1e-300
-        # a spike stands alone: its neighbours fit; a kink (an impact) spreads its residual over several
         nb = np.maximum(np.roll(r, 1), np.roll(r, -1))
-        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & (r > 1.8 * nb) & ~bad
+        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & (r > 1.8 * nb)
+        d2 = np.zeros(len(x))
+        d2[1:-1] = x[1:-1] - 0.5 * (x[:-2] + x[2:])
+        s2 = 1.4826 * np.median(np.abs(d2)) + 1e-300
+        left, right = np.roll(d2, 1), np.roll(d2, -1)
+        ratio_l = -left / np.where(d2 == 0, 1, d2)
+        ratio_r = -right / np.where(d2 == 0, 1, d2)
+        lone = (np.abs(d2) > 2 * threshold * s2) & (ratio_l > 0.3) & (ratio_l < 0.7) & (ratio_r > 0.3) & (ratio_r < 0.7)
+        new = (new | lone) & ~bad
+        new[[0, -1]] = False
         if not new.any():
             break
         bad |= new
