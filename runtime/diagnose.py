@@ -862,7 +862,9 @@ def localize(ctx: Ctx) -> dict:
     }
     vb = ctx.rec.rig.belt_speed_m_per_s
     if vb:
-        near = np.abs(ctx.v[c] - vb) < 0.1 * max(abs(vb), np.std(ctx.v))
+        n_sg = _odd(2 * math.pi / ctx.omega_rig / 8 / ctx.dt)
+        sigma_v = ctx.sigma_x * math.sqrt(12) / (n_sg**1.5 * ctx.dt)  # noise of the velocity estimate
+        near = np.abs(ctx.v[c] - vb) < max(0.1 * abs(vb), 3 * sigma_v)
         out["near_belt_speed"] = {"misfit_near": float(np.sqrt(np.mean(z[near] ** 2))) if near.sum() > 2 else None,
                                   "misfit_elsewhere": float(np.sqrt(np.mean(z[~near] ** 2))) if (~near).sum() > 2 else None}
     for name in ("impact_shape", "impact_law"):

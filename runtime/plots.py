@@ -117,36 +117,51 @@ def chi_bands(path, rows, rms, d0s):
 
 
 def diagnosis(folder, ctx, best):
-    """recording.png (signal, impacts, stick phases), residual.png (before/after), where.png (localization)."""
+    """recording.png (signal, impacts, stick phases), residual.png (before/after), where.png (localization).
+
+    Each time plot has the whole recording above and a zoom (a quarter of it, at most 15 s) below."""
     from pathlib import Path
 
     import numpy as np
 
     folder = Path(folder)
     t, x = ctx.t, ctx.x
-    fig, ax = plt.subplots(figsize=(11, 3.2))
-    ax.plot(t, x * 1e3, lw=0.5, color="0.3", label="recording (de-spiked)")
-    if ctx.imp is not None and len(ctx.imp.t):
-        ax.plot(ctx.imp.t, ctx.imp.x * 1e3, "|", color="C1", ms=8, label="impacts found")
-    if best is not None and best.get("_mask") is not None:
-        m = best["_mask"]
-        ax.fill_between(t, (x.min()) * 1e3, (x.max()) * 1e3, where=m, color="C2", alpha=0.25, lw=0,
-                        label="stick phases (moves with the belt)")
-    ax.set(xlabel="t (s)", ylabel="X (mm)", title=f"{ctx.rec.path}")
-    ax.legend(fontsize=7, loc="upper right")
+    span = min((t[-1] - t[0]) / 4, 15.0)
+    z0 = t[0] + 0.5 * (t[-1] - t[0] - span)
+    zoom = (t >= z0) & (t <= z0 + span)
+    mask = best.get("_mask") if best is not None else None
+    fig, axes = plt.subplots(2, 1, figsize=(11, 5.5))
+    for ax, sel in zip(axes, (slice(None), zoom)):
+        ax.plot(t[sel], x[sel] * 1e3, lw=0.5, color="0.3", label="recording (de-spiked)")
+        if ctx.imp is not None and len(ctx.imp.t):
+            s_imp = (ctx.imp.t >= t[sel][0]) & (ctx.imp.t <= t[sel][-1])
+            ax.plot(ctx.imp.t[s_imp], ctx.imp.x[s_imp] * 1e3, "|", color="C1", ms=8, label="impacts found")
+        if mask is not None:
+            ax.fill_between(t[sel], x.min() * 1e3, x.max() * 1e3, where=mask[sel], color="C2", alpha=0.25, lw=0,
+                            label="stick phases (moves with the belt)")
+        ax.set(xlabel="t (s)", ylabel="X (mm)")
+    axes[0].set_title(f"{ctx.rec.path}: whole recording (top), zoom (bottom)", fontsize=9)
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
     save(fig, folder / "recording.png")
     g0 = ctx.groups["free_flight"] if best is None else ctx.groups[best["group"]]
-    fig, ax = plt.subplots(figsize=(11, 3.2))
-    xs = np.arange(len(g0.r)) if g0.name != "free_flight" else t[ctx.wf.centres]
-    ax.plot(xs, g0.r * 1e6, ".", ms=2, color="C3", label=f"paper's model (RMS {g0.rms * 1e6:.3g} um)")
-    if best is not None:
-        g = best["_group"]
-        ax.plot(xs[: len(g.r)], g.r * 1e6, ".", ms=2, color="C0", label=f"with {best['effect']} (RMS {g.rms * 1e6:.3g} um)")
-    ax.plot(xs, g0.sigma * 1e6, "-", color="k", lw=0.6, label="noise level")
-    ax.plot(xs, -g0.sigma * 1e6, "-", color="k", lw=0.6)
-    ax.set(xlabel="t (s)" if g0.name == "free_flight" else f"{g0.name} residual index", ylabel="residual (um)",
-           title=f"{g0.name} residual before and after")
-    ax.legend(fontsize=7, loc="upper right")
+    ff = g0.name == "free_flight"
+    xs = t[ctx.wf.centres] if ff else np.arange(len(g0.r))
+    fig, axes = plt.subplots(2, 1, figsize=(11, 5.5))
+    for ax, lim in zip(axes, (None, (z0, z0 + span) if ff else (0, min(len(xs), 400)))):
+        ax.plot(xs, g0.r * 1e6, ".", ms=2, color="C3", label=f"paper's model (RMS {g0.rms * 1e6:.3g} um)")
+        if best is not None:
+            g = best["_group"]
+            ax.plot(xs[: len(g.r)], g.r[: len(xs)] * 1e6, ".", ms=2, color="C0",
+                    label=f"with {best['effect']} (RMS {g.rms * 1e6:.3g} um)")
+        ax.plot(xs, g0.sigma * 1e6, "-", color="k", lw=0.6, label="noise level (+-)")
+        ax.plot(xs, -g0.sigma * 1e6, "-", color="k", lw=0.6)
+        if lim is not None:
+            ax.set_xlim(*lim)
+        ax.set(xlabel="t (s)" if ff else f"{g0.name} residual index", ylabel="residual (um)")
+    axes[0].set_title(f"{g0.name} residual, before and after, in metres (force / k for free flight)", fontsize=9)
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
     save(fig, folder / "residual.png")
     gf = ctx.groups["free_flight"]
     c = ctx.wf.centres
