@@ -56,6 +56,13 @@ def _add_json(p):
                    help="machine-readable output: to stdout, or to the file OUT (written atomically)")
 
 
+def _add_recording(p):
+    """A command that reads a recording (../shared/docs/recording-format.md)."""
+    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
+    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
+    p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
+
+
 def _add_friction(p):
     g = p.add_argument_group("friction model, eq. (6) (default: the paper's eq. (12))")
     g.add_argument("--alpha", type=_number("alpha"), default=PAPER_ALPHA, help="linear coefficient (< 0)")
@@ -434,9 +441,7 @@ def build_parser():
                                    "impacts), locate where it misfits, test candidate physics (derivation/"
                                    "extensions.py) by BIC with a noise model and held-out data, and say which effect "
                                    "is missing, none, or unexplained.")
-    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
-    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
-    p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
+    _add_recording(p)
     p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
     _add_json(p)
@@ -465,9 +470,7 @@ def build_parser():
                                    "(backward differences at 256 Hz, least squares) and a weak-form fit (de-spiked, "
                                    "Savitzky-Golay velocity, integrated against test functions); the weak-form "
                                    "estimate is reported as alpha, beta, gamma.")
-    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
-    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
-    p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
+    _add_recording(p)
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
     p.add_argument("--plot", metavar="PNG", help="plot model against measurement")

@@ -227,16 +227,25 @@ def detect_impacts(t, x, period, sigma_x, threshold=6.0):
     return peaks, walls, Ws
 
 
+@numba.njit(cache=True)
+def _contact_ramp(s, Tc, out):
+    for i in range(len(s)):
+        if s[i] <= 0.0:
+            out[i] = 0.0
+        elif s[i] <= Tc:
+            out[i] = ext.contact_compliance_contact_ramp_during(s[i], Tc)
+        else:
+            out[i] = ext.contact_compliance_contact_ramp_after(s[i], Tc)
+
+
 def _ramp(s, Tc):
-    """Displacement response to a unit velocity change at s = 0 spread over a contact of duration Tc (s, in s)."""
-    out = np.zeros_like(s)
+    """Displacement response to a unit velocity change at s = 0 spread over a contact of duration Tc.
+
+    The generated kernels hold in any consistent time unit; here seconds. Tc = 0: a kink."""
     if Tc <= 0:
         return np.maximum(s, 0.0)
-    during = (s > 0) & (s <= Tc)
-    after = s > Tc
-    # generated kernels work in any consistent time unit; here seconds
-    out[during] = [ext.contact_compliance_contact_ramp_during(v, Tc) for v in s[during]]
-    out[after] = s[after] - Tc / 2
+    out = np.empty_like(s)
+    _contact_ramp(s, Tc, out)
     return out
 
 
@@ -590,7 +599,6 @@ def candidate_restitution(ctx: Ctx):
     # CV: fit on one block, score on the other
     gains = []
     for b in (0, 1):
-        kk = np.arange(len(blk) // 2)
         tr = blk[: len(blk) // 2] != b
         F = np.column_stack([wv, -np.abs(wv) * wv])
         dv2 = (r[len(r) // 2:] * ctx.coef["omega"]) + F @ p  # measured dv2
@@ -600,7 +608,6 @@ def candidate_restitution(ctx: Ctx):
         e_c = np.sqrt(np.mean((dv2[te] - F[te] @ p_tr) ** 2))
         e_b = np.sqrt(np.mean((dv2[te] - F[te][:, :1] @ p_b) ** 2))
         gains.append(1 - e_c / e_b if e_b > 0 else 0.0)
-        del kk
     se = math.sqrt(max(float(np.mean(r[len(r) // 2:] ** 2)), 1e-300)) * ctx.coef["omega"]
     F = np.column_stack([wv, -np.abs(wv) * wv])
     cov = np.linalg.pinv(F.T @ F) * se**2
