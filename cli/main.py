@@ -51,6 +51,19 @@ def _number(name, lo=None, hi=None, lo_open=False):
     return parse
 
 
+def _count(name):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        return v
+
+    return parse
+
+
 def _add_json(p):
     p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
                    help="machine-readable output: to stdout, or to the file OUT (written atomically)")
@@ -400,7 +413,7 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
-    p.add_argument("--starts", type=int, default=0, metavar="N",
+    p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")
 
@@ -433,7 +446,7 @@ def build_parser():
     p.add_argument("--out", required=True, help="CSV file to write (atomically)")
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
-    p.add_argument("--threads", type=int, help="numba threads for the local backend (default: all cores)")
+    p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = sub.add_parser("diagnose", help="find the physics the model leaves out, from a recording",
@@ -491,6 +504,11 @@ def main(argv=None):
         return 2
     except BrokenPipeError:  # output piped into a reader that stopped (head): not an error
         return 0
+    except OSError as exc:  # a file that cannot be read or written (permissions, a folder in the way)
+        if args.debug:
+            raise
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

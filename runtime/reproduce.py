@@ -26,7 +26,6 @@ from .sweep import Progress, grid, sweep
 CHIS = (0.8, 0.7, 0.6, 0.5)
 RMS = (0.08, 0.10, 0.12, 0.15)
 PAPER_OMEGA = {(1.6, 0.08): 0.9484, (0.4, 0.15): 0.9308}
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "stickslip"
 
 
 def _csv(path, header, rows):
@@ -401,9 +400,11 @@ def identification(rep: Report):
             "negative damping. The weak form integrates the equation against smooth test functions and never "
             "differentiates twice. Fit error: RMS of one-period model predictions restarted from the measured state, "
             "over the RMS of the oscillation.", "")
-    mat = SHARED_DATA / "k168Nm_v4300.mat"
+    from .paths import stickslip_data
+
+    mat = (stickslip_data() or Path("/nonexistent")) / "k168Nm_v4300.mat"
     if not mat.exists():
-        rep.add(f"The real recording {mat} is not on this machine; skipped.", "")
+        rep.add("The real recording k168Nm_v4300.mat (../shared/data/stickslip) is not on this machine; skipped.", "")
         return
     from .convert import colas2019
 

@@ -59,6 +59,9 @@ CLI_CASES = [
     (["sweep", "--d0", "2:1:0.1", "--rm", "0.1", "--chi", "0.8", "--out", "x.csv"], "start:stop:step"),
     (["sweep", "--d0", "1", "--rm", "0.1", "--chi", "0.5,1.2", "--out", "x.csv"], "--chi: every value must be in (0, 1]"),
     (["sweep", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--out", "x.csv", "--backend", "dask"], "--scheduler"),
+    (["sweep", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--out", "x.csv", "--threads", "0"], "threads must be >= 1"),
+    (["simulate", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--starts", "two"], "starts must be a whole number"),
+    (["solve", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--json", "."], "is a folder; the output needs a file name"),
 ]
 
 

@@ -5,8 +5,8 @@ impulsive spikes and a start-up transient (each run starts 1.5 x0 off equilibriu
 told only the nominal rig sheet.
 """
 import json
-import zlib
 import time
+import zlib
 from pathlib import Path
 
 import pytest
@@ -14,6 +14,7 @@ from diagnose_catalogue import OTHER, PAPER, simulate, write
 
 from impactdamper.cli.main import main
 from impactdamper.runtime.diagnose import diagnose
+from impactdamper.runtime.paths import stickslip_data
 from impactdamper.runtime.recording import load_recording
 
 DAMP = dict(m=0.056, d=0.024, chi=0.75)  # rm = 0.1, d0 = 1.2
@@ -115,7 +116,7 @@ def test_cli_writes_json_and_plots(tmp_path):
         assert (tmp_path / "plots" / png).stat().st_size > 5000
 
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "stickslip"
+DATA = stickslip_data() or Path("/nonexistent")
 
 
 @pytest.mark.skipif(not DATA.exists(), reason="shared real data not present")

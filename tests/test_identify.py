@@ -11,7 +11,9 @@ from synthetic import PAPER, simulate_recording, write
 from impactdamper.runtime.identify import identify
 from impactdamper.runtime.recording import load_recording
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "stickslip"
+from impactdamper.runtime.paths import stickslip_data
+
+DATA = stickslip_data() or Path("/nonexistent")
 OTHER_RIG = dict(M=0.30, k=400.0, x0=0.005, V0=0.05, alpha=-0.06, beta=0.012, gamma=0.02)
 
 
