@@ -137,8 +137,6 @@ def emit_model_header(path):
               + " ".join(f"const double {s} = par[{i}];" for i, s in enumerate(model.PARAMS))
               + "\n    (void)x1; (void)y1; (void)x2; (void)y2; (void)alpha; (void)beta; (void)gamma; (void)d0; "
                 "(void)rm; (void)chi;")
-    sub = {}
-
     def body(exprs):
         return unpack + "\n" + "\n".join(f"    out[{i}] = {sp.ccode(sp.sympify(e))};" for i, e in enumerate(exprs))
 

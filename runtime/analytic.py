@@ -247,14 +247,12 @@ def solve(d0: float | None = None, rm: float | None = None, chi: float | None = 
 def continue_in_d0(d0_values, rm: float, chi: float, *, progress=None, **friction) -> list:
     """Solutions along d0 on the upper branch (the one connected to the uncontrolled limit cycle).
 
-    Each d0 is solved from the fixed starts and the largest valid root kept, so the sweep moves
-    onto the upper branch where it appears; `guess` is kept for fast warm re-solves.
+    Each d0 is solved from the fixed starts and the largest valid root kept (not warm-started from
+    the previous d0, which would follow a lower branch across the upper one's appearance).
     """
-    out, guess = [], None
+    out = []
     for i, d0 in enumerate(d0_values):
-        params = Params(d0=float(d0), rm=rm, chi=chi, **friction)
-        sol = solve(params=params)  # cold: the largest valid root
-        guess = (sol.a, sol.Omega, sol.tau1) if sol.ok else None
+        sol = solve(params=Params(d0=float(d0), rm=rm, chi=chi, **friction))  # cold: the largest valid root
         out.append(sol)
         if progress:
             progress(i + 1)

@@ -387,7 +387,7 @@ def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, ou
         out_end[k] = run(vb)[1]
 
 
-def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", theta=None):
+def impact_law_residuals(imp: Impacts, flights, omega, model="baseline"):
     """Residuals (m) of the impact law at impacts with a reconstructed flight before and after.
 
     flights: (v_start, v_end, ok) of secondary_flights.
@@ -406,23 +406,19 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", theta=N
         F2 = wv[:, None]
     else:  # restitution falling with impact speed
         F2 = np.column_stack([wv, -np.abs(wv) * wv])
-    if theta is None:
-        # trimmed least squares: a flight across a missed (faint) impact gives an outlier, not a bias
-        use = np.ones(len(k), bool)
-        for _ in range(5):
-            p, *_ = np.linalg.lstsq(F2[use], dv2[use], rcond=None)
-            pred2 = F2 @ p
-            q = float(np.dot(-pred2[use], dv1[use]) / max(np.dot(pred2[use], pred2[use]), 1e-300))  # dv1 = -rm dv2
-            e = np.abs(dv2 - pred2) + np.abs(dv1 + q * pred2)
-            new = e < 5 * 1.4826 * np.median(e[use]) + 1e-300
-            if (new == use).all():
-                break
-            use = new
-        theta = (p, q)
-        keep_k = use
-    else:
-        keep_k = np.ones(len(k), bool)
-    k, wv, dv1, dv2, F2 = k[keep_k], wv[keep_k], dv1[keep_k], dv2[keep_k], F2[keep_k]
+    # trimmed least squares: a flight across a missed (faint) impact gives an outlier, not a bias
+    use = np.ones(len(k), bool)
+    for _ in range(5):
+        p, *_ = np.linalg.lstsq(F2[use], dv2[use], rcond=None)
+        pred2 = F2 @ p
+        q = float(np.dot(-pred2[use], dv1[use]) / max(np.dot(pred2[use], pred2[use]), 1e-300))  # dv1 = -rm dv2
+        e = np.abs(dv2 - pred2) + np.abs(dv1 + q * pred2)
+        new = e < 5 * 1.4826 * np.median(e[use]) + 1e-300
+        if (new == use).all():
+            break
+        use = new
+    theta = (p, q)
+    k, wv, dv1, dv2, F2 = k[use], wv[use], dv1[use], dv2[use], F2[use]
     p, q = theta
     pred2 = F2 @ p
     r = np.concatenate([(dv1 + q * pred2), (dv2 - pred2)]) / omega
@@ -558,7 +554,7 @@ def _vector_features(name, u, up, rel):
     return loop(u, up, rel)
 
 
-def _cv_gain_regression(wf, extra, base_r):
+def _cv_gain_regression(wf, extra):
     """Two-fold blocked CV: fit on one half of the windows, residual on the other, both ways."""
     gains = []
     for b in (0, 1):
@@ -583,7 +579,7 @@ def candidate_free_flight(ctx: Ctx, name, param_names, needs_damper=False):
     vals = theta[-k:]
     errs = np.sqrt(np.abs(np.diag(cov)[-k:]))
     return dict(group=g, k=k, params=dict(zip(param_names, vals)), errors=dict(zip(param_names, errs)),
-                cv_gain=_cv_gain_regression(ctx.wf, extra, g0.r))
+                cv_gain=_cv_gain_regression(ctx.wf, extra))
 
 
 def candidate_restitution(ctx: Ctx):
@@ -593,7 +589,6 @@ def candidate_restitution(ctx: Ctx):
     fl = secondary_flights(imp, ctx.half_clearance, max_gap=3 * 2 * math.pi / ctx.omega_rig, t=ctx.t, x=ctx.x)
     res = impact_law_residuals(imp, fl, ctx.coef["omega"], model="velocity")
     r, sig, blk, (p, q), wv = res
-    g0 = ctx.groups["impact_law"]
     rm = q
     chi0, chi1 = p[0] * (1 + rm) - 1, p[1] * (1 + rm)
     # CV: fit on one block, score on the other
@@ -675,10 +670,6 @@ def candidate_secondary_friction(ctx: Ctx):
     if ctx.il is None:
         return None
     period = 2 * math.pi / ctx.omega_rig
-
-    def flights(mu):
-        return secondary_flights(ctx.imp, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x, decel=mu * 9.81)
-
     rig = ctx.rec.rig
     to_nd = rig.secondary_mass_kg * 9.81 / (rig.spring_stiffness_N_per_m * ctx.coef["x0"])
     x0w = ctx.coef["x0"] * ctx.coef["omega"]

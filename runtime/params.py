@@ -7,7 +7,7 @@ x0 = F(V0)/k, velocity in units of x0 omega.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 
 # Eq. (12): the paper's identified friction coefficients.
 PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA = -0.04, -0.0099, 0.0088

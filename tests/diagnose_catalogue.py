@@ -24,7 +24,6 @@ def simulate(rig, duration=8.0, fs=2000.0, damper=None, effect=None, magnitude=0
     M, k, x0, V0 = rig["M"], rig["k"], rig["x0"], rig["V0"]
     F = cubic_friction(**rig)
     omega = math.sqrt(k / M)
-    F1 = rig["alpha"] * math.sqrt(M * k)
 
     def friction(X_dot):
         f = F(V0 - X_dot)

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-from impactdamper.derivation import emit, linearization, periodic
+from impactdamper.derivation import emit, periodic
 from impactdamper.generated import linearization as gen_lin
 from impactdamper.generated import oscillator as gen_osc
 from impactdamper.generated import periodic as gen_per
