@@ -33,7 +33,7 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .identify import _odd, _test_functions, remove_spikes, uniform
+from .identify import _odd, _test_functions, displacement_signal, remove_spikes
 from .params import InputError
 from .recording import Recording
 
@@ -476,11 +476,7 @@ def _free_flight_group(ctx_wf, theta_res, sigma_x):
 
 
 def build_context(rec: Recording, log=lambda m: None) -> Ctx:
-    if rec.displacement is None:
-        raise InputError(f"{rec.path}: diagnose needs a displacement_m column")
-    if rec.rig is None:
-        raise InputError(f"{rec.path}: diagnose needs the rig sheet")
-    t, x, dt = uniform(rec.time, rec.displacement)
+    t, x, dt = displacement_signal(rec, "diagnose")
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
     x, spikes = remove_spikes(x, _odd(period / 6 / dt, lo=7))
@@ -959,7 +955,11 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
     ok = [c for c in cands if c.get("accepted")]
     if ok:
         best = max(ok, key=lambda c: c["delta_bic"])
-        verdict = {"effect": best["effect"], "explanation": explain(best["effect"], best["params"], best["errors"]),
+        where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
+                 f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
+                 f"the baseline misfits most at {mismatch['summary']}.")
+        verdict = {"effect": best["effect"],
+                   "explanation": explain(best["effect"], best["params"], best["errors"]) + where,
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
                    "delta_bic": best["delta_bic"], "units": "m"}
     elif worst_group.misfit <= MISFIT[worst_group.name]:

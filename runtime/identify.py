@@ -103,6 +103,30 @@ def uniform(time, x):
     return t, np.interp(t, time, x), dt
 
 
+def displacement_signal(rec: Recording, command: str):
+    """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's.
+
+    An acceleration is integrated twice; the integration constants and the slow random walk of
+    integrated noise are a drift the fits absorb in their wandering offset, but the static offset x0
+    itself is lost, so the rig sheet must give it."""
+    if rec.rig is None:
+        raise InputError(f"{rec.path}: {command} needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
+    if rec.displacement is not None:
+        return uniform(rec.time, rec.displacement)
+    if rec.rig.static_offset_m is None:
+        raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
+                         "give static_offset_m on the rig sheet, or record displacement_m")
+    from scipy.integrate import cumulative_trapezoid
+
+    t, a, dt = uniform(rec.time, rec.acceleration)
+    a, _ = remove_spikes(a, _odd(2 * math.pi / rec.rig.omega / 6 / dt, lo=7))
+    v = cumulative_trapezoid(a, t, initial=0.0)
+    v -= np.polyval(np.polyfit(t, v, 1), t)
+    x = cumulative_trapezoid(v, t, initial=0.0)
+    x -= np.polyval(np.polyfit(t, x, 2), t)
+    return t, rec.rig.static_offset_m + x, dt
+
+
 # --- the two estimators --------------------------------------------------------------------
 def _coefficients(theta, x0_fixed):
     """theta = (offset terms..., alpha, b, c) -> (alpha, beta, gamma, x0, drift)."""
@@ -237,13 +261,8 @@ def one_period_error(t, x, offset, omega, alpha, beta, gamma, x0):
 
 def identify(rec: Recording, fit_omega=True) -> dict:
     """Both methods on a recording; the weak-form estimate is the answer."""
-    if rec.displacement is None:
-        raise InputError(f"{rec.path}: identify needs a displacement_m column (an acceleration-only recording "
-                         "does not fix the static offset)")
-    if rec.rig is None:
-        raise InputError(f"{rec.path}: identify needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
+    t, x, dt = displacement_signal(rec, "identify")
     omega = rec.rig.omega
-    t, x, dt = uniform(rec.time, rec.displacement)
     period = 2 * math.pi / omega
     x_clean, spikes = remove_spikes(x, _odd(period / 6 / dt, lo=7))
     x0_fixed = rec.rig.static_offset_m
@@ -277,7 +296,7 @@ def identify(rec: Recording, fit_omega=True) -> dict:
 def model_vs_measurement(rec: Recording, fit: dict, periods=4, fit_omega=True):
     """(t, measured, model) over `periods` natural periods from mid-recording, the model restarted
     each period from the measured state (what fit_error scores)."""
-    t, x, dt = uniform(rec.time, rec.displacement)
+    t, x, dt = displacement_signal(rec, "identify")
     x, _ = remove_spikes(x, _odd(2 * math.pi / rec.rig.omega / 6 / dt, lo=7))
     *_, offset, _, w = weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m, fit_omega=fit_omega)
     n_per = int(round(2 * math.pi / w / dt))

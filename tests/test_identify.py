@@ -83,3 +83,28 @@ def test_convert_colas2019_keeps_attribution_and_units(tmp_path):
     fit = identify(rec)
     assert fit["source"]["licence"].startswith("CeCILL-B")
     assert fit["methods"]["weak_form"]["fit_error"] < fit["methods"]["paper"]["fit_error"]
+
+
+def test_acceleration_only_recording(tmp_path):
+    # an accelerometer's signal: a = (F(V0 - X') - k X) / M from the synthetic motion, plus noise
+    from synthetic import cubic_friction
+
+    t, X = simulate_recording(16, 2000, X_start=PAPER["x0"] * 3, noise=0.0, spikes=0)
+    V = np.gradient(X, t, edge_order=2)
+    F = cubic_friction(**PAPER)
+    a = (F(PAPER["V0"] - V) - PAPER["k"] * X) / PAPER["M"]
+    a = a + 0.05 * np.random.default_rng(1).standard_normal(len(a))
+    csv = tmp_path / "acc.csv"
+    np.savetxt(csv, np.column_stack([t, a]), delimiter=",", header="time_s,acceleration_m_per_s2", comments="",
+               fmt="%.10g")
+    sheet = _sheet(PAPER, True)
+    (tmp_path / "acc.json").write_text(json.dumps(sheet))
+    fit = identify(load_recording(csv))
+    assert fit["alpha"] == pytest.approx(PAPER["alpha"], rel=0.05)
+    assert fit["gamma"] == pytest.approx(PAPER["gamma"], rel=0.05)
+    # without x0 on the sheet the static offset is lost in the integration: a clear error
+    from impactdamper.runtime.params import InputError
+
+    (tmp_path / "acc.json").write_text(json.dumps(_sheet(PAPER, False)))
+    with pytest.raises(InputError, match="static_offset_m"):
+        identify(load_recording(csv))
