@@ -387,11 +387,12 @@ def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, ou
         out_end[k] = run(vb)[1]
 
 
-def impact_law_residuals(imp: Impacts, flights, omega, model="baseline"):
+def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=None):
     """Residuals (m) of the impact law at impacts with a reconstructed flight before and after.
 
-    flights: (v_start, v_end, ok) of secondary_flights.
-    Returns (residuals, sigmas, blocks, fitted parameters, approach velocities)."""
+    flights: (v_start, v_end, ok) of secondary_flights. only: impact indices to use as they are (a
+    nested model is scored on the baseline's impacts); otherwise outliers are trimmed.
+    Returns (residuals, sigmas, blocks, fitted parameters, approach velocities, impact indices)."""
     v_start, v_end, ok = flights
     k = np.arange(1, len(imp.t) - 1)
     k = k[ok[k - 1] & ok[k]]
@@ -407,14 +408,14 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline"):
     else:  # restitution falling with impact speed
         F2 = np.column_stack([wv, -np.abs(wv) * wv])
     # trimmed least squares: a flight across a missed (faint) impact gives an outlier, not a bias
-    use = np.ones(len(k), bool)
-    for _ in range(5):
+    use = np.ones(len(k), bool) if only is None else np.isin(k, only)
+    for _ in range(5 if only is None else 1):
         p, *_ = np.linalg.lstsq(F2[use], dv2[use], rcond=None)
         pred2 = F2 @ p
         q = float(np.dot(-pred2[use], dv1[use]) / max(np.dot(pred2[use], pred2[use]), 1e-300))  # dv1 = -rm dv2
         e = np.abs(dv2 - pred2) + np.abs(dv1 + q * pred2)
         new = e < 5 * 1.4826 * np.median(e[use]) + 1e-300
-        if (new == use).all():
+        if only is not None or (new == use).all():
             break
         use = new
     theta = (p, q)
@@ -423,9 +424,8 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline"):
     pred2 = F2 @ p
     r = np.concatenate([(dv1 + q * pred2), (dv2 - pred2)]) / omega
     s_dv1 = imp.dv_sigma[k]
-    # the flights' velocities come from wall positions at impacts, each known to about the noise level
-    # wall positions at the impacts: the noise, and the impact time's error (a third of a sample)
-    # times the relative speed
+    # the flights' velocities come from the wall positions at the impacts: their error is the noise and
+    # the impact time's error (a third of a sample) times the relative speed
     dts = imp.dt / 3  # (the local fits' own time errors, imp.t_sigma, are smaller: model error dominates)
     sx = np.sqrt(imp.sigma_x**2 + (np.abs(wv) * dts) ** 2)
     dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
@@ -433,7 +433,7 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline"):
     sig = np.concatenate([s_dv1, s_dv2]) / omega
     span = imp.t[-1] - imp.t[0] + 1e-300
     blk = np.concatenate([((imp.t[k] - imp.t[0]) / span * 8).astype(int) % 2] * 2)
-    return r, sig, blk, theta, wv
+    return r, sig, blk, theta, wv, k
 
 
 # --- the diagnosis ---------------------------------------------------------------------------
@@ -583,8 +583,8 @@ def candidate_restitution(ctx: Ctx):
         return None
     imp = ctx.imp
     fl = secondary_flights(imp, ctx.half_clearance, max_gap=3 * 2 * math.pi / ctx.omega_rig, t=ctx.t, x=ctx.x)
-    res = impact_law_residuals(imp, fl, ctx.coef["omega"], model="velocity")
-    r, sig, blk, (p, q), wv = res
+    res = impact_law_residuals(imp, fl, ctx.coef["omega"], model="velocity", only=ctx.il[5])
+    r, sig, blk, (p, q), wv, _ = res
     rm = q
     chi0, chi1 = p[0] * (1 + rm) - 1, p[1] * (1 + rm)
     # CV: fit on one block, score on the other
