@@ -30,7 +30,7 @@ from impactdamper.runtime import integrator as ig
 from impactdamper.runtime.analytic import solve
 from impactdamper.runtime.params import Params
 from impactdamper.runtime.simulate import prepare
-from impactdamper.runtime.sweep import grid, integrate_many, sweep
+from impactdamper.runtime.sweep import grid, integrate_many, integrate_many_serial, sweep
 
 HERE = Path(__file__).resolve().parent
 RTOL, ATOL = 1e-9, 1e-11
@@ -131,6 +131,15 @@ def time_it(fn, repeat=1):
 
 
 # --- C reference ---------------------------------------------------------------------------
+def _c(expr):
+    """C code with small integer powers of a variable as products (as the numba printer writes them):
+    pow() would make the reference slower than the compiled limit it stands for."""
+    import re
+
+    code = sp.ccode(sp.sympify(expr))
+    return re.sub(r"pow\((\w+), ([2-5])\)", lambda m: "(" + "*".join([m.group(1)] * int(m.group(2))) + ")", code)
+
+
 def emit_model_header(path):
     """model.h from derivation/model.py with SymPy's C printer: the same physics, in C."""
     unpack = ("    " + " ".join(f"const double {s} = y[{i}];" for i, s in enumerate(model.STATE)) + "\n    "
@@ -138,7 +147,7 @@ def emit_model_header(path):
               + "\n    (void)x1; (void)y1; (void)x2; (void)y2; (void)alpha; (void)beta; (void)gamma; (void)d0; "
                 "(void)rm; (void)chi;")
     def body(exprs):
-        return unpack + "\n" + "\n".join(f"    out[{i}] = {sp.ccode(sp.sympify(e))};" for i, e in enumerate(exprs))
+        return unpack + "\n" + "\n".join(f"    out[{i}] = {_c(e)};" for i, e in enumerate(exprs))
 
     pre_p, pre_s = sp.symbols("pre_p pre_s")
     imp = [e.subs({pre_p: sp.Symbol("pp"), pre_s: sp.Symbol("ps")}) for e in model.impact_map(pre_p, pre_s)]
@@ -150,10 +159,10 @@ def emit_model_header(path):
            "static void wall_gaps(const double *y, const double *par, double *out) {",
            body(model.wall_gaps()), "}",
            "static double carried_contact_force(const double *y, const double *par) {", unpack,
-           f"    return {sp.ccode(model.carried_contact_force())};", "}",
+           f"    return {_c(model.carried_contact_force())};", "}",
            "static void impact_map(double pp, double ps, const double *par, double *out) {",
            "    const double rm = par[4], chi = par[5];",
-           "\n".join(f"    out[{i}] = {sp.ccode(e)};" for i, e in enumerate(imp)), "}"]
+           "\n".join(f"    out[{i}] = {_c(e)};" for i, e in enumerate(imp)), "}"]
     path.write_text("\n".join(src) + "\n")
 
 
@@ -302,20 +311,20 @@ def main():
     modes = np.array([c.mode for c in many], dtype=np.int64)
     PAR = np.array([c.params.kernel_args for c in many])
     c0 = many[0]
-    run = lambda: integrate_many(Y0, modes, PAR, c0.T, c0.t0, c0.dt, c0.n, RTOL, ATOL, c0.max_events, 1e-6)  # noqa
-    run()
+    batch = (Y0, modes, PAR, c0.T, c0.t0, c0.dt, c0.n, RTOL, ATOL, c0.max_events, 1e-6)
+    serial, parallel = (lambda: integrate_many_serial(*batch)), (lambda: integrate_many(*batch))
+    serial()
+    parallel()
     nthreads = numba.get_num_threads()
     with numba.parallel_chunksize(1):
-        numba.set_num_threads(1)
-        t1, _ = time_it(run, repeat=3)
-        numba.set_num_threads(nthreads)
-        tn, _ = time_it(run, repeat=3)
+        t1, _ = time_it(serial, repeat=7)  # one thread: what sweep runs with --threads 1
+        tn, _ = time_it(parallel, repeat=7)
     report["threads"] = dict(n=len(many), t1=t1, tn=tn, nthreads=nthreads)
     # C reference on the same cases
     with tempfile.TemporaryDirectory() as tmp:
         exe = build_c(Path(tmp))
         if exe:
-            tc_total = min(run_c(exe, many)[0] for _ in range(3))
+            tc_total = min(run_c(exe, many)[0] for _ in range(7))
             _, c_rows = run_c(exe, cases)
             report["c"] = dict(t=tc_total, amps=[r[0] for r in c_rows])
     # the paper's grid, warm, all threads
@@ -393,12 +402,13 @@ def render(rows, rep):
                ("paper's grid < 10 s warm on all cores", g["t"] < 10)]
     L += ["## Targets", ""] + [f"- {'met' if ok else 'NOT met'}: {name}" for name, ok in targets] + [""]
     gm = {k: math.exp(np.mean(np.log(v))) for k, v in ratios.items() if k != "proj"}
+    ratio_c = th["t1"] / rep["c"]["t"] if "c" in rep else float("nan")
     L += ["Reading the solve_ivp comparison: RK45 is the same Dormand-Prince 5(4) scheme as the project's, so its "
           f"ratio ({gm['RK45/python']:.0f}x with a Python rhs, {gm['RK45/numba']:.0f}x with a numba rhs, at equal "
           "accuracy) is the cost of solve_ivp's per-step Python machinery. DOP853 is an 8th-order method that takes "
-          f"several times fewer steps at this tolerance, hence {gm['DOP853/python']:.0f}x. The project's step is within "
-          f"{th['t1'] / rep['c']['t'] if 'c' in rep else float('nan'):.2f}x of compiled C, so a larger margin over DOP853 "
-          "needs a higher-order scheme in the project itself, not faster code.", ""]
+          f"several times fewer steps at this tolerance, hence {gm['DOP853/python']:.0f}x. Against the C reference "
+          f"the project takes {ratio_c:.2f}x as long on one thread: the plain step loop runs at C speed (no impacts: "
+          "about 120 ns per step in both), the impact search and event handling cost more in numba than in C.", ""]
     return "\n".join(L)
 
 

@@ -42,12 +42,12 @@ static void rhs(int mode, const double *y, const double *par, double *out) {
 }
 
 static void dense(const double *y0, double K[7][4], double h, double th, double *out) {
-    double t1 = th, t2 = th * th, t3 = t2 * th, t4 = t3 * th;
-    for (int j = 0; j < 4; j++) {
-        double acc = 0;
-        for (int i = 0; i < 7; i++) acc += K[i][j] * (P[i][0] * t1 + P[i][1] * t2 + P[i][2] * t3 + P[i][3] * t4);
-        out[j] = y0[j] + h * acc;
-    }
+    /* the interpolation weights b_i(theta) once (Horner), shared by the four components */
+    double b[7];
+    for (int i = 0; i < 7; i++) b[i] = th * (P[i][0] + th * (P[i][1] + th * (P[i][2] + th * P[i][3])));
+    for (int j = 0; j < 4; j++)
+        out[j] = y0[j] + h * (K[0][j] * b[0] + K[2][j] * b[2] + K[3][j] * b[3] + K[4][j] * b[4] + K[5][j] * b[5] +
+                              K[6][j] * b[6]);
 }
 
 static double guard(int mode, const double *y, const double *par, int which) {

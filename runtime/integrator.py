@@ -53,24 +53,34 @@ def impact_letters(walls) -> str:
 
 
 @numba.njit(cache=True)
-def rhs(mode, y, par, out):
-    """par = (alpha, beta, gamma, d0, rm, chi)."""
+def rhs(mode, y, par, K, row):
+    """d/dtau of y into K[row]; par = (alpha, beta, gamma, d0, rm, chi).
+
+    Writes into a row of the stage matrix by index (not through a row view): it keeps the step's
+    inner loop free of array-view construction, about half the cost of a step."""
     if mode == FREE or mode == NO_DAMPER:
         r = osc.free_flight_rhs(y[0], y[1], y[2], y[3], par[0], par[1], par[2])
     else:
         r = osc.carried_rhs(y[0], y[1], y[2], y[3], par[0], par[1], par[2], par[4])
-    out[0], out[1], out[2], out[3] = r
+    K[row, 0] = r[0]
+    K[row, 1] = r[1]
+    K[row, 2] = r[2]
+    K[row, 3] = r[3]
 
 
 @numba.njit(cache=True)
 def dense(y0, K, h, theta, out):
-    """State at t + theta h from the step's stages K (7 x 4)."""
-    t1, t2, t3, t4 = theta, theta * theta, theta**3, theta**4
-    for j in range(4):
-        acc = 0.0
-        for i in range(7):
-            acc += K[i, j] * (_P[i, 0] * t1 + _P[i, 1] * t2 + _P[i, 2] * t3 + _P[i, 3] * t4)
-        out[j] = y0[j] + h * acc
+    """State at t + theta h from the step's stages K (7 x 4).
+
+    The interpolation weights b_i(theta) are formed once (Horner) and shared by the four components."""
+    b0 = theta * (_P[0, 0] + theta * (_P[0, 1] + theta * (_P[0, 2] + theta * _P[0, 3])))
+    b2 = theta * (_P[2, 0] + theta * (_P[2, 1] + theta * (_P[2, 2] + theta * _P[2, 3])))
+    b3 = theta * (_P[3, 0] + theta * (_P[3, 1] + theta * (_P[3, 2] + theta * _P[3, 3])))
+    b4 = theta * (_P[4, 0] + theta * (_P[4, 1] + theta * (_P[4, 2] + theta * _P[4, 3])))
+    b5 = theta * (_P[5, 0] + theta * (_P[5, 1] + theta * (_P[5, 2] + theta * _P[5, 3])))
+    b6 = theta * (_P[6, 0] + theta * (_P[6, 1] + theta * (_P[6, 2] + theta * _P[6, 3])))
+    for j in range(4):  # row 1 of _P is zero: stage 2 does not enter
+        out[j] = y0[j] + h * (K[0, j] * b0 + K[2, j] * b2 + K[3, j] * b3 + K[4, j] * b4 + K[5, j] * b5 + K[6, j] * b6)
 
 
 @numba.njit(cache=True)
@@ -178,7 +188,6 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
     ynew = np.empty(4)
     ytmp = np.empty(4)
     tmp = np.empty(4)
-    f = np.empty(4)
     samples = np.full((n_samples, 4), np.nan)
     ev_t = np.empty(max_events)
     ev_w = np.empty(max_events, dtype=np.int64)
@@ -187,7 +196,7 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
     k_next = 0
     steps = 0
     status = OK
-    rhs(mode, y, par, f)
+    rhs(mode, y, par, K, 0)
     while t < t_end:
         if steps >= max_steps:
             status = MAX_STEPS
@@ -199,20 +208,19 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
             status = STEP_UNDERFLOW
             break
         # --- one Dormand-Prince step
-        K[0, :] = f
         for s in range(1, 6):
             for j in range(4):
                 acc = 0.0
                 for i in range(s):
                     acc += _A[s, i] * K[i, j]
                 ytmp[j] = y[j] + h * acc
-            rhs(mode, ytmp, par, K[s])
+            rhs(mode, ytmp, par, K, s)
         for j in range(4):
             acc = 0.0
             for i in range(6):
                 acc += _B[i] * K[i, j]
             ynew[j] = y[j] + h * acc
-        rhs(mode, ynew, par, K[6])
+        rhs(mode, ynew, par, K, 6)
         err = 0.0
         for j in range(4):
             e = 0.0
@@ -246,7 +254,8 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
         if theta_ev < 0.0:
             t = t + h
             y[:] = ynew
-            f[:] = K[6]
+            for j in range(4):  # first-same-as-last: the last stage starts the next step
+                K[0, j] = K[6, j]
             h *= min(10.0, 0.9 * max(err, 1e-10) ** -0.2)
             continue
         # --- event
@@ -283,6 +292,6 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
             mode = FREE  # the wall would have to pull: the secondary leaves with the common velocity
             ev_t[nev], ev_w[nev], ev_v[nev] = t, 3 * wall, 0.0
             nev += 1
-        rhs(mode, y, par, f)
+        rhs(mode, y, par, K, 0)
         h = max(h * 0.5, 1e-6)
     return samples, ev_t[:nev], ev_w[:nev], ev_v[:nev], nev, y, mode, t, status, steps

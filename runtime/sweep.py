@@ -63,6 +63,10 @@ def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter
     return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
 
 
+# the same loop compiled without threads: on one thread the parallel runtime only costs
+integrate_many_serial = numba.njit(cache=True)(integrate_many.py_func)
+
+
 def grid(d0s, rms, chis, starts=("limit-cycle",)):
     """All combinations, in a fixed order (chi, rm, d0, start)."""
     return [dict(d0=float(d0), rm=float(rm), chi=float(chi), start=s)
@@ -91,8 +95,9 @@ def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9
         Y0 = np.array([pc.y0 for _, pc in prepared])
         modes = np.array([pc.mode for _, pc in prepared], dtype=np.int64)
         PAR = np.array([pc.params.kernel_args for _, pc in prepared], float)
-        X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = integrate_many(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
-                                                                 rtol, atol, first.max_events, 1e-6)
+        run = integrate_many_serial if numba.get_num_threads() == 1 else integrate_many
+        X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = run(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
+                                                      rtol, atol, first.max_events, 1e-6)
         for j, (i, pc) in enumerate(prepared):
             k = NKEEP[j]
             r = measure(pc, X[j], EVT[j, :k], EVW[j, :k], NIMP[j], STATUS[j], STEPS[j])
