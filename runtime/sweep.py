@@ -30,41 +30,56 @@ KEEP_EVENTS = 4096  # impacts kept per case from the measured window (for the pa
 METHODS = ("analytic", "numeric", "orbit")
 
 
+@numba.njit(cache=True)
+def _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
+              STATUS, STEPS):
+    """Integrate case i and store its measured window and the impacts in it (row i of the outputs)."""
+    out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
+    X[i, :] = out[0][:, 0]
+    ev_t, ev_w = out[1], out[2]
+    k = 0
+    nimp = 0
+    for j in range(ev_t.shape[0]):
+        if abs(ev_w[j]) == 1:
+            nimp += 1
+        if ev_t[j] >= t0 and k < KEEP_EVENTS:
+            EVT[i, k] = ev_t[j]
+            EVW[i, k] = ev_w[j]
+            k += 1
+    NKEEP[i] = k
+    NIMP[i] = nimp
+    STATUS[i] = out[8]
+    STEPS[i] = out[9]
+
+
+@numba.njit(cache=True)
+def _outputs(N, n):
+    return (np.full((N, n), np.nan), np.full((N, KEEP_EVENTS), np.nan), np.zeros((N, KEEP_EVENTS), dtype=np.int64),
+            np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64),
+            np.zeros(N, dtype=np.int64))
+
+
 @numba.njit(parallel=True, cache=True)
 def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
     """Integrate N cases side by side (prange). Returns x1 samples (N x n), the impacts of the
     measured window (times, walls; N x KEEP_EVENTS, padded), their counts, the total number of
     impacts, the status and the step count of every case."""
-    N = Y0.shape[0]
-    X = np.full((N, n), np.nan)
-    EVT = np.full((N, KEEP_EVENTS), np.nan)
-    EVW = np.zeros((N, KEEP_EVENTS), dtype=np.int64)
-    NKEEP = np.zeros(N, dtype=np.int64)
-    NIMP = np.zeros(N, dtype=np.int64)
-    STATUS = np.zeros(N, dtype=np.int64)
-    STEPS = np.zeros(N, dtype=np.int64)
-    for i in numba.prange(N):
-        out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
-        X[i, :] = out[0][:, 0]
-        ev_t, ev_w = out[1], out[2]
-        k = 0
-        nimp = 0
-        for j in range(ev_t.shape[0]):
-            if abs(ev_w[j]) == 1:
-                nimp += 1
-            if ev_t[j] >= t0 and k < KEEP_EVENTS:
-                EVT[i, k] = ev_t[j]
-                EVW[i, k] = ev_w[j]
-                k += 1
-        NKEEP[i] = k
-        NIMP[i] = nimp
-        STATUS[i] = out[8]
-        STEPS[i] = out[9]
+    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
+    for i in numba.prange(Y0.shape[0]):
+        _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
+                  STATUS, STEPS)
     return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
 
 
-# the same loop compiled without threads: on one thread the parallel runtime only costs
-integrate_many_serial = numba.njit(cache=True)(integrate_many.py_func)
+@numba.njit(cache=True)
+def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
+    """integrate_many on one thread, without the parallel runtime (a function of its own: numba's
+    cache would otherwise hand one build to both)."""
+    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
+    for i in range(Y0.shape[0]):
+        _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
+                  STATUS, STEPS)
+    return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
 
 
 def grid(d0s, rms, chis, starts=("limit-cycle",)):
