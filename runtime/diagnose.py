@@ -33,7 +33,7 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .identify import _odd, _test_functions, displacement_signal, remove_spikes
+from .identify import _odd, _test_functions, despike, displacement_signal
 from .params import InputError
 from .recording import Recording
 
@@ -62,6 +62,11 @@ def _noise_level(x, window=7):
     r = x - savgol_filter(x, window, 3)
     h0 = savgol_filter(np.eye(window)[window // 2], window, 3)[window // 2]  # the fit's weight on its centre
     return 1.4826 * float(np.median(np.abs(r - np.median(r)))) / math.sqrt(max(1e-12, 1 - h0))
+
+
+def _velocity_noise(sigma_x, n, dt):
+    """Standard error of a velocity from a local low-order fit over n samples of noise sigma_x."""
+    return sigma_x * math.sqrt(12) / (n**1.5 * dt)
 
 
 @dataclass
@@ -458,6 +463,12 @@ class Ctx:
     groups: dict
     spikes: int
     il: tuple | None = None
+    detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
+
+    def flights(self, imp=None, **kw):
+        """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""
+        return secondary_flights(self.imp if imp is None else imp, self.half_clearance,
+                                 max_gap=3 * 2 * math.pi / self.omega_rig, t=self.t, x=self.x, **kw)
 
 
 def _phase(t, x, omega):
@@ -479,14 +490,14 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     t, x, dt = displacement_signal(rec, "diagnose")
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
-    x, spikes = remove_spikes(x, _odd(period / 6 / dt, lo=7))
+    x, spikes = despike(x, omega_rig, dt)
     sigma_x = max(_noise_level(x), 1e-15)
     v = savgol_filter(x, _odd(period / 8 / dt), 3, deriv=1, delta=dt)
-    imp, keep, v2s, half, rm = None, None, None, None, 0.0
+    imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
     if rec.rig.has_damper:
         half = rec.rig.clearance_m / 2
         rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
-        peaks, walls, W = detect_impacts(t, x, period, sigma_x)
+        peaks, walls, W = detected = detect_impacts(t, x, period, sigma_x)
         log(f"{len(peaks)} impacts detected")
         if len(peaks) >= 8:
             imp = fit_impacts(t, x, peaks, walls, W, sigma_x=sigma_x)
@@ -497,7 +508,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
             for i in faint:
                 near[max(0, i - wf_half - W):i + wf_half + W] = True
             keep = ~near
-            v2, _, ok = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
+            flights = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
+            v2, _, ok = flights
             v2s = np.full(len(t), np.nan)
             idx = np.searchsorted(t, imp.t)
             for kk in range(len(v2)):
@@ -509,11 +521,11 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, sigma_x)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
-              rm, groups, int(len(spikes)))
+              rm, groups, int(len(spikes)), detected=detected)
     if imp is not None:
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0, imp.shape_block)
-        il = impact_law_residuals(imp, secondary_flights(imp, half, max_gap=3 * period, t=t, x=x), coef["omega"])
+        il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:
             ctx.il = il
             groups["impact_law"] = Group("impact_law", il[0], il[1], len(il[0]), il[2])
@@ -582,8 +594,7 @@ def candidate_restitution(ctx: Ctx):
     if ctx.il is None:
         return None
     imp = ctx.imp
-    fl = secondary_flights(imp, ctx.half_clearance, max_gap=3 * 2 * math.pi / ctx.omega_rig, t=ctx.t, x=ctx.x)
-    res = impact_law_residuals(imp, fl, ctx.coef["omega"], model="velocity", only=ctx.il[5])
+    res = impact_law_residuals(imp, ctx.flights(), ctx.coef["omega"], model="velocity", only=ctx.il[5])
     r, sig, blk, (p, q), wv, _ = res
     rm = q
     chi0, chi1 = p[0] * (1 + rm) - 1, p[1] * (1 + rm)
@@ -648,13 +659,7 @@ def candidate_asymmetry(ctx: Ctx):
     sheet's is the observable part of walls that are not where the sheet puts them."""
     if ctx.il is None:
         return None
-    period = 2 * math.pi / ctx.omega_rig
-
-    def flights(scale):
-        return secondary_flights(ctx.imp, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x,
-                                 clearance_scale=scale)
-
-    q, g, err, cv = _impact_law_scan(ctx, 0.7, 1.3, flights)
+    q, g, err, cv = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(clearance_scale=scale))
     # the baseline is scale 1: the scan's CV baseline must be scale 1 too
     d = 2 * ctx.half_clearance
     return dict(group=g, k=1, params={"clearance_m": q * d, "clearance_over_sheet": q},
@@ -665,11 +670,10 @@ def candidate_secondary_friction(ctx: Ctx):
     """Dry drag on the secondary's guide: its flights decelerate (mu g) relative to the primary."""
     if ctx.il is None:
         return None
-    period = 2 * math.pi / ctx.omega_rig
     rig = ctx.rec.rig
     to_nd = rig.secondary_mass_kg * 9.81 / (rig.spring_stiffness_N_per_m * ctx.coef["x0"])
     x0w = ctx.coef["x0"] * ctx.coef["omega"]
-    base = secondary_flights(ctx.imp, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x)
+    base = ctx.flights()
     pos = ctx.imp.x + np.where(ctx.imp.wall > 0, ctx.half_clearance, -ctx.half_clearance)
 
     def flights(mu):
@@ -695,8 +699,7 @@ def candidate_secondary_friction(ctx: Ctx):
 def candidate_compliance(ctx: Ctx):
     if ctx.imp is None:
         return None
-    period = 2 * math.pi / ctx.omega_rig
-    peaks, walls, W = detect_impacts(ctx.t, ctx.x, period, ctx.sigma_x)
+    peaks, walls, W = ctx.detected
 
     def shape(Tc):
         return fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, sigma_x=ctx.sigma_x)
@@ -729,11 +732,7 @@ def candidate_compliance(ctx: Ctx):
     if ctx.il is not None:
         # a compliant wall is met when the contact starts, not at the kink's centre: the walls the
         # secondary's flights reach are where the contact begins; refit them with the contact model
-        def flights(scale):
-            return secondary_flights(im, ctx.half_clearance, max_gap=3 * period, t=ctx.t, x=ctx.x,
-                                     clearance_scale=scale)
-
-        q, g_il, _, _ = _impact_law_scan(ctx, 0.7, 1.3, flights, imp=im)
+        q, g_il, _, _ = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(im, clearance_scale=scale), imp=im)
         groups["impact_law"] = g_il
         params["contact_clearance_over_sheet"] = q
     return dict(groups=groups, k=2 if ctx.il is not None else 1, params=params, errors=errors,
@@ -752,12 +751,12 @@ def stick_phases(ctx: Ctx, V0=None):
     if V0 is None:  # the mode of the velocity distribution: stuck samples pile up at the belt speed
         hist, edges = np.histogram(ctx.v, bins=400)
         V0 = float(0.5 * (edges[np.argmax(hist)] + edges[np.argmax(hist) + 1]))
-    n_need = (sx * math.sqrt(12) / (0.1 * max(abs(V0), 1e-12) * dt)) ** (2 / 3)
+    n_need = (_velocity_noise(sx, 1, dt) / (0.1 * max(abs(V0), 1e-12))) ** (2 / 3)  # window for noise V0/10
     n_w = _odd(max(period / 25 / dt, n_need))
     if n_w > len(ctx.x) // 4:
         return np.zeros(len(ctx.x), bool), V0, ctx.v
     v = savgol_filter(ctx.x, n_w, 2, deriv=1, delta=dt)
-    sigma_v = sx * math.sqrt(12) / (n_w**1.5 * dt)
+    sigma_v = _velocity_noise(sx, n_w, dt)
     tol = max(5 * sigma_v, 0.02 * abs(V0))
     near = np.abs(v - V0) < tol
     # sustained: runs at least one window long; a window reads the belt speed only when it lies
@@ -857,7 +856,7 @@ def localize(ctx: Ctx) -> dict:
     vb = ctx.rec.rig.belt_speed_m_per_s
     if vb:
         n_sg = _odd(2 * math.pi / ctx.omega_rig / 8 / ctx.dt)
-        sigma_v = ctx.sigma_x * math.sqrt(12) / (n_sg**1.5 * ctx.dt)  # noise of the velocity estimate
+        sigma_v = _velocity_noise(ctx.sigma_x, n_sg, ctx.dt)
         near = np.abs(ctx.v[c] - vb) < max(0.1 * abs(vb), 3 * sigma_v)
         out["near_belt_speed"] = {"misfit_near": float(np.sqrt(np.mean(z[near] ** 2))) if near.sum() > 2 else None,
                                   "misfit_elsewhere": float(np.sqrt(np.mean(z[~near] ** 2))) if (~near).sum() > 2 else None}

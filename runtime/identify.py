@@ -96,6 +96,11 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
     return x, np.flatnonzero(bad)
 
 
+def despike(x, omega, dt):
+    """remove_spikes with the window every command uses: a sixth of a natural period (>= 7 samples)."""
+    return remove_spikes(x, _odd(2 * math.pi / omega / 6 / dt, lo=7))
+
+
 def uniform(time, x):
     """Resample onto a uniform grid at the median step (recordings may jitter)."""
     dt = float(np.median(np.diff(time)))
@@ -119,7 +124,7 @@ def displacement_signal(rec: Recording, command: str):
     from scipy.integrate import cumulative_trapezoid
 
     t, a, dt = uniform(rec.time, rec.acceleration)
-    a, _ = remove_spikes(a, _odd(2 * math.pi / rec.rig.omega / 6 / dt, lo=7))
+    a, _ = despike(a, rec.rig.omega, dt)
     v = cumulative_trapezoid(a, t, initial=0.0)
     v -= np.polyval(np.polyfit(t, v, 1), t)
     x = cumulative_trapezoid(v, t, initial=0.0)
@@ -263,8 +268,7 @@ def identify(rec: Recording, fit_omega=True) -> dict:
     """Both methods on a recording; the weak-form estimate is the answer."""
     t, x, dt = displacement_signal(rec, "identify")
     omega = rec.rig.omega
-    period = 2 * math.pi / omega
-    x_clean, spikes = remove_spikes(x, _odd(period / 6 / dt, lo=7))
+    x_clean, spikes = despike(x, omega, dt)
     x0_fixed = rec.rig.static_offset_m
     fits = {}
     # both methods get the de-spiked signal: the comparison is of derivatives and fit, not of cleaning
@@ -297,7 +301,7 @@ def model_vs_measurement(rec: Recording, fit: dict, periods=4, fit_omega=True):
     """(t, measured, model) over `periods` natural periods from mid-recording, the model restarted
     each period from the measured state (what fit_error scores)."""
     t, x, dt = displacement_signal(rec, "identify")
-    x, _ = remove_spikes(x, _odd(2 * math.pi / rec.rig.omega / 6 / dt, lo=7))
+    x, _ = despike(x, rec.rig.omega, dt)
     *_, offset, _, w = weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m, fit_omega=fit_omega)
     n_per = int(round(2 * math.pi / w / dt))
     i0 = (len(t) // 2 // n_per) * n_per
