@@ -70,7 +70,7 @@ def _add_json(p):
 
 
 def _add_recording(p):
-    """A command that reads a recording (../shared/docs/recording-format.md)."""
+    """A command that reads a recording (docs/recording-format.md)."""
     p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
     p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
     p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
@@ -471,7 +471,7 @@ def build_parser():
 
     p = sub.add_parser("convert", help="convert a published dataset to the recording format",
                        description="Convert a recording of a published dataset into NAME.csv + NAME.json "
-                                   "(../shared/docs/recording-format.md), keeping the source's attribution in the JSON.")
+                                   "(docs/recording-format.md), keeping the source's attribution in the JSON.")
     p.add_argument("dataset", choices=["colas2019"], help="colas2019: npusteln/stickslip .mat files (Colas et al. 2019)")
     p.add_argument("file", help="the source file, e.g. k168Nm_v4300.mat")
     p.add_argument("--out", required=True, help="output folder")

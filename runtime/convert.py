@@ -1,4 +1,4 @@
-"""Converters from published datasets to the recording format (../shared/docs/recording-format.md)."""
+"""Converters from published datasets to the recording format (docs/recording-format.md)."""
 from __future__ import annotations
 
 import re

@@ -1,4 +1,4 @@
-"""Recordings: NAME.csv (the signal) + NAME.json (the rig sheet), as ../shared/docs/recording-format.md.
+"""Recordings: NAME.csv (the signal) + NAME.json (the rig sheet), as docs/recording-format.md.
 
 Everything here is SI, as the files are. `load_recording` validates both files and raises
 InputError naming the file, the line or key, and what would be valid; suspicious but valid input

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_atomic
-from .params import PAPER_RIG, Params
+from .params import PAPER_RIG, InputError, Params
 from .sweep import Progress, grid, sweep
 
 CHIS = (0.8, 0.7, 0.6, 0.5)
@@ -402,10 +402,10 @@ def identification(rep: Report):
             "over the RMS of the oscillation.", "")
     from .paths import stickslip_data
 
-    mat = (stickslip_data() or Path("/nonexistent")) / "k168Nm_v4300.mat"
-    if not mat.exists():
-        rep.add("The real recording k168Nm_v4300.mat (../shared/data/stickslip) is not on this machine; skipped.", "")
-        return
+    mat = stickslip_data() / "k168Nm_v4300.mat"
+    if not mat.exists():  # shipped with the package; missing only from a broken install or a wrong $IMPACTDAMPER_DATA
+        raise InputError(f"{mat}: the recording shipped in data/stickslip/ is missing (a broken install, or "
+                         "$IMPACTDAMPER_DATA points elsewhere)")
     from .convert import colas2019
 
     csv_path, _ = colas2019(mat, rep.out / "recordings")

@@ -116,10 +116,9 @@ def test_cli_writes_json_and_plots(tmp_path):
         assert (tmp_path / "plots" / png).stat().st_size > 5000
 
 
-DATA = stickslip_data() or Path("/nonexistent")
+DATA = stickslip_data()
 
 
-@pytest.mark.skipif(not DATA.exists(), reason="shared real data not present")
 @pytest.mark.parametrize("stem,expected", [("k168Nm_v42", {"stick_slip"}),
                                            ("k168Nm_v4300", {"none", "unexplained"}),
                                            ("k1002Nm_v4300", {"none", "unexplained"})])

@@ -13,7 +13,7 @@ from impactdamper.runtime.recording import load_recording
 
 from impactdamper.runtime.paths import stickslip_data
 
-DATA = stickslip_data() or Path("/nonexistent")
+DATA = stickslip_data()
 OTHER_RIG = dict(M=0.30, k=400.0, x0=0.005, V0=0.05, alpha=-0.06, beta=0.012, gamma=0.02)
 
 
@@ -67,7 +67,6 @@ def test_wrong_mass_on_the_rig_sheet_is_found(tmp_path):
     assert fit["alpha"] == pytest.approx(PAPER["alpha"], rel=0.03)
 
 
-@pytest.mark.skipif(not DATA.exists(), reason="shared real data not present")
 def test_convert_colas2019_keeps_attribution_and_units(tmp_path):
     from impactdamper.runtime.convert import colas2019
     from scipy.io import loadmat

@@ -24,7 +24,9 @@ def test_report_has_every_section_and_its_figures(report):
     # every conclusion has a verdict
     verdicts = [line for line in text.splitlines() if line.startswith("| ") and line.rstrip().endswith("** |")]
     assert len(verdicts) >= 10
-    assert "CeCILL-B" in text or "not on this machine" in text  # attribution of the real data, when used
+    # the real-data section runs on the recordings shipped in data/stickslip, attribution kept
+    assert "Real data: `k168Nm_v4300.mat`" in text and "CeCILL-B" in text
+    assert (report / "identify_k168Nm_v4300.png").stat().st_size > 10_000
 
 
 def test_grid_csv_has_a_row_per_case_and_method(report):
