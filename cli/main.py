@@ -64,9 +64,38 @@ def _count(name):
     return parse
 
 
-def _add_json(p):
-    p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
-                   help="machine-readable output: to stdout, or to the file OUT (written atomically)")
+def _add_json(p, positionals=False):
+    """--json: JSON to stdout; --json=OUT: to the file OUT. On a command with positional arguments a bare --json
+    never takes the next word (`identify --json REC.csv` reads REC.csv); elsewhere `--json OUT` works too."""
+    if positionals:
+        p.add_argument("--json", action="store_const", const="-", default=None,
+                       help="machine-readable output to stdout; --json=OUT writes it to the file OUT (atomically)")
+    else:
+        p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
+                       help="machine-readable output to stdout; --json=OUT (or --json OUT) writes it to the file "
+                            "OUT (atomically)")
+    p.add_argument(_JSON_FILE, dest="json", help=argparse.SUPPRESS)
+
+
+_JSON_FILE = "--json-file"  # what main() turns --json=OUT into, so that a bare --json stays a flag
+
+
+def _split_json_eq(argv):
+    """--json=OUT -> --json-file OUT (argparse cannot tell --json=OUT from --json OUT by itself)."""
+    out = []
+    for tok in argv:
+        if tok == "--":
+            out.append(tok)
+            out.extend(argv[len(out):])
+            break
+        if tok.startswith("--json="):
+            value = tok[len("--json="):]
+            if not value:
+                raise InputError("--json=OUT needs a file name (or give a bare --json for stdout)")
+            out += [_JSON_FILE, value]
+        else:
+            out.append(tok)
+    return out
 
 
 def _add_recording(p):
@@ -100,6 +129,13 @@ def _subcommand(sub, name, func, help, description, damper=False):
     _add_json(p)
     p.set_defaults(func=func)
     return p
+
+
+def _progress(label):
+    """Progress on stderr: a redrawn bar on a terminal, a line per tenth in a log file (never `\r`)."""
+    from ..runtime.sweep import Progress
+
+    return Progress(label)
 
 
 def _friction(args):
@@ -171,11 +207,8 @@ def cmd_simulate(args):
     if args.starts:
         from ..runtime.simulate import attractors
 
-        def progress(i):
-            print(f"\rstart {i}/{args.starts}", end="", file=sys.stderr, flush=True)
-
-        groups = attractors(p, args.starts, periods=args.periods, progress=progress)
-        print(file=sys.stderr)
+        bar = _progress("starts")
+        groups = attractors(p, args.starts, periods=args.periods, progress=lambda i: bar(i, args.starts))
         lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
         lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
@@ -235,11 +268,8 @@ def cmd_orbit(args):
         if min(d0s) <= 0:
             raise InputError("--continue: d0 values must be > 0")
 
-        def progress(i):
-            print(f"\rd0 {i}/{len(d0s)}", end="", file=sys.stderr, flush=True)
-
-        orbits = continue_orbit(p, d0s, pattern, progress=progress)
-        print(file=sys.stderr)
+        bar = _progress("continuation in d0")
+        orbits = continue_orbit(p, d0s, pattern, progress=lambda i: bar(i, len(d0s)))
         lines = [f"{'d0':>6} {'Omega':>9} {'Ac/Au':>7} {'max|mult|':>10}  verdict"]
         for d0, o in zip(d0s, orbits):
             if o.converged:
@@ -317,6 +347,8 @@ def cmd_diagnose(args):
 
     rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
     _warn(rec.warnings)
+    if args.plots:
+        Path(args.plots).mkdir(parents=True, exist_ok=True)  # --plots names a folder: creating it is the point
     d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
                  plots_dir=args.plots)
     v = d["verdict"]
@@ -372,15 +404,61 @@ def cmd_identify(args):
 
 
 class _Parser(argparse.ArgumentParser):
-    """Usage errors as one `error:` line, exit status 2."""
+    """Usage errors as one `error:` line, exit status 2, naming the option meant when one is misspelled."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._seen = list(sys.argv[1:] if args is None else args)  # for error(): which words were given
+        return super().parse_known_args(args, namespace)
+
+    def _unknown_options(self):
+        """(unknown --words given, the options they could have meant): of the subcommand when one was given
+        (argparse reports a subcommand's unrecognized words from the top-level parser)."""
+        parser, seen = self, getattr(self, "_seen", [])
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                words = [i for i, tok in enumerate(seen) if not tok.startswith("-")]
+                if words and seen[words[0]] in action.choices:
+                    parser, seen = action.choices[seen[words[0]]], seen[words[0] + 1:]
+                else:  # no (valid) subcommand: only the words before it are the top level's
+                    seen = seen[:words[0]] if words else seen
+        known = set(parser._option_string_actions)
+        words = []
+        for tok in seen:
+            if tok == "--":
+                break
+            name = tok.split("=", 1)[0]
+            if name.startswith("--") and len(name) > 2 and name not in known and name != _JSON_FILE \
+                    and not any(k.startswith(name) for k in known):  # argparse accepts unique prefixes
+                words.append(name)
+        return words, sorted(o for o in known if o.startswith("--") and o != _JSON_FILE), parser.prog
 
     def error(self, message):
+        import difflib
+
+        hints = []
+        words, options, prog = self._unknown_options()
+        for word in words:
+            near = difflib.get_close_matches(word, options, n=1, cutoff=0.5)
+            hints.append(f"unknown option {word}" + (f" (did you mean {near[0]}?)" if near else ""))
+        if "invalid choice" in message:
+            choices = [c for a in self._actions if a.choices for c in a.choices]
+            bad = message.split("invalid choice: ", 1)[1].split("'")[1] if "'" in message else ""
+            near = difflib.get_close_matches(bad, [str(c) for c in choices], n=1, cutoff=0.6)
+            if near:
+                message += f"; did you mean {near[0]!r}?"
+        if hints:  # a misspelled option is the cause of 'required' and 'unrecognized' errors alike
+            message = "; ".join(hints) + f" (see `{prog} --help`)"
+        elif "unrecognized arguments" in message and any(t == "--json" for t in getattr(self, "_seen", [])):
+            message += " (to write JSON to a file, give --json=OUT)"
         self.exit(2, f"error: {self.prog}: {message}\n")
 
 
 def build_parser():
     ap = _Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
+    from .. import __version__
+
+    ap.add_argument("--version", action="version", version=f"impactdamper {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("derive", help="regenerate generated/ from derivation/ (or --check, --report)",
@@ -457,7 +535,7 @@ def build_parser():
     _add_recording(p)
     p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
-    _add_json(p)
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("reproduce", help="the paper as a report: report.md with figures and their CSV data",
@@ -475,7 +553,7 @@ def build_parser():
     p.add_argument("dataset", choices=["colas2019"], help="colas2019: npusteln/stickslip .mat files (Colas et al. 2019)")
     p.add_argument("file", help="the source file, e.g. k168Nm_v4300.mat")
     p.add_argument("--out", required=True, help="output folder")
-    _add_json(p)
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_convert)
 
     p = sub.add_parser("identify", help="identify alpha, beta, gamma (and x0) from a displacement recording",
@@ -487,13 +565,18 @@ def build_parser():
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
     p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
-    _add_json(p)
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_identify)
     return ap
 
 
 def main(argv=None):
     ap = build_parser()
+    try:
+        argv = _split_json_eq(sys.argv[1:] if argv is None else list(argv))
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     args = ap.parse_args(argv)
     try:
         return args.func(args)

@@ -6,16 +6,27 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)  # the only way to read it is to set it; put it straight back
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path, data):
-    """Write text or bytes via a temporary file in the same folder, then rename over `path`."""
+    """Write text or bytes via a temporary file in the same folder, then rename over `path`.
+
+    The folder must exist (a mistyped path is an error, not a new folder); the file gets the permissions
+    an ordinary new file would (0666 less the umask: usually 0644), not mkstemp's 0600."""
+    from .params import InputError
+
     path = Path(path)
     if path.is_dir():
-        from .params import InputError
-
         raise InputError(f"{path}: is a folder; the output needs a file name")
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.parent.is_dir():
+        raise InputError(f"{path}: the folder {str(path.parent)!r} does not exist (create it first)")
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb" if isinstance(data, bytes) else "w") as fh:
             fh.write(data)
         os.replace(tmp, path)

@@ -17,6 +17,7 @@ import numpy as np
 
 from .files import write_atomic
 from .params import InputError
+from .tables import UNIT_COLUMNS, read_table, to_si
 
 TIME = "time_s"
 DISPLACEMENT = "displacement_m"
@@ -104,6 +105,13 @@ def _positive(path, key, v, allow_zero=False):
     return float(v)
 
 
+def _nearest_key(key):
+    import difflib
+
+    near = difflib.get_close_matches(key, list(RIG_KEYS), n=1, cutoff=0.75)
+    return near[0] if near else None
+
+
 def load_rig(path) -> tuple[RigSheet, list]:
     """The rig sheet and warnings (unknown keys)."""
     path = Path(path)
@@ -114,10 +122,15 @@ def load_rig(path) -> tuple[RigSheet, list]:
         raise InputError(f"{path}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: the rig sheet must be a JSON object {{...}}, got {type(data).__name__}")
-    warnings = [f"{path}: unknown key {k!r} ignored (known: {', '.join(RIG_KEYS)})" for k in data if k not in RIG_KEYS]
+    unknown = [k for k in data if k not in RIG_KEYS]
+    meant = {k: _nearest_key(k) for k in unknown}
+    warnings = [f"{path}: unknown key {k!r} ignored (" + (f"did you mean {meant[k]!r}?" if meant[k] else
+                                                          f"known: {', '.join(RIG_KEYS)}") + ")" for k in unknown]
     for key in ("primary_mass_kg", "spring_stiffness_N_per_m"):
         if key not in data:
-            raise InputError(f"{path}: missing required key {key!r} ({RIG_KEYS[key]})")
+            typo = [k for k in unknown if meant[k] == key]
+            raise InputError(f"{path}: missing required key {key!r} ({RIG_KEYS[key]})"
+                             + (f"; the sheet has {typo[0]!r}: a misspelling?" if typo else ""))
     vals = {k: _positive(path, k, data[k]) for k in ("primary_mass_kg", "spring_stiffness_N_per_m")}
     for key in ("static_offset_m", "belt_speed_m_per_s", "clearance_m"):
         if data.get(key) is not None:
@@ -149,26 +162,23 @@ def load_rig(path) -> tuple[RigSheet, list]:
     return RigSheet(**vals), warnings
 
 
-def _parse_csv(path: Path, text: str, drop_bad_rows: bool):
-    reader = csv.reader(io.StringIO(text))
-    try:
-        header = [h.strip() for h in next(reader)]
-    except (StopIteration, csv.Error) as exc:
-        raise InputError(f"{path}: no header line ({exc})") from None
+def _parse_table(path: Path, table, drop_bad_rows: bool):
+    """Validated SI columns {time_s, displacement_m and/or acceleration_m_per_s2} and the dropped locations."""
+    header, factors, notes = to_si(path, table.header)
+    shown = ",".join(table.header)[:120]
     if TIME not in header:
-        raise InputError(f"{path}: line 1: no '{TIME}' column (header: {','.join(header)[:120]}); "
-                         f"expected {TIME} and {DISPLACEMENT} or {ACCELERATION}")
+        raise InputError(f"{path}: line 1: no '{TIME}' column (header: {shown}); "
+                         f"expected {TIME} and {DISPLACEMENT} or {ACCELERATION} (or {', '.join(UNIT_COLUMNS)})")
     signal_cols = [c for c in (DISPLACEMENT, ACCELERATION) if c in header]
     if not signal_cols:
-        raise InputError(f"{path}: line 1: needs a '{DISPLACEMENT}' or '{ACCELERATION}' column "
-                         f"(header: {','.join(header)[:120]})")
+        raise InputError(f"{path}: line 1: needs a '{DISPLACEMENT}' or '{ACCELERATION}' column (header: {shown})")
     cols = [TIME] + signal_cols
     idx = [header.index(c) for c in cols]
     rows, dropped = [], []
     last_t = -math.inf
     try:
-        for lineno, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
+        for lineno, row in table.rows:
+            if not row or all(isinstance(c, str) and not c.strip() for c in row):
                 continue
             problem = None
             vals = []
@@ -176,14 +186,14 @@ def _parse_csv(path: Path, text: str, drop_bad_rows: bool):
                 problem = f"{len(row)} fields, the header has {len(header)}"
             else:
                 for c, i in zip(cols, idx):
-                    cell = row[i].strip()
+                    cell = row[i].strip() if isinstance(row[i], str) else row[i]
                     try:
-                        v = float(cell)
-                    except ValueError:
-                        problem = f"column {c}: {cell[:30]!r} is not a number"
+                        v = float(cell) * factors.get(c, 1.0)
+                    except (ValueError, TypeError):
+                        problem = f"column {table.header[i]}: {str(cell)[:30]!r} is not a number"
                         break
                     if not math.isfinite(v):
-                        problem = f"column {c}: {cell!r} (NaN and inf are not valid samples)"
+                        problem = f"column {table.header[i]}: {cell!r} (NaN and inf are not valid samples)"
                         break
                     vals.append(v)
             if problem is None and vals[0] <= last_t:
@@ -191,7 +201,8 @@ def _parse_csv(path: Path, text: str, drop_bad_rows: bool):
                            f"{TIME} = {vals[0]!r} is not after the previous {last_t!r} (time must increase strictly)")
             if problem is not None:
                 if not drop_bad_rows:
-                    raise InputError(f"{path}: line {lineno}: {problem} (or pass --drop-bad-rows to skip such rows)")
+                    raise InputError(f"{path}: {table.where} {lineno}: {problem} "
+                                     "(or pass --drop-bad-rows to skip such rows)")
                 dropped.append(lineno)
                 continue
             last_t = vals[0]
@@ -202,18 +213,17 @@ def _parse_csv(path: Path, text: str, drop_bad_rows: bool):
         raise InputError(f"{path}: {len(rows)} valid samples; at least {MIN_SAMPLES} are needed")
     data = np.array(rows)
     named = dict(zip(cols, data.T))
-    return named, dropped
+    return named, dropped, table.notes + notes
 
 
 def load_recording(csv_path, rig_path=None, drop_bad_rows=False, need_rig=True) -> Recording:
-    """Read and validate NAME.csv and its rig sheet (default: NAME.json beside it)."""
+    """Read and validate NAME.csv (or .npz, .parquet) and its rig sheet (default: NAME.json beside it)."""
     csv_path = Path(csv_path)
-    text = _read_text(csv_path, "CSV")
-    named, dropped = _parse_csv(csv_path, text, drop_bad_rows)
-    warnings = []
+    table = read_table(csv_path, _read_text)
+    named, dropped, warnings = _parse_table(csv_path, table, drop_bad_rows)
     if dropped:
         shown = ", ".join(map(str, dropped[:5])) + (", ..." if len(dropped) > 5 else "")
-        warnings.append(f"{csv_path}: dropped {len(dropped)} bad row(s) at line(s) {shown}")
+        warnings.append(f"{csv_path}: dropped {len(dropped)} bad row(s) at {table.where}(s) {shown}")
     rig = None
     if rig_path is None and need_rig:
         rig_path = csv_path.with_suffix(".json")

@@ -61,7 +61,7 @@ CLI_CASES = [
     (["sweep", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--out", "x.csv", "--backend", "dask"], "--scheduler"),
     (["sweep", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--out", "x.csv", "--threads", "0"], "threads must be >= 1"),
     (["simulate", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--starts", "two"], "starts must be a whole number"),
-    (["solve", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--json", "."], "is a folder; the output needs a file name"),
+    (["solve", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--json=."], "is a folder; the output needs a file name"),
 ]
 
 
@@ -104,7 +104,7 @@ REC_CASES = [
 def test_bad_recording_or_rig_sheet(body, rig, message, capsys, tmp_path):
     csv = _recording(tmp_path, body, rig)
     out = tmp_path / "fit.json"
-    code, err = run(["identify", str(csv), "--json", str(out)], capsys)
+    code, err = run(["identify", str(csv), f"--json={out}"], capsys)
     assert code == 2, err
     assert err.startswith("error:") and message in err, err
     assert str(tmp_path) in err  # names the file
@@ -127,7 +127,7 @@ def test_missing_files_are_named(capsys, tmp_path):
 def test_drop_bad_rows_skips_and_warns(capsys, tmp_path):
     body = _with_line(10, "0.039062,nan")
     csv = _recording(tmp_path, body, RIG)
-    code = main(["identify", str(csv), "--drop-bad-rows", "--json", str(tmp_path / "fit.json")])
+    code = main(["identify", str(csv), "--drop-bad-rows", f"--json={tmp_path / 'fit.json'}"])
     err = capsys.readouterr().err
     assert code == 0
     assert "warning:" in err and "dropped 1 bad row(s) at line(s) 12" in err
@@ -135,9 +135,9 @@ def test_drop_bad_rows_skips_and_warns(capsys, tmp_path):
 
 def test_failed_run_keeps_the_good_earlier_result(capsys, tmp_path):
     out = tmp_path / "solve.json"
-    assert main(["solve", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--json", str(out)]) == 0
+    assert main(["solve", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", f"--json={out}"]) == 0
     good = out.read_text()
-    assert main(["simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--start", "bad", "--json", str(out)]) == 2
+    assert main(["simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--start", "bad", f"--json={out}"]) == 2
     assert out.read_text() == good
 
 

@@ -108,7 +108,7 @@ def test_cli_writes_json_and_plots(tmp_path):
     t, X = simulate(STICK_PAPER, effect="stick_slip", magnitude=0.1, noise=1e-5)
     csv = write(tmp_path, "stick", t, X, STICK_PAPER)
     out = tmp_path / "d.json"
-    assert main(["diagnose", str(csv), "--json", str(out), "--plots", str(tmp_path / "plots")]) == 0
+    assert main(["diagnose", str(csv), f"--json={out}", "--plots", str(tmp_path / "plots")]) == 0
     d = json.loads(out.read_text())
     assert d["verdict"]["effect"] == "stick_slip"
     assert {"verdict", "baseline", "candidates", "mismatch"} <= set(d)
