@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..runtime.files import write_atomic
-from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError
+from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, InputError
 
 
 def _clean(obj):
@@ -107,28 +107,91 @@ def _add_recording(p):
 
 def _add_friction(p):
     g = p.add_argument_group("friction model, eq. (6) (default: the paper's eq. (12))")
-    g.add_argument("--alpha", type=_number("alpha"), default=PAPER_ALPHA, help="linear coefficient (< 0)")
-    g.add_argument("--beta", type=_number("beta"), default=PAPER_BETA, help="quadratic coefficient")
-    g.add_argument("--gamma", type=_number("gamma"), default=PAPER_GAMMA, help="cubic coefficient (> 0)")
+    g.add_argument("--alpha", type=_number("alpha"), help=f"linear coefficient (< 0; default {PAPER_ALPHA} or the rig sheet's)")
+    g.add_argument("--beta", type=_number("beta"), help=f"quadratic coefficient (default {PAPER_BETA} or the rig sheet's)")
+    g.add_argument("--gamma", type=_number("gamma"), help=f"cubic coefficient (> 0; default {PAPER_GAMMA} or the rig sheet's)")
 
 
 def _add_damper(p):
-    g = p.add_argument_group("impact damper (non-dimensional)")
-    g.add_argument("--d0", type=_number("d0", 0, lo_open=True), required=True, help="half clearance d/(2 x0), > 0")
-    g.add_argument("--rm", type=_number("rm", 0), required=True, help="mass ratio m/M, >= 0")
-    g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), required=True,
-                   help="coefficient of restitution, 0 < chi <= 1")
+    g = p.add_argument_group("impact damper (non-dimensional; required unless --rig gives them)")
+    g.add_argument("--d0", type=_number("d0", 0, lo_open=True), help="half clearance d/(2 x0), > 0")
+    g.add_argument("--rm", type=_number("rm", 0), help="mass ratio m/M, >= 0")
+    g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), help="coefficient of restitution, 0 < chi <= 1")
+
+
+def _add_rig(p, kind):
+    """--rig RIG.json on a computing command; kind: which parameters the sheet may give ('friction': alpha, beta,
+    gamma; 'damper': also d0, rm, chi; 'ranges': also the sweep's d0, rm, chi ranges)."""
+    p.add_argument("--rig", metavar="RIG.json",
+                   help="rig sheet (docs/recording-format.md): parameters not given as options come from it "
+                        "(rm = m/M, d0 = d/(2 x0), chi, friction) and results are also printed in SI")
+    p.set_defaults(rig_params=kind)
 
 
 def _subcommand(sub, name, func, help, description, damper=False):
-    """A computing command: optional damper parameters, the friction model, --json."""
+    """A computing command: optional damper parameters, the friction model, --rig, --json."""
     p = sub.add_parser(name, help=help, description=description)
     if damper:
         _add_damper(p)
     _add_friction(p)
+    _add_rig(p, "damper" if damper else "friction")
     _add_json(p)
     p.set_defaults(func=func)
     return p
+
+
+def _apply_rig(args):
+    """Fill the parameters not given on the command line from the rig sheet (or the paper's defaults), and keep
+    where each came from and the SI rig in args.setup."""
+    from ..runtime.rigsetup import COMMAND_LINE, DAMPER, FRICTION, setup
+
+    kind = getattr(args, "rig_params", None)
+    if kind is None:
+        return
+    sheet = None
+    if args.rig:
+        from ..runtime.recording import load_rig
+
+        sheet, warnings = load_rig(args.rig)
+        _warn(warnings)
+    names = FRICTION + (DAMPER if kind != "friction" else ())
+    given = {k: getattr(args, k) for k in names}
+    if kind == "ranges":  # the sweep's ranges are text: the sheet fills only those not given
+        ranges = {k: given.pop(k) for k in DAMPER}
+        given.update({k: None for k in DAMPER})
+    args.setup = setup(given, sheet, args.rig, damper=kind != "friction")
+    for k in names:
+        if kind == "ranges" and k in DAMPER and ranges[k] is not None:
+            args.setup.values.pop(k, None)
+            args.setup.origin[k] = COMMAND_LINE
+            continue
+        if k not in args.setup.values:
+            raise InputError(f"--{k} is required (or a rig sheet with a damper: --rig RIG.json with secondary_mass_kg, "
+                             "clearance_m, restitution)")
+        setattr(args, k, repr(args.setup.values[k]) if kind == "ranges" and k in DAMPER else args.setup.values[k])
+
+
+def _with_si(args, data, human, si):
+    """The SI values (si: dict with unit-suffixed keys) beside the non-dimensional ones, and which rig."""
+    st = args.setup
+    data["rig_setup"] = st.as_dict()
+    if st.rig is None:
+        return data, human + "\n" + st.describe()
+    data["si"] = si
+    shown = [_si_text(k, v) for k, v in si.items() if isinstance(v, float) and math.isfinite(v)]
+    lines = ["; ".join(shown[i:i + 4]) for i in range(0, len(shown), 4)]
+    return data, human + "\n" + st.describe() + "\nin SI: " + "\n       ".join(lines)
+
+
+_UNITS = (("_m_per_s", "m/s"), ("_N_s", "N s"), ("_per_s", "per s"), ("_mm", "mm"), ("_Hz", "Hz"), ("_N", "N"), ("_s", "s"))
+
+
+def _si_text(key, v):
+    """amplitude_mm, 20.92 -> 'amplitude 20.92 mm' (the key's suffix is its unit)."""
+    for suffix, unit in _UNITS:
+        if key.endswith(suffix):
+            return f"{key[:-len(suffix)].replace('_', ' ')} {v:.5g} {unit}"
+    return f"{key.replace('_', ' ')} {v:.5g}"
 
 
 def _progress(label):
@@ -170,23 +233,23 @@ def cmd_limit_cycle(args):
     from ..runtime.analytic import limit_cycle
     from ..runtime.params import Params
 
+    from ..runtime.rigsetup import si_limit_cycle
+
     p = Params(**_friction(args))
     lc = limit_cycle(p)
-    rig = PAPER_RIG
-    data = {**lc, "A1_mm": rig.metres(lc["A1"]) * 1e3, "peak_to_peak_mm": rig.metres(lc["peak_to_peak"]) * 1e3,
-            "mean_shift_mm": rig.metres(lc["mean_shift"]) * 1e3, "frequency_Hz": rig.hertz(1.0),
-            "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}, "params": p.as_dict()}
-    human = (f"A1 = {lc['A1']:.5f} (non-dimensional), eq. (11)\n"
-             f"paper's rig (x0 = {rig.x0 * 1e3:g} mm): A1 = {data['A1_mm']:.3f} mm, peak-to-peak "
-             f"{data['peak_to_peak_mm']:.3f} mm, mean shift {data['mean_shift_mm']:.3f} mm, "
-             f"{data['frequency_Hz']:.2f} Hz")
-    emit(args, data, human)
+    data = {**lc, "params": p.as_dict()}
+    human = f"A1 = {lc['A1']:.5f}, peak-to-peak {lc['peak_to_peak']:.5f}, mean shift {lc['mean_shift']:.5f} " \
+            "(non-dimensional, in x0), eq. (11)"
+    rig = args.setup.rig
+    emit(args, *_with_si(args, data, human, si_limit_cycle(rig, lc) if rig else None))
     return 0
 
 
 def cmd_solve(args):
     from ..runtime.analytic import solve
     from ..runtime.params import Params
+
+    from ..runtime.rigsetup import si_solution
 
     sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))
     d = sol.as_dict()
@@ -195,7 +258,8 @@ def cmd_solve(args):
                  f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}")
     else:
         human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
-    emit(args, d, human)
+    rig = args.setup.rig
+    emit(args, *_with_si(args, d, human, si_solution(rig, d, args.rm) if rig and sol.ok else {}))
     return 0 if sol.ok else 3
 
 
@@ -214,18 +278,16 @@ def cmd_simulate(args):
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
         emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
         return 0
+    from ..runtime.rigsetup import si_simulation
+
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
                  keep_series=args.series)
-    rig = PAPER_RIG
     d = r.as_dict(series=args.series)
-    d["rig_units"] = {"peak_to_peak_mm": rig.metres(2 * r.amplitude) * 1e3, "mean_mm": rig.metres(r.mean) * 1e3,
-                      "frequency_Hz": rig.hertz(r.Omega), "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}}
     human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
              f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
-             f"start = {r.start}  status: {r.status}\n"
-             f"paper's rig: peak-to-peak {d['rig_units']['peak_to_peak_mm']:.2f} mm, mean {d['rig_units']['mean_mm']:.3f} mm, "
-             f"{d['rig_units']['frequency_Hz']:.3f} Hz")
-    emit(args, d, human)
+             f"start = {r.start}  status: {r.status}")
+    rig = args.setup.rig
+    emit(args, *_with_si(args, d, human, si_simulation(rig, d) if rig else None))
     return 0 if r.status == "ok" else 4
 
 
@@ -295,9 +357,12 @@ def cmd_orbit(args):
         if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
             raise InputError("--guess must be 'analytic', 'simulate' or three numbers x1,y1,y2 (the state just after "
                              f"a right-wall impact), got {args.guess!r}")
+    from ..runtime.rigsetup import si_orbit
+
     o = find_orbit(p, pattern=pattern, guess=guess)
     human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
-    emit(args, o.as_dict(), human)
+    rig = args.setup.rig
+    emit(args, *_with_si(args, o.as_dict(), human, si_orbit(rig, o.as_dict()) if rig and o.converged else {}))
     return 0 if o.converged else 3
 
 
@@ -324,12 +389,17 @@ def cmd_sweep(args):
     rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                  scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
                  threads=args.threads)
+    if args.setup.rig is not None:  # SI columns beside the non-dimensional ones
+        from ..runtime.rigsetup import si_row
+
+        rows = [dict(r, **si_row(args.setup.rig, r)) for r in rows]
     write_csv(args.out, rows)
     from collections import Counter
 
     counts = Counter(r["status"] for r in rows)
-    summary = {"out": args.out, "cases": len(rows), "statuses": dict(counts)}
-    emit(args, summary, f"wrote {args.out}: {len(rows)} cases; " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
+    summary = {"out": args.out, "cases": len(rows), "statuses": dict(counts), "rig_setup": args.setup.as_dict()}
+    emit(args, summary, f"wrote {args.out}: {len(rows)} cases; " + ", ".join(f"{k}: {v}" for k, v in counts.items())
+         + "\n" + args.setup.describe())
     return 0
 
 
@@ -399,8 +469,33 @@ def cmd_identify(args):
                  f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
     if "source" in fit:
         lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
+    lines += _identified_vs_measured(args, rec, fit)
     emit(args, fit, "\n".join(lines))
     return 0
+
+
+def _identified_vs_measured(args, rec, fit):
+    """The identified model as a rig sheet (--write-rig), simulated on that rig beside the recording's motion."""
+    from ..runtime.chain import compare, fitted_sheet
+
+    sheet = fitted_sheet(rec, fit, fit_omega=not args.rig_frequency, recording_name=args.recording)
+    lines = []
+    if args.write_rig:
+        write_atomic(Path(args.write_rig), json.dumps(_clean(sheet), indent=2) + "\n")
+        fit["rig_sheet_written"] = args.write_rig
+        lines.append(f"wrote the rig sheet {args.write_rig} (fitted: {', '.join(sheet['fitted']['keys'])}); "
+                     f"simulate it with `impactdamper simulate --rig {args.write_rig}`")
+    try:
+        c = compare(rec, fit, sheet)
+    except InputError as exc:  # e.g. alpha >= 0: the identified model has no limit cycle to simulate
+        fit["model_vs_recording"] = {"error": str(exc)}
+        return lines + [f"the identified model cannot be simulated: {exc}"]
+    fit["model_vs_recording"] = c
+    m, sm = c["measured"], c["simulated"]
+    return lines + [f"{'':>10} {'amplitude (mm)':>15} {'frequency (Hz)':>15}",
+                    f"{'measured':>10} {m['amplitude_m'] * 1e3:15.4f} {m['frequency_Hz']:15.4f}   (the recording: median cycle, spectral peak)",
+                    f"{'simulated':>10} {sm['amplitude_m'] * 1e3:15.4f} {sm['frequency_Hz']:15.4f}   (the identified "
+                    f"model, simulate --rig; status {sm['status']})"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -515,9 +610,10 @@ def build_parser():
                     "parallel threads (numba prange); --backend dask sends chunks of cases to a dask.distributed "
                     "cluster.")
     p.add_argument("--method", choices=["analytic", "numeric", "orbit"], default="numeric")
-    p.add_argument("--d0", required=True, help="range start:stop:step or list, e.g. 0.2:2.4:0.05")
-    p.add_argument("--rm", required=True, help="range or list, e.g. 0.08,0.1,0.12,0.15")
-    p.add_argument("--chi", required=True, help="range or list, e.g. 0.5,0.6,0.7,0.8")
+    p.add_argument("--d0", help="range start:stop:step or list, e.g. 0.2:2.4:0.05 (default: the rig sheet's)")
+    p.add_argument("--rm", help="range or list, e.g. 0.08,0.1,0.12,0.15 (default: the rig sheet's)")
+    p.add_argument("--chi", help="range or list, e.g. 0.5,0.6,0.7,0.8 (default: the rig sheet's)")
+    p.set_defaults(rig_params="ranges")  # --rig (added by _subcommand) may give d0, rm, chi as well
     p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
                    help="natural periods integrated per numeric case; the last quarter is measured (default 400)")
     p.add_argument("--start", default="limit-cycle", help="numeric start(s): limit-cycle, rest, or limit-cycle,rest")
@@ -565,6 +661,9 @@ def build_parser():
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
     p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
+    p.add_argument("--write-rig", metavar="OUT.json",
+                   help="write the recording's rig sheet with the identified friction (and fitted x0, effective mass) "
+                        "for `simulate --rig OUT.json` and the other computing commands")
     _add_json(p, positionals=True)
     p.set_defaults(func=cmd_identify)
     return ap
@@ -579,6 +678,7 @@ def main(argv=None):
         return 2
     args = ap.parse_args(argv)
     try:
+        _apply_rig(args)
         return args.func(args)
     except InputError as exc:
         if args.debug:

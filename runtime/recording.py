@@ -35,6 +35,7 @@ RIG_KEYS = {
     "restitution": "chi (0 < chi <= 1)",
     "friction": '{"alpha": .., "beta": .., "gamma": ..}',
     "source": "provenance and attribution (free text or object)",
+    "fitted": '{"keys": [..], "by": ".."}: which keys were fitted, not measured (identify --write-rig)',
 }
 
 
@@ -51,6 +52,7 @@ class RigSheet:
     restitution: float | None = None
     friction: dict | None = None
     source: object = None
+    fitted: dict | None = None
 
     @property
     def omega(self):
@@ -159,6 +161,13 @@ def load_rig(path) -> tuple[RigSheet, list]:
                 raise InputError(f"{path}: friction.{k} must be a finite number, got {json.dumps(v)}")
         vals["friction"] = {k: float(fr[k]) for k in ("alpha", "beta", "gamma")}
     vals["source"] = data.get("source")
+    fitted = data.get("fitted")
+    if fitted is not None:
+        keys = fitted.get("keys") if isinstance(fitted, dict) else None
+        if not (isinstance(keys, list) and all(isinstance(k, str) for k in keys)):
+            raise InputError(f"{path}: fitted must be an object with a list of key names, {RIG_KEYS['fitted']}; "
+                             f"got {json.dumps(fitted)[:80]}")
+        vals["fitted"] = fitted
     return RigSheet(**vals), warnings
 
 

@@ -222,7 +222,8 @@ def sweep(cases, method="numeric", friction=None, periods=400, backend="local", 
 
 def write_csv(path, rows):
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    extra = [k for k in (rows[0] if rows else {}) if k not in COLUMNS]  # e.g. SI columns of `sweep --rig`
+    w = csv.DictWriter(buf, fieldnames=COLUMNS + extra, lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (repr(float(v)) if isinstance(v, (float, np.floating)) and math.isfinite(v) else
