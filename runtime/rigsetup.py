@@ -99,7 +99,7 @@ def setup(given: dict, sheet=None, sheet_path=None, damper=True) -> Setup:
                                                                  "chi": "restitution"}[k])
         else:
             if "rm" not in values:
-                values["rm"], origin["rm"] = 0.0, "from the rig sheet (no secondary mass)"
+                values["rm"], origin["rm"] = 0.0, "from the rig sheet: no secondary mass"
             for k, v in (("d0", UNREACHED_D0), ("chi", UNUSED_CHI)):
                 if k not in values:
                     values[k], origin[k] = v, NO_DAMPER
