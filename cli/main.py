@@ -100,7 +100,8 @@ def _split_json_eq(argv):
 
 def _add_recording(p):
     """A command that reads a recording (docs/recording-format.md)."""
-    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
+    p.add_argument("recording", help="NAME.csv (time_s, displacement_m; see docs/recording-format.md), or NAME.npz, "
+                                     "NAME.parquet")
     p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
     p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
 
@@ -389,7 +390,7 @@ def cmd_sweep(args):
     rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                  scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
                  threads=args.threads)
-    if args.setup.rig is not None:  # SI columns beside the non-dimensional ones
+    if args.rig:  # SI columns beside the non-dimensional ones (only for a rig sheet: the default CSV is unchanged)
         from ..runtime.rigsetup import si_row
 
         rows = [dict(r, **si_row(args.setup.rig, r)) for r in rows]
