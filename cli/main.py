@@ -277,7 +277,14 @@ def cmd_simulate(args):
         lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
         lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
-        emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
+        rig = args.setup.rig
+        if rig:  # SI beside each steady state
+            for g in groups:
+                g["si"] = {"amplitude_mm": g["amplitude"] * rig.x0 * 1e3, "frequency_Hz": rig.hertz(g["Omega"])}
+            lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}: amplitude {g['si']['amplitude_mm']:.5g} mm, "
+                      f"{g['si']['frequency_Hz']:.5g} Hz" for g in groups]
+        emit(args, {"attractors": groups, "params": p.as_dict(), "rig_setup": args.setup.as_dict()},
+             "\n".join(lines + [args.setup.describe()]))
         return 0
     from ..runtime.rigsetup import si_simulation
 
@@ -340,8 +347,14 @@ def cmd_orbit(args):
                 lines.append(f"{d0:6.3f} {o.Omega:9.6f} {o.Ac_over_Au:7.4f} {mx:10.4g}  {'stable' if o.stable else 'UNSTABLE'}")
             else:
                 lines.append(f"{d0:6.3f} {'-':>9} {'-':>7} {'-':>10}  no orbit: {o.message}")
-        emit(args, {"pattern": pattern, "orbits": [dict(o.as_dict(), d0=d0) for d0, o in zip(d0s, orbits)]},
-             "\n".join(lines))
+        rows = [dict(o.as_dict(), d0=d0) for d0, o in zip(d0s, orbits)]
+        if args.setup.rig:  # SI beside each orbit
+            from ..runtime.rigsetup import si_orbit
+
+            for r, o in zip(rows, orbits):
+                r["si"] = si_orbit(args.setup.rig, r) if o.converged else {}
+        emit(args, {"pattern": pattern, "orbits": rows, "rig_setup": args.setup.as_dict()},
+             "\n".join(lines + [args.setup.describe()]))
         return 0
     if args.guess == "analytic":
         guess = None

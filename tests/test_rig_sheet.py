@@ -159,3 +159,18 @@ def test_simulated_matches_the_recording(chain):
     assert c["measured"]["amplitude_m"] == pytest.approx(amp, rel=0.03)
     assert c["measured"]["frequency_Hz"] == pytest.approx(freq, rel=0.02)
     assert c["simulated"]["frequency_Hz"] == pytest.approx(sim["si"]["frequency_Hz"], rel=1e-9)
+
+
+def test_attractors_and_continuation_in_si(tmp_path, capsys):
+    code, out, _ = run(["simulate", "--rig", _sheet(tmp_path), "--starts", "2", "--periods", "50", "--json"], capsys)
+    d = json.loads(out)
+    assert code == 0
+    for g in d["attractors"]:
+        assert g["si"]["frequency_Hz"] == pytest.approx(g["Omega"] * F_PAPER, rel=1e-12)
+        assert g["si"]["amplitude_mm"] == pytest.approx(g["amplitude"] * 10.0, rel=1e-12)
+    code, out, _ = run(["orbit", "--rig", _sheet(tmp_path), "--continue", "1.5:1.6:0.1", "--json"], capsys)
+    d = json.loads(out)
+    assert code == 0 and len(d["orbits"]) == 2
+    for o in d["orbits"]:
+        if o["converged"]:
+            assert o["si"]["frequency_Hz"] == pytest.approx(o["Omega"] * F_PAPER, rel=1e-12)
