@@ -141,6 +141,19 @@ def _subcommand(sub, name, func, help, description, damper=False):
     return p
 
 
+def _check_outputs(args):
+    """Output files named on the command line, checked before any work (folders named by --out, --plots are made)."""
+    from ..runtime.files import check_output_file
+
+    if getattr(args, "json", None) not in (None, "-"):
+        check_output_file(args.json, "--json")
+    for attr, option in (("plot", "--plot"), ("write_rig", "--write-rig")):
+        if getattr(args, attr, None):
+            check_output_file(getattr(args, attr), option)
+    if args.command == "sweep":
+        check_output_file(args.out, "--out")
+
+
 def _apply_rig(args):
     """Fill the parameters not given on the command line from the rig sheet (or the paper's defaults), and keep
     where each came from and the SI rig in args.setup."""
@@ -431,8 +444,6 @@ def cmd_diagnose(args):
 
     rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
     _warn(rec.warnings)
-    if args.plots:
-        Path(args.plots).mkdir(parents=True, exist_ok=True)  # --plots names a folder: creating it is the point
     d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
                  plots_dir=args.plots)
     v = d["verdict"]
@@ -692,6 +703,7 @@ def main(argv=None):
         return 2
     args = ap.parse_args(argv)
     try:
+        _check_outputs(args)
         _apply_rig(args)
         return args.func(args)
     except InputError as exc:

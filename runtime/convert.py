@@ -44,7 +44,6 @@ def colas2019(mat_path, out_dir) -> tuple[Path, Path]:
     if len(t) != len(F):
         raise InputError(f"{mat_path}: t has {len(t)} samples, Fnorm {len(F)}")
     X = F * COLAS2019_MASS_KG * G / k
-    Path(out_dir).mkdir(parents=True, exist_ok=True)  # --out names a folder: creating it is the point
     rig = {"primary_mass_kg": COLAS2019_MASS_KG, "spring_stiffness_N_per_m": k, "belt_speed_m_per_s": V,
            "secondary_mass_kg": 0.0,
            "source": dict(COLAS2019_SOURCE, original_file=mat_path.name,

@@ -15,15 +15,15 @@ def _umask() -> int:
 def write_atomic(path, data):
     """Write text or bytes via a temporary file in the same folder, then rename over `path`.
 
-    The folder must exist (a mistyped path is an error, not a new folder); the file gets the permissions
-    an ordinary new file would (0666 less the umask: usually 0644), not mkstemp's 0600."""
-    from .params import InputError
-
+    Missing folders are made (the tool's own output trees); a path the user typed is checked before the run by
+    `check_output_file`. The file gets the permissions an ordinary new file would (0666 less the umask:
+    usually 0644), not mkstemp's 0600."""
     path = Path(path)
     if path.is_dir():
+        from .params import InputError
+
         raise InputError(f"{path}: is a folder; the output needs a file name")
-    if not path.parent.is_dir():
-        raise InputError(f"{path}: the folder {str(path.parent)!r} does not exist (create it first)")
+    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o666 & ~_umask())
@@ -33,3 +33,15 @@ def write_atomic(path, data):
     except BaseException:
         os.unlink(tmp)
         raise
+
+
+def check_output_file(path, option):
+    """A user's output file: its folder must exist (a mistyped path is an error, not a new folder), and it must not
+    be a folder itself. Checked before the run, so a long computation is not lost at the end."""
+    from .params import InputError
+
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option} {path}: is a folder; the output needs a file name")
+    if not path.parent.is_dir():
+        raise InputError(f"{option} {path}: the folder {str(path.parent)!r} does not exist (create it first)")
