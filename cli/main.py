@@ -246,7 +246,6 @@ def cmd_derive(args):
 def cmd_limit_cycle(args):
     from ..runtime.analytic import limit_cycle
     from ..runtime.params import Params
-
     from ..runtime.rigsetup import si_limit_cycle
 
     p = Params(**_friction(args))
@@ -262,7 +261,6 @@ def cmd_limit_cycle(args):
 def cmd_solve(args):
     from ..runtime.analytic import solve
     from ..runtime.params import Params
-
     from ..runtime.rigsetup import si_solution
 
     sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))

@@ -73,7 +73,7 @@ def compare(rec: Recording, fit: dict, sheet: dict) -> dict:
     """Measured vs simulated amplitude and frequency of the identified model on the recording's rig."""
     from .recording import RigSheet
 
-    rig = RigSheet(**{k: v for k, v in sheet.items()})
+    rig = RigSheet(**sheet)
     meas, sim = measured_motion(rec, fit["omega_rad_per_s"]), simulated_motion(rig)
     return {"measured": meas, "simulated": sim,
             "amplitude_ratio": sim["amplitude_m"] / meas["amplitude_m"] if meas["amplitude_m"] > 0 else float("nan"),

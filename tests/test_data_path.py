@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PROBE = ("import json, impactdamper; from impactdamper.runtime.paths import stickslip_data; p = stickslip_data(); "
