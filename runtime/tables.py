@@ -62,7 +62,19 @@ def _csv_table(path: Path, text: str) -> Table:
 
     header = [h.strip() for h in split(head)]
     rows = ((no, split(ln)) for no, ln in content[1:])
+    if delim == ";":  # a semicolon file may write decimals with commas (0,25): read them as points, and say so
+        rows = _decimal_commas(path, rows, notes)
     return Table(header, rows, "line", notes)
+
+
+def _decimal_commas(path, rows, notes):
+    said = False
+    for no, cells in rows:
+        fixed = [c.replace(",", ".") if "," in c and "." not in c else c for c in cells]
+        if fixed != cells and not said:
+            notes.append(f"{path}: decimal commas read as points (from line {no})")
+            said = True
+        yield no, fixed
 
 
 def _array_table(path: Path, columns: dict, kind: str) -> Table:

@@ -187,3 +187,13 @@ def test_parquet_without_pyarrow_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
     with pytest.raises(InputError, match=r"needs pyarrow.*impactdamper\[parquet\]"):
         load_recording(tmp_path / "r.parquet")
+
+
+def test_semicolons_with_decimal_commas(tmp_path):
+    lines = ["time_s;displacement_mm"] + [f"{float(t)!r};{float(x * 1e3)!r}".replace(".", ",") for t, x in zip(T, X)]
+    (tmp_path / "r.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "r.json").write_text(json.dumps(RIG))
+    rec = load_recording(tmp_path / "r.csv")
+    np.testing.assert_allclose(rec.time, T, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(rec.displacement, X, rtol=1e-12)
+    assert any("decimal commas read as points" in w for w in rec.warnings)
