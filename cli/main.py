@@ -9,6 +9,9 @@ from pathlib import Path
 
 from ..runtime.files import write_atomic
 from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, InputError
+from .rig import apply_rig, check_outputs, with_si
+from .rig import warn as _warn
+from .usage import JSON_FILE, Parser, split_json_eq
 
 
 def _clean(obj):
@@ -74,28 +77,7 @@ def _add_json(p, positionals=False):
         p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
                        help="machine-readable output to stdout; --json=OUT (or --json OUT) writes it to the file "
                             "OUT (atomically)")
-    p.add_argument(_JSON_FILE, dest="json", help=argparse.SUPPRESS)
-
-
-_JSON_FILE = "--json-file"  # what main() turns --json=OUT into, so that a bare --json stays a flag
-
-
-def _split_json_eq(argv):
-    """--json=OUT -> --json-file OUT (argparse cannot tell --json=OUT from --json OUT by itself)."""
-    out = []
-    for tok in argv:
-        if tok == "--":
-            out.append(tok)
-            out.extend(argv[len(out):])
-            break
-        if tok.startswith("--json="):
-            value = tok[len("--json="):]
-            if not value:
-                raise InputError("--json=OUT needs a file name (or give a bare --json for stdout)")
-            out += [_JSON_FILE, value]
-        else:
-            out.append(tok)
-    return out
+    p.add_argument(JSON_FILE, dest="json", help=argparse.SUPPRESS)
 
 
 def _add_recording(p):
@@ -139,73 +121,6 @@ def _subcommand(sub, name, func, help, description, damper=False):
     _add_json(p)
     p.set_defaults(func=func)
     return p
-
-
-def _check_outputs(args):
-    """Output files named on the command line, checked before any work (folders named by --out, --plots are made)."""
-    from ..runtime.files import check_output_file
-
-    if getattr(args, "json", None) not in (None, "-"):
-        check_output_file(args.json, "--json")
-    for attr, option in (("plot", "--plot"), ("write_rig", "--write-rig")):
-        if getattr(args, attr, None):
-            check_output_file(getattr(args, attr), option)
-    if args.command == "sweep":
-        check_output_file(args.out, "--out")
-
-
-def _apply_rig(args):
-    """Fill the parameters not given on the command line from the rig sheet (or the paper's defaults), and keep
-    where each came from and the SI rig in args.setup."""
-    from ..runtime.rigsetup import COMMAND_LINE, DAMPER, FRICTION, setup
-
-    kind = getattr(args, "rig_params", None)
-    if kind is None:
-        return
-    sheet = None
-    if args.rig:
-        from ..runtime.recording import load_rig
-
-        sheet, warnings = load_rig(args.rig)
-        _warn(warnings)
-    names = FRICTION + (DAMPER if kind != "friction" else ())
-    given = {k: getattr(args, k) for k in names}
-    if kind == "ranges":  # the sweep's ranges are text: the sheet fills only those not given
-        ranges = {k: given.pop(k) for k in DAMPER}
-        given.update({k: None for k in DAMPER})
-    args.setup = setup(given, sheet, args.rig, damper=kind != "friction")
-    for k in names:
-        if kind == "ranges" and k in DAMPER and ranges[k] is not None:
-            args.setup.values.pop(k, None)
-            args.setup.origin[k] = COMMAND_LINE
-            continue
-        if k not in args.setup.values:
-            raise InputError(f"--{k} is required (or a rig sheet with a damper: --rig RIG.json with secondary_mass_kg, "
-                             "clearance_m, restitution)")
-        setattr(args, k, repr(args.setup.values[k]) if kind == "ranges" and k in DAMPER else args.setup.values[k])
-
-
-def _with_si(args, data, human, si):
-    """The SI values (si: dict with unit-suffixed keys) beside the non-dimensional ones, and which rig."""
-    st = args.setup
-    data["rig_setup"] = st.as_dict()
-    if st.rig is None:
-        return data, human + "\n" + st.describe()
-    data["si"] = si
-    shown = [_si_text(k, v) for k, v in si.items() if isinstance(v, float) and math.isfinite(v)]
-    lines = ["; ".join(shown[i:i + 4]) for i in range(0, len(shown), 4)]
-    return data, human + "\n" + st.describe() + "\nin SI: " + "\n       ".join(lines)
-
-
-_UNITS = (("_m_per_s", "m/s"), ("_N_s", "N s"), ("_per_s", "per s"), ("_mm", "mm"), ("_Hz", "Hz"), ("_N", "N"), ("_s", "s"))
-
-
-def _si_text(key, v):
-    """amplitude_mm, 20.92 -> 'amplitude 20.92 mm' (the key's suffix is its unit)."""
-    for suffix, unit in _UNITS:
-        if key.endswith(suffix):
-            return f"{key[:-len(suffix)].replace('_', ' ')} {v:.5g} {unit}"
-    return f"{key.replace('_', ' ')} {v:.5g}"
 
 
 def _progress(label):
@@ -254,7 +169,7 @@ def cmd_limit_cycle(args):
     human = f"A1 = {lc['A1']:.5f}, peak-to-peak {lc['peak_to_peak']:.5f}, mean shift {lc['mean_shift']:.5f} " \
             "(non-dimensional, in x0), eq. (11)"
     rig = args.setup.rig
-    emit(args, *_with_si(args, data, human, si_limit_cycle(rig, lc) if rig else None))
+    emit(args, *with_si(args, data, human, si_limit_cycle(rig, lc) if rig else None))
     return 0
 
 
@@ -271,7 +186,7 @@ def cmd_solve(args):
     else:
         human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
     rig = args.setup.rig
-    emit(args, *_with_si(args, d, human, si_solution(rig, d, args.rm) if rig and sol.ok else {}))
+    emit(args, *with_si(args, d, human, si_solution(rig, d, args.rm) if rig and sol.ok else {}))
     return 0 if sol.ok else 3
 
 
@@ -306,7 +221,7 @@ def cmd_simulate(args):
              f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
              f"start = {r.start}  status: {r.status}")
     rig = args.setup.rig
-    emit(args, *_with_si(args, d, human, si_simulation(rig, d) if rig else None))
+    emit(args, *with_si(args, d, human, si_simulation(rig, d) if rig else None))
     return 0 if r.status == "ok" else 4
 
 
@@ -387,7 +302,7 @@ def cmd_orbit(args):
     o = find_orbit(p, pattern=pattern, guess=guess)
     human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
     rig = args.setup.rig
-    emit(args, *_with_si(args, o.as_dict(), human, si_orbit(rig, o.as_dict()) if rig and o.converged else {}))
+    emit(args, *with_si(args, o.as_dict(), human, si_orbit(rig, o.as_dict()) if rig and o.converged else {}))
     return 0 if o.converged else 3
 
 
@@ -458,11 +373,6 @@ def cmd_diagnose(args):
     return 0
 
 
-def _warn(warnings):
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
-
-
 def cmd_convert(args):
     from ..runtime.convert import colas2019
 
@@ -521,63 +431,13 @@ def _identified_vs_measured(args, rec, fit):
                     f"model, simulate --rig; status {sm['status']})"]
 
 
-class _Parser(argparse.ArgumentParser):
-    """Usage errors as one `error:` line, exit status 2, naming the option meant when one is misspelled."""
-
-    def parse_known_args(self, args=None, namespace=None):
-        self._seen = list(sys.argv[1:] if args is None else args)  # for error(): which words were given
-        return super().parse_known_args(args, namespace)
-
-    def _unknown_options(self):
-        """(unknown --words given, the options they could have meant): of the subcommand when one was given
-        (argparse reports a subcommand's unrecognized words from the top-level parser)."""
-        parser, seen = self, getattr(self, "_seen", [])
-        for action in self._actions:
-            if isinstance(action, argparse._SubParsersAction):
-                words = [i for i, tok in enumerate(seen) if not tok.startswith("-")]
-                if words and seen[words[0]] in action.choices:
-                    parser, seen = action.choices[seen[words[0]]], seen[words[0] + 1:]
-                else:  # no (valid) subcommand: only the words before it are the top level's
-                    seen = seen[:words[0]] if words else seen
-        known = set(parser._option_string_actions)
-        words = []
-        for tok in seen:
-            if tok == "--":
-                break
-            name = tok.split("=", 1)[0]
-            if name.startswith("--") and len(name) > 2 and name not in known and name != _JSON_FILE \
-                    and not any(k.startswith(name) for k in known):  # argparse accepts unique prefixes
-                words.append(name)
-        return words, sorted(o for o in known if o.startswith("--") and o != _JSON_FILE), parser.prog
-
-    def error(self, message):
-        import difflib
-
-        hints = []
-        words, options, prog = self._unknown_options()
-        for word in words:
-            near = difflib.get_close_matches(word, options, n=1, cutoff=0.5)
-            hints.append(f"unknown option {word}" + (f" (did you mean {near[0]}?)" if near else ""))
-        if "invalid choice" in message:
-            choices = [c for a in self._actions if a.choices for c in a.choices]
-            bad = message.split("invalid choice: ", 1)[1].split("'")[1] if "'" in message else ""
-            near = difflib.get_close_matches(bad, [str(c) for c in choices], n=1, cutoff=0.6)
-            if near:
-                message += f"; did you mean {near[0]!r}?"
-        if hints:  # a misspelled option is the cause of 'required' and 'unrecognized' errors alike
-            message = "; ".join(hints) + f" (see `{prog} --help`)"
-        elif "unrecognized arguments" in message and any(t == "--json" for t in getattr(self, "_seen", [])):
-            message += " (to write JSON to a file, give --json=OUT)"
-        self.exit(2, f"error: {self.prog}: {message}\n")
-
-
 def build_parser():
-    ap = _Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
+    ap = Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     from .. import __version__
 
     ap.add_argument("--version", action="version", version=f"impactdamper {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
 
     p = sub.add_parser("derive", help="regenerate generated/ from derivation/ (or --check, --report)",
                        description="Run the SymPy derivation and emit the numba kernels into generated/.")
@@ -695,14 +555,14 @@ def build_parser():
 def main(argv=None):
     ap = build_parser()
     try:
-        argv = _split_json_eq(sys.argv[1:] if argv is None else list(argv))
+        argv = split_json_eq(sys.argv[1:] if argv is None else list(argv))
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     args = ap.parse_args(argv)
     try:
-        _check_outputs(args)
-        _apply_rig(args)
+        check_outputs(args)
+        apply_rig(args)
         return args.func(args)
     except InputError as exc:
         if args.debug:

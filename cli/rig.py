@@ -1,0 +1,80 @@
+"""--rig on the computing commands: parameters from the rig sheet, output paths checked before the run, and SI
+values beside the non-dimensional ones (the physics of the conversion is runtime/rigsetup.py)."""
+from __future__ import annotations
+
+import math
+import sys
+
+from ..runtime.params import InputError
+
+
+def warn(warnings):
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
+def check_outputs(args):
+    """Output files named on the command line, checked before any work (folders named by --out, --plots are made)."""
+    from ..runtime.files import check_output_file
+
+    if getattr(args, "json", None) not in (None, "-"):
+        check_output_file(args.json, "--json")
+    for attr, option in (("plot", "--plot"), ("write_rig", "--write-rig")):
+        if getattr(args, attr, None):
+            check_output_file(getattr(args, attr), option)
+    if args.command == "sweep":
+        check_output_file(args.out, "--out")
+
+
+def apply_rig(args):
+    """Fill the parameters not given on the command line from the rig sheet (or the paper's defaults), and keep
+    where each came from and the SI rig in args.setup."""
+    from ..runtime.rigsetup import COMMAND_LINE, DAMPER, FRICTION, setup
+
+    kind = getattr(args, "rig_params", None)
+    if kind is None:
+        return
+    sheet = None
+    if args.rig:
+        from ..runtime.recording import load_rig
+
+        sheet, warnings = load_rig(args.rig)
+        warn(warnings)
+    names = FRICTION + (DAMPER if kind != "friction" else ())
+    given = {k: getattr(args, k) for k in names}
+    if kind == "ranges":  # the sweep's ranges are text: the sheet fills only those not given
+        ranges = {k: given.pop(k) for k in DAMPER}
+        given.update({k: None for k in DAMPER})
+    args.setup = setup(given, sheet, args.rig, damper=kind != "friction")
+    for k in names:
+        if kind == "ranges" and k in DAMPER and ranges[k] is not None:
+            args.setup.values.pop(k, None)
+            args.setup.origin[k] = COMMAND_LINE
+            continue
+        if k not in args.setup.values:
+            raise InputError(f"--{k} is required (or a rig sheet with a damper: --rig RIG.json with secondary_mass_kg, "
+                             "clearance_m, restitution)")
+        setattr(args, k, repr(args.setup.values[k]) if kind == "ranges" and k in DAMPER else args.setup.values[k])
+
+
+def with_si(args, data, human, si):
+    """The SI values (si: dict with unit-suffixed keys) beside the non-dimensional ones, and which rig."""
+    st = args.setup
+    data["rig_setup"] = st.as_dict()
+    if st.rig is None:
+        return data, human + "\n" + st.describe()
+    data["si"] = si
+    shown = [_si_text(k, v) for k, v in si.items() if isinstance(v, float) and math.isfinite(v)]
+    lines = ["; ".join(shown[i:i + 4]) for i in range(0, len(shown), 4)]
+    return data, human + "\n" + st.describe() + "\nin SI: " + "\n       ".join(lines)
+
+
+_UNITS = (("_m_per_s", "m/s"), ("_N_s", "N s"), ("_per_s", "per s"), ("_mm", "mm"), ("_Hz", "Hz"), ("_N", "N"), ("_s", "s"))
+
+
+def _si_text(key, v):
+    """amplitude_mm, 20.92 -> 'amplitude 20.92 mm' (the key's suffix is its unit)."""
+    for suffix, unit in _UNITS:
+        if key.endswith(suffix):
+            return f"{key[:-len(suffix)].replace('_', ' ')} {v:.5g} {unit}"
+    return f"{key.replace('_', ' ')} {v:.5g}"
