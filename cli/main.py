@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 
 from ..runtime.files import write_atomic
-from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError
+from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, InputError
+from .rig import apply_rig, check_outputs, with_si
+from .rig import warn as _warn
+from .usage import JSON_FILE, Parser, split_json_eq
 
 
 def _clean(obj):
@@ -64,42 +67,67 @@ def _count(name):
     return parse
 
 
-def _add_json(p):
-    p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
-                   help="machine-readable output: to stdout, or to the file OUT (written atomically)")
+def _add_json(p, positionals=False):
+    """--json: JSON to stdout; --json=OUT: to the file OUT. On a command with positional arguments a bare --json
+    never takes the next word (`identify --json REC.csv` reads REC.csv); elsewhere `--json OUT` works too."""
+    if positionals:
+        p.add_argument("--json", action="store_const", const="-", default=None,
+                       help="machine-readable output to stdout; --json=OUT writes it to the file OUT (atomically)")
+    else:
+        p.add_argument("--json", nargs="?", const="-", default=None, metavar="OUT",
+                       help="machine-readable output to stdout; --json=OUT (or --json OUT) writes it to the file "
+                            "OUT (atomically)")
+    p.add_argument(JSON_FILE, dest="json", help=argparse.SUPPRESS)
 
 
 def _add_recording(p):
-    """A command that reads a recording (../shared/docs/recording-format.md)."""
-    p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
+    """A command that reads a recording (docs/recording-format.md)."""
+    p.add_argument("recording", help="NAME.csv (time_s, displacement_m; see docs/recording-format.md), or NAME.npz, "
+                                     "NAME.parquet")
     p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
     p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
 
 
 def _add_friction(p):
     g = p.add_argument_group("friction model, eq. (6) (default: the paper's eq. (12))")
-    g.add_argument("--alpha", type=_number("alpha"), default=PAPER_ALPHA, help="linear coefficient (< 0)")
-    g.add_argument("--beta", type=_number("beta"), default=PAPER_BETA, help="quadratic coefficient")
-    g.add_argument("--gamma", type=_number("gamma"), default=PAPER_GAMMA, help="cubic coefficient (> 0)")
+    g.add_argument("--alpha", type=_number("alpha"), help=f"linear coefficient (< 0; default {PAPER_ALPHA} or the rig sheet's)")
+    g.add_argument("--beta", type=_number("beta"), help=f"quadratic coefficient (default {PAPER_BETA} or the rig sheet's)")
+    g.add_argument("--gamma", type=_number("gamma"), help=f"cubic coefficient (> 0; default {PAPER_GAMMA} or the rig sheet's)")
 
 
 def _add_damper(p):
-    g = p.add_argument_group("impact damper (non-dimensional)")
-    g.add_argument("--d0", type=_number("d0", 0, lo_open=True), required=True, help="half clearance d/(2 x0), > 0")
-    g.add_argument("--rm", type=_number("rm", 0), required=True, help="mass ratio m/M, >= 0")
-    g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), required=True,
-                   help="coefficient of restitution, 0 < chi <= 1")
+    g = p.add_argument_group("impact damper (non-dimensional; required unless --rig gives them)")
+    g.add_argument("--d0", type=_number("d0", 0, lo_open=True), help="half clearance d/(2 x0), > 0")
+    g.add_argument("--rm", type=_number("rm", 0), help="mass ratio m/M, >= 0")
+    g.add_argument("--chi", type=_number("chi", 0, 1, lo_open=True), help="coefficient of restitution, 0 < chi <= 1")
+
+
+def _add_rig(p, kind):
+    """--rig RIG.json on a computing command; kind: which parameters the sheet may give ('friction': alpha, beta,
+    gamma; 'damper': also d0, rm, chi; 'ranges': also the sweep's d0, rm, chi ranges)."""
+    p.add_argument("--rig", metavar="RIG.json",
+                   help="rig sheet (docs/recording-format.md): parameters not given as options come from it "
+                        "(rm = m/M, d0 = d/(2 x0), chi, friction) and results are also printed in SI")
+    p.set_defaults(rig_params=kind)
 
 
 def _subcommand(sub, name, func, help, description, damper=False):
-    """A computing command: optional damper parameters, the friction model, --json."""
+    """A computing command: optional damper parameters, the friction model, --rig, --json."""
     p = sub.add_parser(name, help=help, description=description)
     if damper:
         _add_damper(p)
     _add_friction(p)
+    _add_rig(p, "damper" if damper else "friction")
     _add_json(p)
     p.set_defaults(func=func)
     return p
+
+
+def _progress(label):
+    """Progress on stderr: a redrawn bar on a terminal, a line per tenth in a log file (never `\r`)."""
+    from ..runtime.sweep import Progress
+
+    return Progress(label)
 
 
 def _friction(args):
@@ -133,24 +161,22 @@ def cmd_derive(args):
 def cmd_limit_cycle(args):
     from ..runtime.analytic import limit_cycle
     from ..runtime.params import Params
+    from ..runtime.rigsetup import si_limit_cycle
 
     p = Params(**_friction(args))
     lc = limit_cycle(p)
-    rig = PAPER_RIG
-    data = {**lc, "A1_mm": rig.metres(lc["A1"]) * 1e3, "peak_to_peak_mm": rig.metres(lc["peak_to_peak"]) * 1e3,
-            "mean_shift_mm": rig.metres(lc["mean_shift"]) * 1e3, "frequency_Hz": rig.hertz(1.0),
-            "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}, "params": p.as_dict()}
-    human = (f"A1 = {lc['A1']:.5f} (non-dimensional), eq. (11)\n"
-             f"paper's rig (x0 = {rig.x0 * 1e3:g} mm): A1 = {data['A1_mm']:.3f} mm, peak-to-peak "
-             f"{data['peak_to_peak_mm']:.3f} mm, mean shift {data['mean_shift_mm']:.3f} mm, "
-             f"{data['frequency_Hz']:.2f} Hz")
-    emit(args, data, human)
+    data = {**lc, "params": p.as_dict()}
+    human = f"A1 = {lc['A1']:.5f}, peak-to-peak {lc['peak_to_peak']:.5f}, mean shift {lc['mean_shift']:.5f} " \
+            "(non-dimensional, in x0), eq. (11)"
+    rig = args.setup.rig
+    emit(args, *with_si(args, data, human, si_limit_cycle(rig, lc) if rig else None))
     return 0
 
 
 def cmd_solve(args):
     from ..runtime.analytic import solve
     from ..runtime.params import Params
+    from ..runtime.rigsetup import si_solution
 
     sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))
     d = sol.as_dict()
@@ -159,7 +185,8 @@ def cmd_solve(args):
                  f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}")
     else:
         human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
-    emit(args, d, human)
+    rig = args.setup.rig
+    emit(args, *with_si(args, d, human, si_solution(rig, d, args.rm) if rig and sol.ok else {}))
     return 0 if sol.ok else 3
 
 
@@ -171,28 +198,30 @@ def cmd_simulate(args):
     if args.starts:
         from ..runtime.simulate import attractors
 
-        def progress(i):
-            print(f"\rstart {i}/{args.starts}", end="", file=sys.stderr, flush=True)
-
-        groups = attractors(p, args.starts, periods=args.periods, progress=progress)
-        print(file=sys.stderr)
+        bar = _progress("starts")
+        groups = attractors(p, args.starts, periods=args.periods, progress=lambda i: bar(i, args.starts))
         lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
         lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
-        emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
+        rig = args.setup.rig
+        if rig:  # SI beside each steady state
+            for g in groups:
+                g["si"] = {"amplitude_mm": g["amplitude"] * rig.x0 * 1e3, "frequency_Hz": rig.hertz(g["Omega"])}
+            lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}: amplitude {g['si']['amplitude_mm']:.5g} mm, "
+                      f"{g['si']['frequency_Hz']:.5g} Hz" for g in groups]
+        emit(args, {"attractors": groups, "params": p.as_dict(), "rig_setup": args.setup.as_dict()},
+             "\n".join(lines + [args.setup.describe()]))
         return 0
+    from ..runtime.rigsetup import si_simulation
+
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
                  keep_series=args.series)
-    rig = PAPER_RIG
     d = r.as_dict(series=args.series)
-    d["rig_units"] = {"peak_to_peak_mm": rig.metres(2 * r.amplitude) * 1e3, "mean_mm": rig.metres(r.mean) * 1e3,
-                      "frequency_Hz": rig.hertz(r.Omega), "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}}
     human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
              f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
-             f"start = {r.start}  status: {r.status}\n"
-             f"paper's rig: peak-to-peak {d['rig_units']['peak_to_peak_mm']:.2f} mm, mean {d['rig_units']['mean_mm']:.3f} mm, "
-             f"{d['rig_units']['frequency_Hz']:.3f} Hz")
-    emit(args, d, human)
+             f"start = {r.start}  status: {r.status}")
+    rig = args.setup.rig
+    emit(args, *with_si(args, d, human, si_simulation(rig, d) if rig else None))
     return 0 if r.status == "ok" else 4
 
 
@@ -235,11 +264,8 @@ def cmd_orbit(args):
         if min(d0s) <= 0:
             raise InputError("--continue: d0 values must be > 0")
 
-        def progress(i):
-            print(f"\rd0 {i}/{len(d0s)}", end="", file=sys.stderr, flush=True)
-
-        orbits = continue_orbit(p, d0s, pattern, progress=progress)
-        print(file=sys.stderr)
+        bar = _progress("continuation in d0")
+        orbits = continue_orbit(p, d0s, pattern, progress=lambda i: bar(i, len(d0s)))
         lines = [f"{'d0':>6} {'Omega':>9} {'Ac/Au':>7} {'max|mult|':>10}  verdict"]
         for d0, o in zip(d0s, orbits):
             if o.converged:
@@ -247,8 +273,14 @@ def cmd_orbit(args):
                 lines.append(f"{d0:6.3f} {o.Omega:9.6f} {o.Ac_over_Au:7.4f} {mx:10.4g}  {'stable' if o.stable else 'UNSTABLE'}")
             else:
                 lines.append(f"{d0:6.3f} {'-':>9} {'-':>7} {'-':>10}  no orbit: {o.message}")
-        emit(args, {"pattern": pattern, "orbits": [dict(o.as_dict(), d0=d0) for d0, o in zip(d0s, orbits)]},
-             "\n".join(lines))
+        rows = [dict(o.as_dict(), d0=d0) for d0, o in zip(d0s, orbits)]
+        if args.setup.rig:  # SI beside each orbit
+            from ..runtime.rigsetup import si_orbit
+
+            for r, o in zip(rows, orbits):
+                r["si"] = si_orbit(args.setup.rig, r) if o.converged else {}
+        emit(args, {"pattern": pattern, "orbits": rows, "rig_setup": args.setup.as_dict()},
+             "\n".join(lines + [args.setup.describe()]))
         return 0
     if args.guess == "analytic":
         guess = None
@@ -265,9 +297,12 @@ def cmd_orbit(args):
         if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
             raise InputError("--guess must be 'analytic', 'simulate' or three numbers x1,y1,y2 (the state just after "
                              f"a right-wall impact), got {args.guess!r}")
+    from ..runtime.rigsetup import si_orbit
+
     o = find_orbit(p, pattern=pattern, guess=guess)
     human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
-    emit(args, o.as_dict(), human)
+    rig = args.setup.rig
+    emit(args, *with_si(args, o.as_dict(), human, si_orbit(rig, o.as_dict()) if rig and o.converged else {}))
     return 0 if o.converged else 3
 
 
@@ -294,12 +329,17 @@ def cmd_sweep(args):
     rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                  scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
                  threads=args.threads)
+    if args.rig:  # SI columns beside the non-dimensional ones (only for a rig sheet: the default CSV is unchanged)
+        from ..runtime.rigsetup import si_row
+
+        rows = [dict(r, **si_row(args.setup.rig, r)) for r in rows]
     write_csv(args.out, rows)
     from collections import Counter
 
     counts = Counter(r["status"] for r in rows)
-    summary = {"out": args.out, "cases": len(rows), "statuses": dict(counts)}
-    emit(args, summary, f"wrote {args.out}: {len(rows)} cases; " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
+    summary = {"out": args.out, "cases": len(rows), "statuses": dict(counts), "rig_setup": args.setup.as_dict()}
+    emit(args, summary, f"wrote {args.out}: {len(rows)} cases; " + ", ".join(f"{k}: {v}" for k, v in counts.items())
+         + "\n" + args.setup.describe())
     return 0
 
 
@@ -333,11 +373,6 @@ def cmd_diagnose(args):
     return 0
 
 
-def _warn(warnings):
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
-
-
 def cmd_convert(args):
     from ..runtime.convert import colas2019
 
@@ -367,21 +402,42 @@ def cmd_identify(args):
                  f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
     if "source" in fit:
         lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
+    lines += _identified_vs_measured(args, rec, fit)
     emit(args, fit, "\n".join(lines))
     return 0
 
 
-class _Parser(argparse.ArgumentParser):
-    """Usage errors as one `error:` line, exit status 2."""
+def _identified_vs_measured(args, rec, fit):
+    """The identified model as a rig sheet (--write-rig), simulated on that rig beside the recording's motion."""
+    from ..runtime.chain import compare, fitted_sheet
 
-    def error(self, message):
-        self.exit(2, f"error: {self.prog}: {message}\n")
+    sheet = fitted_sheet(rec, fit, fit_omega=not args.rig_frequency, recording_name=args.recording)
+    lines = []
+    if args.write_rig:
+        write_atomic(Path(args.write_rig), json.dumps(_clean(sheet), indent=2) + "\n")
+        fit["rig_sheet_written"] = args.write_rig
+        lines.append(f"wrote the rig sheet {args.write_rig} (fitted: {', '.join(sheet['fitted']['keys'])}); "
+                     f"simulate it with `impactdamper simulate --rig {args.write_rig}`")
+    try:
+        c = compare(rec, fit, sheet)
+    except InputError as exc:  # e.g. alpha >= 0: the identified model has no limit cycle to simulate
+        fit["model_vs_recording"] = {"error": str(exc)}
+        return lines + [f"the identified model cannot be simulated: {exc}"]
+    fit["model_vs_recording"] = c
+    m, sm = c["measured"], c["simulated"]
+    return lines + [f"{'':>10} {'amplitude (mm)':>15} {'frequency (Hz)':>15}",
+                    f"{'measured':>10} {m['amplitude_m'] * 1e3:15.4f} {m['frequency_Hz']:15.4f}   (the recording: median cycle, spectral peak)",
+                    f"{'simulated':>10} {sm['amplitude_m'] * 1e3:15.4f} {sm['frequency_Hz']:15.4f}   (the identified "
+                    f"model, simulate --rig; status {sm['status']})"]
 
 
 def build_parser():
-    ap = _Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
+    ap = Parser(prog="impactdamper", description=__doc__.split("\n")[0] if __doc__ else None)
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    from .. import __version__
+
+    ap.add_argument("--version", action="version", version=f"impactdamper {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
 
     p = sub.add_parser("derive", help="regenerate generated/ from derivation/ (or --check, --report)",
                        description="Run the SymPy derivation and emit the numba kernels into generated/.")
@@ -437,9 +493,10 @@ def build_parser():
                     "parallel threads (numba prange); --backend dask sends chunks of cases to a dask.distributed "
                     "cluster.")
     p.add_argument("--method", choices=["analytic", "numeric", "orbit"], default="numeric")
-    p.add_argument("--d0", required=True, help="range start:stop:step or list, e.g. 0.2:2.4:0.05")
-    p.add_argument("--rm", required=True, help="range or list, e.g. 0.08,0.1,0.12,0.15")
-    p.add_argument("--chi", required=True, help="range or list, e.g. 0.5,0.6,0.7,0.8")
+    p.add_argument("--d0", help="range start:stop:step or list, e.g. 0.2:2.4:0.05 (default: the rig sheet's)")
+    p.add_argument("--rm", help="range or list, e.g. 0.08,0.1,0.12,0.15 (default: the rig sheet's)")
+    p.add_argument("--chi", help="range or list, e.g. 0.5,0.6,0.7,0.8 (default: the rig sheet's)")
+    p.set_defaults(rig_params="ranges")  # --rig (added by _subcommand) may give d0, rm, chi as well
     p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
                    help="natural periods integrated per numeric case; the last quarter is measured (default 400)")
     p.add_argument("--start", default="limit-cycle", help="numeric start(s): limit-cycle, rest, or limit-cycle,rest")
@@ -457,7 +514,7 @@ def build_parser():
     _add_recording(p)
     p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
-    _add_json(p)
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("reproduce", help="the paper as a report: report.md with figures and their CSV data",
@@ -471,11 +528,11 @@ def build_parser():
 
     p = sub.add_parser("convert", help="convert a published dataset to the recording format",
                        description="Convert a recording of a published dataset into NAME.csv + NAME.json "
-                                   "(../shared/docs/recording-format.md), keeping the source's attribution in the JSON.")
+                                   "(docs/recording-format.md), keeping the source's attribution in the JSON.")
     p.add_argument("dataset", choices=["colas2019"], help="colas2019: npusteln/stickslip .mat files (Colas et al. 2019)")
     p.add_argument("file", help="the source file, e.g. k168Nm_v4300.mat")
     p.add_argument("--out", required=True, help="output folder")
-    _add_json(p)
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_convert)
 
     p = sub.add_parser("identify", help="identify alpha, beta, gamma (and x0) from a displacement recording",
@@ -487,15 +544,25 @@ def build_parser():
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
     p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
-    _add_json(p)
+    p.add_argument("--write-rig", metavar="OUT.json",
+                   help="write the recording's rig sheet with the identified friction (and fitted x0, effective mass) "
+                        "for `simulate --rig OUT.json` and the other computing commands")
+    _add_json(p, positionals=True)
     p.set_defaults(func=cmd_identify)
     return ap
 
 
 def main(argv=None):
     ap = build_parser()
+    try:
+        argv = split_json_eq(sys.argv[1:] if argv is None else list(argv))
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     args = ap.parse_args(argv)
     try:
+        check_outputs(args)
+        apply_rig(args)
         return args.func(args)
     except InputError as exc:
         if args.debug:

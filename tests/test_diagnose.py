@@ -108,7 +108,7 @@ def test_cli_writes_json_and_plots(tmp_path):
     t, X = simulate(STICK_PAPER, effect="stick_slip", magnitude=0.1, noise=1e-5)
     csv = write(tmp_path, "stick", t, X, STICK_PAPER)
     out = tmp_path / "d.json"
-    assert main(["diagnose", str(csv), "--json", str(out), "--plots", str(tmp_path / "plots")]) == 0
+    assert main(["diagnose", str(csv), f"--json={out}", "--plots", str(tmp_path / "plots")]) == 0
     d = json.loads(out.read_text())
     assert d["verdict"]["effect"] == "stick_slip"
     assert {"verdict", "baseline", "candidates", "mismatch"} <= set(d)
@@ -116,10 +116,9 @@ def test_cli_writes_json_and_plots(tmp_path):
         assert (tmp_path / "plots" / png).stat().st_size > 5000
 
 
-DATA = stickslip_data() or Path("/nonexistent")
+DATA = stickslip_data()
 
 
-@pytest.mark.skipif(not DATA.exists(), reason="shared real data not present")
 @pytest.mark.parametrize("stem,expected", [("k168Nm_v42", {"stick_slip"}),
                                            ("k168Nm_v4300", {"none", "unexplained"}),
                                            ("k1002Nm_v4300", {"none", "unexplained"})])
