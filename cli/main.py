@@ -489,6 +489,10 @@ def build_parser():
     p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
     _add_json(p)
     p.set_defaults(func=cmd_identify)
+
+    from .design import add_parser as add_design
+
+    add_design(sub, _number, _count, _add_json)
     return ap
 
 

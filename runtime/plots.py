@@ -13,7 +13,9 @@ from .files import write_atomic  # noqa: E402
 
 def save(fig, path):
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fmt = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else "png"
+    fig.savefig(buf, format=fmt if fmt in ("png", "pdf", "svg") else "png", dpi=300 if fmt == "png" else None,
+                bbox_inches="tight")
     plt.close(fig)
     write_atomic(path, buf.getvalue())
 

@@ -25,23 +25,27 @@ from .params import InputError, Params
 from .simulate import measure, prepare
 
 COLUMNS = ["method", "d0", "rm", "chi", "start", "periods", "status", "Ac_over_Au", "amplitude", "a1", "Omega",
-           "mean", "impacts_per_cycle", "pattern", "tau1", "max_multiplier", "stable", "message"]
+           "mean", "impacts_per_cycle", "impact_speed_max", "pattern", "tau1", "max_multiplier", "stable", "message"]
 KEEP_EVENTS = 4096  # impacts kept per case from the measured window (for the pattern and impacts/cycle)
 METHODS = ("analytic", "numeric", "orbit")
 
 
 @numba.njit(cache=True)
 def _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-              STATUS, STEPS):
-    """Integrate case i and store its measured window and the impacts in it (row i of the outputs)."""
+              STATUS, STEPS, VMAX):
+    """Integrate case i and store its measured window, the impacts in it and their largest closing
+    speed (row i of the outputs)."""
     out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
     X[i, :] = out[0][:, 0]
-    ev_t, ev_w = out[1], out[2]
+    ev_t, ev_w, ev_v = out[1], out[2], out[3]
     k = 0
     nimp = 0
+    vmax = 0.0
     for j in range(ev_t.shape[0]):
         if abs(ev_w[j]) == 1:
             nimp += 1
+            if ev_t[j] >= t0 and abs(ev_v[j]) > vmax:
+                vmax = abs(ev_v[j])
         if ev_t[j] >= t0 and k < KEEP_EVENTS:
             EVT[i, k] = ev_t[j]
             EVW[i, k] = ev_w[j]
@@ -50,36 +54,37 @@ def _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_s
     NIMP[i] = nimp
     STATUS[i] = out[8]
     STEPS[i] = out[9]
+    VMAX[i] = vmax
 
 
 @numba.njit(cache=True)
 def _outputs(N, n):
     return (np.full((N, n), np.nan), np.full((N, KEEP_EVENTS), np.nan), np.zeros((N, KEEP_EVENTS), dtype=np.int64),
             np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64),
-            np.zeros(N, dtype=np.int64))
+            np.zeros(N, dtype=np.int64), np.zeros(N))
 
 
 @numba.njit(parallel=True, cache=True)
 def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
     """Integrate N cases side by side (prange). Returns x1 samples (N x n), the impacts of the
     measured window (times, walls; N x KEEP_EVENTS, padded), their counts, the total number of
-    impacts, the status and the step count of every case."""
-    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
+    impacts, the status, the step count and the largest impact closing speed (measured window) of every case."""
+    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS, VMAX = _outputs(Y0.shape[0], n)
     for i in numba.prange(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  STATUS, STEPS)
-    return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
+                  STATUS, STEPS, VMAX)
+    return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS, VMAX
 
 
 @numba.njit(cache=True)
 def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
     """integrate_many on one thread, without the parallel runtime (a function of its own: numba's
     cache would otherwise hand one build to both)."""
-    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
+    X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS, VMAX = _outputs(Y0.shape[0], n)
     for i in range(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  STATUS, STEPS)
-    return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
+                  STATUS, STEPS, VMAX)
+    return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS, VMAX
 
 
 def grid(d0s, rms, chis, starts=("limit-cycle",)):
@@ -97,11 +102,13 @@ def _row(method, case, periods, **kw):
 
 
 def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9, atol=1e-11):
-    """Rows for a list of cases (one prange call). Same input, same output, whatever the threads."""
+    """Rows for a list of cases (one prange call). Same input, same output, whatever the threads.
+    A case may carry its own alpha, beta, gamma (they override `friction`)."""
     cache, prepared, rows = {}, [], [None] * len(cases)
     for i, c in enumerate(cases):
         try:
-            p = Params(d0=c["d0"], rm=c["rm"], chi=c["chi"], **friction)
+            fr = {**friction, **{k: c[k] for k in ("alpha", "beta", "gamma") if k in c}}
+            p = Params(d0=c["d0"], rm=c["rm"], chi=c["chi"], **fr)
             prepared.append((i, prepare(p, c.get("start", "limit-cycle"), periods, measure_fraction, start_cache=cache)))
         except InputError as exc:
             rows[i] = _row("numeric", c, periods, status="input error", message=str(exc))
@@ -111,14 +118,15 @@ def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9
         modes = np.array([pc.mode for _, pc in prepared], dtype=np.int64)
         PAR = np.array([pc.params.kernel_args for _, pc in prepared], float)
         run = integrate_many_serial if numba.get_num_threads() == 1 else integrate_many
-        X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = run(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
-                                                      rtol, atol, first.max_events, 1e-6)
+        X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS, VMAX = run(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
+                                                            rtol, atol, first.max_events, 1e-6)
         for j, (i, pc) in enumerate(prepared):
             k = NKEEP[j]
             r = measure(pc, X[j], EVT[j, :k], EVW[j, :k], NIMP[j], STATUS[j], STEPS[j])
             rows[i] = _row("numeric", cases[i], periods, status=r.status, Ac_over_Au=r.Ac_over_Au,
                            amplitude=r.amplitude, a1=r.a1, Omega=r.Omega, mean=r.mean,
-                           impacts_per_cycle=r.impacts_per_cycle, pattern=r.pattern)
+                           impacts_per_cycle=r.impacts_per_cycle, pattern=r.pattern,
+                           impact_speed_max=float(VMAX[j]) if NIMP[j] else "")
     return rows
 
 

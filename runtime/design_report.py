@@ -1,0 +1,123 @@
+"""What `impactdamper design` writes: the text summary, a JSON-able result, CSVs and figures.
+
+SI at this boundary: secondary mass in kg (m = rm M), clearance in mm (d = 2 d0 x0), amplitudes in mm,
+impact speeds in m/s, impacts per second, from the rig in use (the rig sheet, or the paper's rig).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+
+from .design import Problem
+from .files import write_atomic
+
+
+def _si(problem: Problem, rm, d0):
+    r = problem.rig
+    return dict(secondary_mass_kg=rm * r.M, clearance_mm=2 * d0 * r.x0 * 1e3)
+
+
+def _rate_per_s(problem, per_tau):
+    return per_tau * problem.rig.omega if math.isfinite(per_tau) else float("inf")
+
+
+def summary_rows(result) -> list:
+    """One row per evaluated design (CSV), SI beside non-dimensional."""
+    p = result["problem"]
+    rows = []
+    for s in sorted(result["optimisation"]["summaries"], key=lambda s: (s["material"], s["rm"], s["d0"])):
+        rows.append(dict(material=s["material"], rm_nondim=s["rm"], d0_nondim=s["d0"], **_si(p, s["rm"], s["d0"]),
+                         amplitude_q_over_A1=s["amplitude_q"], amplitude_median_over_A1=s["amplitude_median"],
+                         amplitude_q_mm=s["amplitude_q"] * p.A1 * p.rig.x0 * 1e3,
+                         impact_speed_q_m_per_s=s["impact_speed_q"] * p.rig.x0 * p.rig.omega,
+                         impacts_per_s_q=_rate_per_s(p, s["impacts_per_tau_q"]), failed_runs=s["failed"],
+                         feasible=s["feasible"]))
+    return rows
+
+
+def _csv(rows):
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def to_json(result) -> dict:
+    p = result["problem"]
+    q = p.quantile
+
+    def ver(v):
+        d = v["design"]
+        val, lo, hi = v["quantile_ci"]
+        return dict(material=d.material, rm=d.rm, d0=d.d0, **_si(p, d.rm, d.d0),
+                    amplitude_quantile_over_A1=val, ci95=[lo, hi], amplitude_quantile_mm=val * p.A1 * p.rig.x0 * 1e3,
+                    median_over_A1=v["median"], why=v["why"])
+
+    w = result["verification"][0]
+    paper = {k: (None if v is None else dict(material=k, rm=v["design"].rm, d0=v["design"].d0,
+                                             analytic_Ac_over_Au=v["analytic_Ac_over_Au"]))
+             for k, v in result["paper"].items()}
+    return dict(
+        quantile=q, samples=len(result["samples"]), verification_samples=len(result["fresh"]),
+        simulations=result["simulations"], rig=dict(M_kg=p.rig.M, k_N_per_m=p.rig.k, x0_m=p.rig.x0),
+        A1_nondim=p.A1, friction=p.friction, friction_uncertainty=p.friction_rel, starts=list(p.starts),
+        materials=[dict(name=m.name, chi_mean=m.chi_mean, chi_sd=m.chi_sd) for m in p.materials],
+        recommended=ver(w), verified=[ver(v) for v in result["verification"]], paper_pick=paper,
+        best_per_material={k: dict(rm=s["rm"], d0=s["d0"], **_si(p, s["rm"], s["d0"]), amplitude_q=s["amplitude_q"])
+                           for k, s in result["per_material"].items()},
+        pareto=[dict(material=s["material"], rm=s["rm"], d0=s["d0"], amplitude_q=s["amplitude_q"],
+                     **_si(p, s["rm"], s["d0"])) for s in result["pareto"]],
+        refinement_spacing=result["optimisation"]["spacing"])
+
+
+def text(result) -> str:
+    j = to_json(result)
+    q = int(round(100 * j["quantile"]))
+    r = j["recommended"]
+    lines = [f"design study: {j['simulations']} simulations ({j['samples']} common samples per design: restitution "
+             f"per material, friction +-{100 * j['friction_uncertainty']:.0f} %, starts {', '.join(j['starts'])})",
+             f"recommended: {r['material']}, rm = {r['rm']:.4g} (m = {r['secondary_mass_kg'] * 1e3:.1f} g), d0 = "
+             f"{r['d0']:.4g} (clearance {r['clearance_mm']:.2f} mm)",
+             f"  {q} % amplitude quantile on {j['verification_samples']} fresh samples: A/A1 = "
+             f"{r['amplitude_quantile_over_A1']:.3f} [{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}] "
+             f"({r['amplitude_quantile_mm']:.2f} mm); median {r['median_over_A1']:.3f}",
+             "  by start: " + ", ".join(f"{k} {v:.3f}" for k, v in r["why"]["quantile_by_start"].items())
+             + f"; dA/dchi = {r['why']['dA_dchi']:.3f}; runs above A/A1 = 0.5: "
+               f"{100 * r['why']['large_amplitude_fraction']:.0f} %"]
+    for v in j["verified"][1:]:
+        lines.append(f"paper's pick ({v['material']}, analytic method): rm = {v['rm']:.4g}, d0 = {v['d0']:.4g}: "
+                     f"{q} % quantile {v['amplitude_quantile_over_A1']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}]; "
+                     "by start: " + ", ".join(f"{k} {x:.3f}" for k, x in v["why"]["quantile_by_start"].items())
+                     + f"; above 0.5: {100 * v['why']['large_amplitude_fraction']:.0f} %")
+    lines.append("best clearance per material: " + "; ".join(
+        f"{k}: rm {s['rm']:.4g}, d0 {s['d0']:.4g} ({s['clearance_mm']:.2f} mm), quantile {s['amplitude_q']:.3f}"
+        for k, s in j["best_per_material"].items()))
+    return "\n".join(lines)
+
+
+def write_outputs(result, out_dir, fmt="png"):
+    """designs.csv (every evaluated design), verification.csv (per fresh sample), figures."""
+    from pathlib import Path
+
+    out = Path(out_dir)
+    write_atomic(out / "designs.csv", _csv(summary_rows(result)))
+    rows = []
+    for v in result["verification"]:
+        e = v["evaluation"]
+        for j in range(len(e.amplitude)):
+            rows.append(dict(material=e.design.material, rm=e.design.rm, d0=e.design.d0, sample=j, chi=e.chi[j],
+                             start=e.start[j], amplitude_over_A1=e.amplitude[j], status=e.status[j]))
+    write_atomic(out / "verification.csv", _csv(rows))
+    from .design_plots import plot_distribution, plot_maps, plot_pareto
+
+    written = [plot_pareto(out / f"pareto.{fmt}", result), plot_distribution(out / f"distribution.{fmt}", result),
+               plot_maps(out / f"maps.{fmt}", result)]
+    return [str(out / "designs.csv"), str(out / "verification.csv")] + [str(w) for w in written]
+
+
+def amplitude_array(result, index=0):
+    return np.asarray(result["verification"][index]["evaluation"].amplitude)
