@@ -277,8 +277,8 @@ def quantile_ci(values, quantile, n_boot=2000, seed=0, level=0.95):
     v = np.where(np.isfinite(values), values, np.inf)
     rng = np.random.default_rng(seed)
     with np.errstate(invalid="ignore"):  # inf - inf inside np.quantile where failures sit at the quantile
-            boots = np.quantile(v[rng.integers(0, len(v), (n_boot, len(v)))], quantile, axis=1, method="higher")
-    lo, hi = np.quantile(boots, [(1 - level) / 2, (1 + level) / 2])
+        boots = np.quantile(v[rng.integers(0, len(v), (n_boot, len(v)))], quantile, axis=1, method="higher")
+        lo, hi = np.quantile(boots, [(1 - level) / 2, (1 + level) / 2])
     return float(np.quantile(v, quantile, method="higher")), float(lo), float(hi)
 
 
