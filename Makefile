@@ -26,6 +26,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
+	$(BIN)/python benchmarks/bench_design.py --out benchmarks/RESULTS_design.md
 
 derive: $(STAMP)
 	$(BIN)/impactdamper derive

@@ -59,7 +59,7 @@ def add_parser(sub, number, count, add_json):
     p.add_argument("--starts", default="rest,limit-cycle", help="starts to expect: rest, limit-cycle or both (default)")
     p.add_argument("--quantile", type=number("quantile", 0, 1, lo_open=True), default=0.95,
                    help="objective: this quantile of the steady amplitude (default 0.95)")
-    p.add_argument("--samples", type=count("samples"), default=32, help="common random samples per design (default 32)")
+    p.add_argument("--samples", type=count("samples"), default=64, help="common random samples per design (default 64)")
     p.add_argument("--verify-samples", type=count("verify samples"), default=200,
                    help="fresh samples for the verification of the winner (default 200)")
     p.add_argument("--grid", default="5x9", help="coarse grid rm x d0 per material (default 5x9)")
@@ -71,7 +71,8 @@ def add_parser(sub, number, count, add_json):
     p.add_argument("--periods", type=number("periods", 0, lo_open=True), default=400.0,
                    help="natural periods simulated per run; the last quarter is measured (default 400)")
     p.add_argument("--seed", type=int, default=0, help="seed of the samples (verification uses another)")
-    p.add_argument("--out", metavar="DIR", help="write designs.csv, verification.csv and figures into DIR")
+    p.add_argument("--out", metavar="DIR", help="write designs.csv, verification.csv and figures into DIR; evaluated "
+                                            "designs are kept there as they finish, so the same command resumes")
     p.add_argument("--format", choices=["png", "pdf", "svg"], default="png", help="figure format (default png)")
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
@@ -121,10 +122,16 @@ def cmd_design(args):
         kw["friction"] = friction
     problem = Problem(**kw)
     log = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
-    progress = None if args.quiet else Progress("design")
-    result = study(problem, n_samples=args.samples, n_verify=args.verify_samples, seed=args.seed, n_rm=n_rm,
-                   n_d0=n_d0, levels=args.levels, progress=progress, backend=args.backend,
-                   scheduler=args.scheduler, log=log)
+    progress = None if args.quiet else (lambda label: Progress(label))
+    try:
+        result = study(problem, n_samples=args.samples, n_verify=args.verify_samples, seed=args.seed, n_rm=n_rm,
+                       n_d0=n_d0, levels=args.levels, progress=progress, backend=args.backend,
+                       scheduler=args.scheduler, log=log, store_dir=args.out)
+    except KeyboardInterrupt:
+        if args.out:
+            print(f"interrupted: the designs evaluated so far are kept in {args.out}/evaluations.jsonl; run the same "
+                  "command again to resume", file=sys.stderr)
+        raise
     data = to_json(result)
     if args.out:
         data["files"] = write_outputs(result, args.out, args.format)

@@ -172,9 +172,7 @@ class Evaluation:
                     feasible=feasible)
 
 
-def evaluate(designs, problem: Problem, samples: Samples, progress=None, backend="local", scheduler=None) -> list:
-    """Simulate every design over every sample (one sweep) and summarize each."""
-    designs = list(designs)
+def _evaluate_now(designs, problem: Problem, samples: Samples, progress, backend, scheduler) -> list:
     n = len(samples)
     cases = [c for d in designs for c in cases_of(d, problem, samples)]
     rows = sweep(cases, "numeric", friction=problem.friction, periods=problem.periods, backend=backend,
@@ -194,6 +192,24 @@ def evaluate(designs, problem: Problem, samples: Samples, progress=None, backend
     return out
 
 
+def evaluate(designs, problem: Problem, samples: Samples, progress=None, backend="local", scheduler=None,
+             store=None, batch=8) -> list:
+    """Simulate every design over every sample and summarize each. With a `store`, designs it
+    already holds are not simulated again and new ones are added batch by batch (resumable)."""
+    designs = list(designs)
+    done = {} if store is None else {_key(d): e for d in designs if (e := store.get(d)) is not None}
+    todo = [d for d in designs if _key(d) not in done]
+    total = len(todo) * len(samples)
+    for b in range(0, len(todo), batch if store is not None else max(len(todo), 1)):
+        chunk = todo[b:b + (batch if store is not None else len(todo))]
+        prog = None if progress is None else (lambda k, _n, b=b: progress(b * len(samples) + k, total))
+        for e in _evaluate_now(chunk, problem, samples, prog, backend, scheduler):
+            done[_key(e.design)] = e
+            if store is not None:
+                store.put(e)
+    return [done[_key(d)] for d in designs]
+
+
 def _grid(lo, hi, n):
     return [lo] if n <= 1 or hi == lo else [float(v) for v in np.linspace(lo, hi, n)]
 
@@ -203,7 +219,7 @@ def _key(d: Design):
 
 
 def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=3, progress=None, backend="local",
-             scheduler=None, log=lambda m: None) -> dict:
+             scheduler=None, log=lambda m: None, store=None) -> dict:
     """A coarse global grid per material, then `levels` refinements: around the `keep` best feasible
     designs of each material, the neighbours at half the previous spacing (where the objective is low;
     the neighbours are where it is steep). Returns every evaluation and the winner."""
@@ -216,8 +232,11 @@ def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=
         ds = [d for d in ds if _key(d) not in evals]
         if not ds:
             return
-        log(f"{label}: {len(ds)} designs x {len(samples)} samples = {len(ds) * len(samples)} simulations")
-        for e in evaluate(ds, problem, samples, progress=progress, backend=backend, scheduler=scheduler):
+        held = sum(store is not None and store.get(d) is not None for d in ds)
+        log(f"{label}: {len(ds)} designs x {len(samples)} samples = {len(ds) * len(samples)} simulations"
+            + (f" ({held} designs from an earlier run)" if held else ""))
+        for e in evaluate(ds, problem, samples, progress=progress and progress(label), backend=backend,
+                          scheduler=scheduler, store=store):
             evals[_key(e.design)] = e
 
     run(designs, "coarse pass")
@@ -301,19 +320,27 @@ def best_per_material(summaries):
     return out
 
 
-def study(problem: Problem, n_samples=32, n_verify=200, seed=0, n_rm=5, n_d0=9, levels=2, keep=3, progress=None,
-          backend="local", scheduler=None, log=lambda m: None) -> dict:
+def study(problem: Problem, n_samples=64, n_verify=200, seed=0, n_rm=5, n_d0=9, levels=2, keep=3, progress=None,
+          backend="local", scheduler=None, log=lambda m: None, store_dir=None) -> dict:
     """The whole design study: optimise on common samples, then verify the winner and the paper's
-    pick on fresh samples (another seed) with a bootstrap interval of the quantile."""
+    pick on fresh samples (another seed) with a bootstrap interval of the quantile.
+
+    progress: None, or a function of a label returning a progress callback (done, total).
+    store_dir: keep every evaluated design there (evaluations.jsonl), so a killed study resumes."""
+    from .design_store import Store
+
     samples = draw_samples(problem, n_samples, seed)
-    opt = optimise(problem, samples, n_rm, n_d0, levels, keep, progress, backend, scheduler, log)
+    store = None if store_dir is None else Store(store_dir, problem, samples, "optimise")
+    opt = optimise(problem, samples, n_rm, n_d0, levels, keep, progress, backend, scheduler, log, store)
     best = opt["best"]
     winner = Design(best["rm"], best["d0"], best["material"])
     fresh = draw_samples(problem, n_verify, seed + 10_007)
     paper = {m.name: paper_design(problem, m) for m in problem.materials}
     to_verify = [winner] + [p["design"] for p in paper.values() if p is not None and p["design"] != winner]
     log(f"verification: {len(to_verify)} designs x {n_verify} fresh samples")
-    verified = evaluate(to_verify, problem, fresh, progress=progress, backend=backend, scheduler=scheduler)
+    vstore = None if store_dir is None else Store(store_dir, problem, fresh, "verify")
+    verified = evaluate(to_verify, problem, fresh, progress=progress and progress("verification"), backend=backend,
+                        scheduler=scheduler, store=vstore)
     ver = [dict(design=v.design, quantile_ci=quantile_ci(v.amplitude, problem.quantile, seed=seed),
                 median=float(np.nanmedian(v.amplitude)), why=explain(v, problem), evaluation=v) for v in verified]
     n_sims = len(opt["evaluations"]) * len(samples) + len(to_verify) * n_verify

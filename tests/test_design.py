@@ -93,3 +93,26 @@ def test_design_command_end_to_end(tmp_path):
     assert rec["clearance_mm"] == pytest.approx(2 * rec["d0"] * 10.0)
     assert (tmp_path / "pareto.pdf").read_bytes()[:4] == b"%PDF"
     assert len((tmp_path / "designs.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_interrupted_study_resumes_with_the_same_result(tmp_path, monkeypatch):
+    """A study killed mid-way (its store cut after a few designs, the last line half written) resumes:
+    only the missing designs are simulated, and the result equals an uninterrupted run's."""
+    import impactdamper.runtime.design as design
+
+    kw = dict(n_samples=2, n_verify=4, n_rm=2, n_d0=3, levels=1, keep=1)
+    full = design.study(SMALL, store_dir=tmp_path / "a", **kw)
+    lines = (tmp_path / "a" / "evaluations.jsonl").read_text().splitlines()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "evaluations.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:40])
+    simulated = []
+    real = design._evaluate_now
+    monkeypatch.setattr(design, "_evaluate_now", lambda ds, *a: simulated.extend(ds) or real(ds, *a))
+    again = design.study(SMALL, store_dir=tmp_path / "b", **kw)
+    assert len(simulated) == len(lines) - 3
+    assert again["winner"] == full["winner"]
+    key = lambda s: (s["material"], s["rm"], s["d0"])  # noqa: E731
+    assert sorted(map(key, again["optimisation"]["summaries"])) == sorted(map(key, full["optimisation"]["summaries"]))
+    a = {key(s): s["amplitude_q"] for s in full["optimisation"]["summaries"]}
+    assert all(a[key(s)] == s["amplitude_q"] for s in again["optimisation"]["summaries"])
+    assert again["verification"][0]["quantile_ci"] == full["verification"][0]["quantile_ci"]
