@@ -53,11 +53,16 @@ def to_json(result) -> dict:
     def ver(v):
         d = v["design"]
         val, lo, hi = v["quantile_ci"]
+        e = v["evaluation"]
         return dict(material=d.material, rm=d.rm, d0=d.d0, **_si(p, d.rm, d.d0),
+                    failed_runs=int(np.count_nonzero(~np.isfinite(e.amplitude))),
+                    failed_status=sorted({st for st, a in zip(e.status, e.amplitude) if not np.isfinite(a)}),
                     amplitude_quantile_over_A1=val, ci95=[lo, hi], amplitude_quantile_mm=val * p.A1 * p.rig.x0 * 1e3,
                     median_over_A1=v["median"], why=v["why"])
 
     w = result["verification"][0]
+    lo, hi = p.rm_range
+    at_bound = [b for b, v in (("lower", lo), ("upper", hi)) if abs(result["winner"].rm - v) < 1e-9 and lo < hi]
     paper = {k: (None if v is None else dict(material=k, rm=v["design"].rm, d0=v["design"].d0,
                                              analytic_Ac_over_Au=v["analytic_Ac_over_Au"]))
              for k, v in result["paper"].items()}
@@ -71,7 +76,17 @@ def to_json(result) -> dict:
                            for k, s in result["per_material"].items()},
         pareto=[dict(material=s["material"], rm=s["rm"], d0=s["d0"], amplitude_q=s["amplitude_q"],
                      **_si(p, s["rm"], s["d0"])) for s in result["pareto"]],
-        refinement_spacing=result["optimisation"]["spacing"])
+        refinement_spacing=result["optimisation"]["spacing"],
+        rm_at_bound=at_bound[0] if at_bound else None)
+
+
+def _f(v):
+    return "inf (failed runs)" if v is None or not math.isfinite(v) else f"{v:.3f}"
+
+
+def _failed(v):
+    return (f"; {v['failed_runs']} run(s) failed ({', '.join(v['failed_status'])}), counted as worst"
+            if v["failed_runs"] else "")
 
 
 def text(result) -> str:
@@ -85,14 +100,17 @@ def text(result) -> str:
              f"  {q} % amplitude quantile on {j['verification_samples']} fresh samples: A/A1 = "
              f"{r['amplitude_quantile_over_A1']:.3f} [{r['ci95'][0]:.3f}, {r['ci95'][1]:.3f}] "
              f"({r['amplitude_quantile_mm']:.2f} mm); median {r['median_over_A1']:.3f}",
-             "  by start: " + ", ".join(f"{k} {v:.3f}" for k, v in r["why"]["quantile_by_start"].items())
+             "  by start: " + ", ".join(f"{k} {_f(v)}" for k, v in r["why"]["quantile_by_start"].items())
              + f"; dA/dchi = {r['why']['dA_dchi']:.3f}; runs above A/A1 = 0.5: "
-               f"{100 * r['why']['large_amplitude_fraction']:.0f} %"]
+               f"{100 * r['why']['large_amplitude_fraction']:.0f} %" + _failed(r)]
+    if j["rm_at_bound"]:
+        lines.append(f"  note: rm is at the {j['rm_at_bound']} end of the range given; the optimum may lie beyond it "
+                     "(see the Pareto front: amplitude quantile against secondary mass)")
     for v in j["verified"][1:]:
         lines.append(f"paper's pick ({v['material']}, analytic method): rm = {v['rm']:.4g}, d0 = {v['d0']:.4g}: "
-                     f"{q} % quantile {v['amplitude_quantile_over_A1']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}]; "
-                     "by start: " + ", ".join(f"{k} {x:.3f}" for k, x in v["why"]["quantile_by_start"].items())
-                     + f"; above 0.5: {100 * v['why']['large_amplitude_fraction']:.0f} %")
+                     f"{q} % quantile {_f(v['amplitude_quantile_over_A1'])} [{_f(v['ci95'][0])}, {_f(v['ci95'][1])}]; "
+                     "by start: " + ", ".join(f"{k} {_f(x)}" for k, x in v["why"]["quantile_by_start"].items())
+                     + f"; above 0.5: {100 * v['why']['large_amplitude_fraction']:.0f} %" + _failed(v))
     lines.append("best clearance per material: " + "; ".join(
         f"{k}: rm {s['rm']:.4g}, d0 {s['d0']:.4g} ({s['clearance_mm']:.2f} mm), quantile {s['amplitude_q']:.3f}"
         for k, s in j["best_per_material"].items()))
