@@ -549,6 +549,10 @@ def build_parser():
                         "for `simulate --rig OUT.json` and the other computing commands")
     _add_json(p, positionals=True)
     p.set_defaults(func=cmd_identify)
+
+    from .design import add_parser as add_design
+
+    add_design(sub, _number, _count, _add_json)
     return ap
 
 
