@@ -44,7 +44,8 @@ def add_parser(sub, number, count, add_json):
                     "(event-driven simulations on common random samples; a coarse grid, then refinement where the "
                     "objective is low), verify the winner and the paper's analytic pick on fresh samples, and write "
                     "designs.csv, verification.csv and figures.")
-    p.add_argument("--rig", help="rig sheet JSON (M, k, x0, friction; runtime/recording.py); default: the paper's rig")
+    p.add_argument("--rig", help="rig sheet JSON (M, k, x0, friction; docs/recording-format.md; e.g. written by "
+                                 "`identify --write-rig`); default: the paper's rig and friction, eq. (12)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--secondary-mass", metavar="KG_LO:KG_HI", help="secondary mass range, kg (needs the rig's M)")
     g.add_argument("--rm", metavar="LO:HI", default="0.05:0.2", help="mass ratio range m/M (default 0.05:0.2)")
@@ -87,22 +88,23 @@ def cmd_design(args):
 
     from ..runtime.design import Problem, study
     from ..runtime.design_report import text, to_json, write_outputs
-    from ..runtime.params import PAPER_RIG, InputError, Rig
+    from ..runtime.params import PAPER_RIG, InputError
     from ..runtime.recording import load_rig
+    from ..runtime.rigsetup import FRICTION, setup
     from ..runtime.sweep import Progress
     from .main import emit
 
-    rig, friction = PAPER_RIG, None
+    sheet = None
     if args.rig:
         sheet, warnings = load_rig(args.rig)
         for w in warnings:
             print(f"warning: {w}", file=sys.stderr)
-        if sheet.static_offset_m is None:
-            raise InputError(f"{args.rig}: design needs static_offset_m (x0 = F(V0)/k) to convert clearances")
         if sheet.friction is None:
-            raise InputError(f"{args.rig}: design needs friction {{alpha, beta, gamma}} (e.g. from `impactdamper identify`)")
-        rig = Rig(sheet.primary_mass_kg, sheet.spring_stiffness_N_per_m, sheet.static_offset_m)
-        friction = sheet.friction
+            raise InputError(f"{args.rig}: design needs friction {{alpha, beta, gamma}} on the rig sheet "
+                             "(`impactdamper identify REC.csv --write-rig OUT.json` fits it)")
+    rig_setup = setup({k: None for k in FRICTION}, sheet, args.rig, damper=False)
+    rig = rig_setup.rig or PAPER_RIG
+    friction = {k: rig_setup.values[k] for k in FRICTION}
     rm_range = (tuple(v / rig.M for v in _range(args.secondary_mass, "--secondary-mass")) if args.secondary_mass
                 else _range(args.rm, "--rm"))
     d0_range = (tuple(v / (2 * rig.x0) for v in _range(args.clearance, "--clearance")) if args.clearance
@@ -118,9 +120,9 @@ def cmd_design(args):
               quantile=args.quantile, periods=args.periods, rig=rig,
               max_impact_speed=args.max_impact_speed / (rig.x0 * rig.omega) if args.max_impact_speed else None,
               max_impacts_per_tau=args.max_impacts_per_s / rig.omega if args.max_impacts_per_s else None)
-    if friction:
-        kw["friction"] = friction
-    problem = Problem(**kw)
+    problem = Problem(friction=friction, **kw)
+    if not args.quiet:
+        print(rig_setup.describe(), file=sys.stderr)
     log = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     progress = None if args.quiet else (lambda label: Progress(label))
     try:
@@ -133,6 +135,7 @@ def cmd_design(args):
                   "command again to resume", file=sys.stderr)
         raise
     data = to_json(result)
+    data["rig_setup"] = rig_setup.as_dict()
     if args.out:
         data["files"] = write_outputs(result, args.out, args.format)
     emit(args, data, text(result) + (f"\nwrote {', '.join(data['files'])}" if args.out else ""))
