@@ -272,7 +272,7 @@ def cmd_orbit(args):
 
 
 def cmd_sweep(args):
-    from ..runtime.sweep import Progress, grid, sweep, write_csv
+    from ..runtime.sweep import Progress, grid, sweep
 
     d0s = parse_range("--d0", args.d0)
     rms = parse_range("--rm", args.rm)
@@ -291,10 +291,16 @@ def cmd_sweep(args):
     cases = grid(d0s, rms, chis, starts if args.method == "numeric" else ["limit-cycle"])
     if args.backend == "dask" and not args.scheduler:
         raise InputError("--backend dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
-    rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
-                 scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
-                 threads=args.threads)
-    write_csv(args.out, rows)
+    from ..runtime.sweep import SweepInterrupted
+
+    try:
+        rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
+                     scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
+                     threads=args.threads, chunk_size=args.chunk, out=args.out, resume=args.resume,
+                     rig=getattr(args, "rig_object", None))
+    except SweepInterrupted as exc:
+        print(f"\ninterrupted: {exc}", file=sys.stderr)
+        return 130
     from collections import Counter
 
     counts = Counter(r["status"] for r in rows)
@@ -443,7 +449,12 @@ def build_parser():
     p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
                    help="natural periods integrated per numeric case; the last quarter is measured (default 400)")
     p.add_argument("--start", default="limit-cycle", help="numeric start(s): limit-cycle, rest, or limit-cycle,rest")
-    p.add_argument("--out", required=True, help="CSV file to write (atomically)")
+    p.add_argument("--out", required=True,
+                   help="CSV file to write; finished cases go to OUT.partial as they finish, OUT is written at the end")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep from OUT.partial (same command otherwise): only missing cases run")
+    p.add_argument("--chunk", type=_count("chunk"), metavar="N",
+                   help="cases per chunk, the unit of work saved at once (default 64 numeric, 16 otherwise)")
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")

@@ -163,8 +163,11 @@ def prepare(params: Params, start="limit-cycle", periods=400, measure_fraction=0
     return Case(params, y0, ig.NO_DAMPER if params.rm == 0 else ig.FREE, label, T, t0, dt, n, max_events, periods)
 
 
-def measure(case: Case, x, ev_t, ev_w, nev, status, steps, keep_series=False) -> SimResult:
-    """Steady-state measures from the measured window's samples of x1 and the impacts."""
+def measure(case: Case, x, ev_t, ev_w, nev, status, steps, keep_series=False, n_window_impacts=None) -> SimResult:
+    """Steady-state measures from the measured window's samples of x1 and the impacts.
+
+    n_window_impacts: the number of impacts in the window when ev_t, ev_w hold only its last
+    events (the sweep keeps a bounded tail); impacts per cycle then come from that count."""
     params = case.params
     tt = case.t0 + case.dt * np.arange(case.n)
     ok = ~np.isnan(x)
@@ -178,7 +181,8 @@ def measure(case: Case, x, ev_t, ev_w, nev, status, steps, keep_series=False) ->
     Om = dominant_frequency(tt, x)
     win = (ev_t >= tt[0]) & (np.abs(ev_w) == 1)
     cycles = (tt[-1] - tt[0]) * Om / (2 * math.pi)
-    ipc = float(np.count_nonzero(win) / cycles) if cycles > 0 else float("nan")
+    n_win = np.count_nonzero(win) if n_window_impacts is None else int(n_window_impacts)
+    ipc = float(n_win / cycles) if cycles > 0 else float("nan")
     return SimResult(
         amplitude=amplitude, a1=first_harmonic(tt, x, Om), Omega=Om, mean=float(np.mean(x)),
         impacts_per_cycle=ipc, pattern=impact_pattern(ev_w[win]), Ac_over_Au=amplitude / A1,

@@ -33,7 +33,7 @@ def test_grid_csv_has_a_row_per_case_and_method(report):
     counts = {m: sum(r["method"] == m for r in rows) for m in ("analytic", "numeric", "orbit")}
     assert counts == {"analytic": n_d0 * 16, "numeric": 2 * n_d0 * 16, "orbit": n_d0 * 16}
     assert all(r["status"] for r in rows)
-    float(rows[0]["d0"])  # plain numbers, not numpy reprs
+    float(rows[0]["d0_nondim"])  # plain numbers, not numpy reprs
 
 
 def test_table1_matches_eq11(report):
