@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: run test bench install derive clean
+.PHONY: run test bench install derive clean wheel
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
+
+# a wheel for dask workers (and any machine without the repository): dist/impactdamper-VERSION-py3-none-any.whl
+wheel: $(STAMP)
+	rm -f dist/impactdamper-*.whl
+	$(BIN)/python -m pip wheel --quiet --no-deps -w dist .
 
 derive: $(STAMP)
 	$(BIN)/impactdamper derive

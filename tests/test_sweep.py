@@ -156,3 +156,21 @@ def test_ranges():
     assert parse_range("--rm", "0.08,0.1") == [0.08, 0.1]
     with pytest.raises(InputError, match="start:stop:step"):
         parse_range("--d0", "0.4:0.2:0.1")
+
+
+def test_wheel_for_dask_workers_holds_the_kernels(tmp_path):
+    """`make wheel` runs `pip wheel --no-deps`: the wheel workers install must carry the generated kernels,
+    the templates, the command and the dask extra."""
+    import zipfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(tmp_path), str(root)],
+                   check=True, capture_output=True, cwd=tmp_path)
+    (whl,) = tmp_path.glob("impactdamper-*.whl")
+    names = zipfile.ZipFile(whl).namelist()
+    for f in ("impactdamper/runtime/sweep.py", "impactdamper/generated/oscillator.py",
+              "impactdamper/templates/numba_module.py.j2", "impactdamper/cli/main.py"):
+        assert f in names
+    meta = zipfile.ZipFile(whl).read(next(n for n in names if n.endswith("METADATA"))).decode()
+    assert "Provides-Extra: dask" in meta
