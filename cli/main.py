@@ -69,6 +69,11 @@ def _add_json(p):
                    help="machine-readable output: to stdout, or to the file OUT (written atomically)")
 
 
+def _add_format(p):
+    p.add_argument("--format", choices=["png", "pdf", "svg"],
+                   help="figure format (default png; pdf and svg are vector, for papers)")
+
+
 def _add_recording(p):
     """A command that reads a recording (../shared/docs/recording-format.md)."""
     p.add_argument("recording", help="NAME.csv (time_s, displacement_m)")
@@ -312,7 +317,7 @@ def cmd_sweep(args):
 def cmd_reproduce(args):
     from ..runtime.reproduce import reproduce
 
-    path = reproduce(args.out, quick=args.quick, log=lambda m: print(m, file=sys.stderr))
+    path = reproduce(args.out, quick=args.quick, log=lambda m: print(m, file=sys.stderr), fmt=args.format or "png")
     emit(args, {"report": str(path)}, f"report: {path}")
     return 0
 
@@ -324,7 +329,7 @@ def cmd_diagnose(args):
     rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
     _warn(rec.warnings)
     d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
-                 plots_dir=args.plots)
+                 plots_dir=args.plots, plots_format=args.format or "png")
     v = d["verdict"]
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
@@ -360,10 +365,11 @@ def cmd_identify(args):
     fit = identify(rec, fit_omega=not args.rig_frequency)
     _warn(fit["warnings"])
     if args.plot:
-        from ..runtime.plots import plot_identification
+        from ..runtime.plots import figure_path, plot_identification
 
-        plot_identification(args.plot, *model_vs_measurement(rec, fit, fit_omega=not args.rig_frequency), fit)
-        fit["plot"] = args.plot
+        plot = figure_path(args.plot, args.format)
+        plot_identification(plot, *model_vs_measurement(rec, fit, fit_omega=not args.rig_frequency), fit)
+        fit["plot"] = str(plot)
     m = fit["methods"]
     lines = [f"{'method':>10} {'alpha':>10} {'beta':>10} {'gamma':>10} {'x0 (mm)':>9} {'fit error':>9}"]
     for k in ("paper", "weak_form"):
@@ -466,7 +472,8 @@ def build_parser():
                                    "extensions.py) by BIC with a noise model and held-out data, and say which effect "
                                    "is missing, none, or unexplained.")
     _add_recording(p)
-    p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
+    p.add_argument("--plots", metavar="DIR", help="write the figures recording, residual and where into DIR")
+    _add_format(p)
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
     _add_json(p)
     p.set_defaults(func=cmd_diagnose)
@@ -477,6 +484,7 @@ def build_parser():
                                    "to chi, and friction identification (synthetic and real recordings).")
     p.add_argument("--out", default="reproduction", help="output folder (default: reproduction/)")
     p.add_argument("--quick", action="store_true", help="coarse grids: a few minutes on 2 cores")
+    _add_format(p)
     _add_json(p)
     p.set_defaults(func=cmd_reproduce)
 
@@ -497,7 +505,8 @@ def build_parser():
     _add_recording(p)
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
-    p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
+    p.add_argument("--plot", metavar="FILE", help="plot model against measurement (format from the suffix or --format)")
+    _add_format(p)
     _add_json(p)
     p.set_defaults(func=cmd_identify)
     return ap

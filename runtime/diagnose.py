@@ -912,7 +912,7 @@ def _sparse_residual(ctx: Ctx):
     return {"terms": [{"feature": n, "coefficient": v} for n, v in terms[:6]], "explained_fraction": float(share)}
 
 
-def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
+def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="png") -> dict:
     ctx = build_context(rec, log)
     base = {k: dict(rms=g.rms, misfit=g.misfit, n=len(g.r)) for k, g in ctx.groups.items()}
     log("baseline: " + ", ".join(f"{k} misfit {v['misfit']:.2f}" for k, v in base.items()))
@@ -985,7 +985,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
     if plots_dir:
         from . import plots
 
-        plots.diagnosis(plots_dir, ctx, best)
+        plots.diagnosis(plots_dir, ctx, best, fmt=plots_format)
         verdict["plots"] = str(plots_dir)
     for c in cands:
         c.pop("_mask", None)

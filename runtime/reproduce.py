@@ -44,12 +44,18 @@ def _num(v):
 
 
 class Report:
-    def __init__(self, out: Path, quick: bool, log):
-        self.out, self.quick, self.log = out, quick, log
+    def __init__(self, out: Path, quick: bool, log, fmt="png"):
+        self.out, self.quick, self.log, self.fmt = out, quick, log, fmt
         self.lines: list[str] = []
         self.checks: list[tuple] = []
         self.t0 = time.time()
         self.timings = []
+
+    def fig(self, stem):
+        """A figure's file name in the report's format."""
+        from .plots import figure_name
+
+        return figure_name(stem, self.fmt)
 
     def add(self, *lines):
         self.lines.extend(lines)
@@ -103,10 +109,9 @@ def uncontrolled(rep: Report):
     f, P = power_spectrum(steady.time, steady.x1)
     f_hz = f * rig.omega / (2 * math.pi)
     _csv(rep.out / "fig6_spectrum.csv", ["f_Hz", "power"], zip(f_hz, P))
-    plots.time_and_spectrum(rep.out / "fig5_6_uncontrolled.png", t_s, x_mm, rig.seconds(steady.time),
+    plots.time_and_spectrum(rep.out / rep.fig("fig5_6_uncontrolled"), t_s, x_mm, rig.seconds(steady.time),
                             rig.metres(steady.x1) * 1e3, f_hz, P,
-                            "Uncontrolled oscillator, paper's rig: build-up from rest (left), steady state (middle), "
-                            "power spectrum (right)")
+                            "Uncontrolled oscillator, paper's rig")
     rep.add("## 1. The uncontrolled oscillator: Table 1, eq. (11), Figs. 5-6", "",
             "| | experimental | paper, numerical | ours |", "| --- | --- | --- | --- |",
             *[f"| {q} | {e} | {n} | {o:.3f} |" for q, e, n, o in table], "",
@@ -117,7 +122,7 @@ def uncontrolled(rep: Report):
             f"The mean shift equals first-order averaging, beta A1^2/2 = {rig.metres(p.beta * A1**2 / 2) * 1e3:.3f} mm, "
             "close to the experiment's -0.30 mm; the paper's numerical -0.40 mm is not reproduced by eq. (6) with the "
             "eq. (12) values.", "",
-            "![uncontrolled](fig5_6_uncontrolled.png)", "",
+            f"![uncontrolled]({rep.fig('fig5_6_uncontrolled')})", "",
             "Data: `table1.csv`, `fig5_time_displacement.csv`, `fig6_spectrum.csv`.", "")
     rep.check("Uncontrolled: peak-to-peak about 49-50 mm at 6 Hz (Table 1)",
               f"ours {pp:.2f} mm at {hz:.3f} Hz", "holds" if abs(pp - 49.10) < 1.0 and abs(hz - 6) < 0.5 else "does not hold")
@@ -148,13 +153,13 @@ def fig9(rep: Report):
         except InputError as exc:
             orbit_txt = f"not periodic ({str(exc).split('(')[0].strip()})"
         rows.append((d0, rm, r.Omega, om_paper, r.Ac_over_Au, r.pattern, orbit_txt))
-        panels.append((f"d0 = {d0}, rm = {rm}: Omega = {r.Omega:.4f} (paper {om_paper})", r.time[-n:], r.x1[-n:], f, P))
-    plots.fig9(rep.out / "fig9_controlled.png", panels)
+        panels.append((rf"$d_0$ = {d0}, $r_m$ = {rm}: $\Omega$ = {r.Omega:.4f} (paper {om_paper})", r.time[-n:], r.x1[-n:], f, P))
+    plots.fig9(rep.out / rep.fig("fig9_controlled"), panels)
     rep.add("## 2. Fig. 9: time series and power spectra with the damper (chi = 0.8)", "",
             "| d0 | rm | Omega (ours) | Omega (paper) | Ac/Au | impact pattern | what the motion is |",
             "| --- | --- | --- | --- | --- | --- | --- |",
             *[f"| {d0} | {rm} | {om:.4f} | {omp} | {ac:.3f} | {pat or '-'} | {_cell(txt)} |" for d0, rm, om, omp, ac, pat, txt in rows],
-            "", "![fig9](fig9_controlled.png)", "",
+            "", f"![fig9]({rep.fig('fig9_controlled')})", "",
             "Omega is the interpolated spectral peak of the last quarter of a 400-period run from the limit-cycle start.",
             "Data: `fig9_*.csv`.", "")
     for d0, rm, om, omp, *_ in rows:
@@ -178,12 +183,12 @@ def ac_grid(rep: Report):
     from .sweep import write_csv
 
     write_csv(rep.out / "fig10_11_grid.csv", rows)
-    plots.ac_grid(rep.out / "fig10_11_ac_au.png", rows, CHIS, RMS)
+    plots.ac_grid(rep.out / rep.fig("fig10_11_ac_au"), rows, CHIS, RMS)
     rep.add("## 3. Figs. 10-11: A_c/A_u against d0, all chi and r_m", "",
             f"Grid: d0 = {d0s[0]}..{d0s[-1]} step {step}, rm in {RMS}, chi in {CHIS}; numeric runs {periods} periods, "
             "last quarter measured, from the limit-cycle start and from rest. Exact two-impact orbits (RL) by shooting "
             "from the analytic solution; filled markers stable, open markers unstable.", "",
-            "![Ac/Au](fig10_11_ac_au.png)", "", "Data: `fig10_11_grid.csv` (one row per case and method, with status).", "")
+            f"![Ac/Au]({rep.fig('fig10_11_ac_au')})", "", "Data: `fig10_11_grid.csv` (one row per case and method, with status).", "")
     return ana, num, orb, d0s
 
 
@@ -349,10 +354,10 @@ def chi_sensitivity(rep: Report):
     from .sweep import write_csv
 
     write_csv(rep.out / "chi_sensitivity.csv", num + ana)
-    widths = plots.chi_bands(rep.out / "chi_sensitivity.png", num + ana, RMS, d0s)
+    widths = plots.chi_bands(rep.out / rep.fig("chi_sensitivity"), num + ana, RMS, d0s)
     rep.add("## 6. Sensitivity to chi (the paper's main source of error)", "",
             "Bands: Ac/Au for chi in [0.65, 0.75] (steel-steel, nominal 0.7) and [0.55, 0.65] (Al-Al, nominal 0.6); "
-            "numeric from the limit-cycle start and analytic.", "", "![chi bands](chi_sensitivity.png)", "",
+            "numeric from the limit-cycle start and analytic.", "", f"![chi bands]({rep.fig('chi_sensitivity')})", "",
             "Mean band width in Ac/Au (numeric): " + ", ".join(f"{k}: {v:.3f}" for k, v in widths.items()), "",
             "Data: `chi_sensitivity.csv`.", "")
 
@@ -412,7 +417,7 @@ def identification(rep: Report):
     rec = load_recording(csv_path)
     fit = identify(rec)
     t, meas, model = model_vs_measurement(rec, fit, periods=4)
-    plots.plot_identification(rep.out / "identify_k168Nm_v4300.png", t, meas, model, fit)
+    plots.plot_identification(rep.out / rep.fig("identify_k168Nm_v4300"), t, meas, model, fit)
     _csv(rep.out / "identify_k168Nm_v4300.csv", ["t_s", "measured_m", "model_m"], zip(t, meas, model))
     m = fit["methods"]
     rep.add("### Real data: `k168Nm_v4300.mat` (sliding, k = 168 N/m, V = 4.3 mm/s)", "",
@@ -427,13 +432,16 @@ def identification(rep: Report):
             f"(about {fit['measured_amplitude_m'] * 1e3:.3f} mm about a wandering offset) and its velocity reaches the "
             "drive speed, so the slider nearly sticks: a cubic Taylor series of friction about the drive speed "
             "describes it only roughly (fit error near 1 means one-period predictions are as far off as the "
-            "oscillation is large).", "", "![identify](identify_k168Nm_v4300.png)", "")
+            "oscillation is large).", "", f"![identify]({rep.fig('identify_k168Nm_v4300')})", "")
 
 
-def reproduce(out="reproduction", quick=False, log=print) -> Path:
+def reproduce(out="reproduction", quick=False, log=print, fmt="png") -> Path:
+    from .plots import figure_name
+
+    figure_name("x", fmt)  # a bad format fails before any work
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    rep = Report(out, quick, log)
+    rep = Report(out, quick, log, fmt)
     uncontrolled(rep)
     fig9(rep)
     ana, num, orb, d0s = ac_grid(rep)
