@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: run test bench install derive clean wheel
+.PHONY: run test bench install derive clean wheel readme
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
+
+# the README's measured numbers (markers <!--n:KEY-->) from one run, the test suite included
+readme: $(STAMP)
+	$(BIN)/python scripts/readme_numbers.py README.md
 
 # a wheel for dask workers (and any machine without the repository): dist/impactdamper-VERSION-py3-none-any.whl
 wheel: $(STAMP)
