@@ -6,7 +6,9 @@ and runs the same operations in the same order, so results do not depend on the 
 Dask backend: the same chunk function runs on dask.distributed workers, many cases per task; the
 numba kernels compile (or load from the on-disk cache) once per worker process, at its first task.
 
-Every case gives one row, failures included, with a `status` column.
+Every case gives one row, failures included, with a `status` column, all its parameters and, with a
+rig, its SI values. Writing to a file, finished chunks are appended to OUT.partial as they come back
+and OUT is written when the last case is done; a killed or interrupted sweep resumes from there.
 """
 from __future__ import annotations
 
