@@ -301,8 +301,7 @@ def cmd_sweep(args):
     try:
         rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                      scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
-                     threads=args.threads, chunk_size=args.chunk, out=args.out, resume=args.resume,
-                     rig=getattr(args, "rig_object", None))
+                     threads=args.threads, chunk_size=args.chunk, out=args.out, resume=args.resume)
     except SweepInterrupted as exc:
         print(f"\ninterrupted: {exc}", file=sys.stderr)
         return 130

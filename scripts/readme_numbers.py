@@ -50,7 +50,8 @@ REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
 REGISTRY = {
     "machine": Entry(("machine",), ("text",)),
     "tests_passed": Entry(("pytest",), ("passed",), "{:d}"),
-    "tests_minutes": Entry(("pytest",), ("wall_s",), "{:.1f}", ),
+    "tests_xfailed": Entry(("pytest",), ("xfailed",), "{:d}"),
+    "tests_minutes": Entry(("pytest",), ("wall_s",), "{:.1f}"),
     "sweep_grid_s": Entry(SWEEP_GRID, ("wall_s",), "{:.1f}"),
     "sweep_grid_ok": Entry(SWEEP_GRID, ("statuses", "ok"), "{:d}"),
     "sweep_grid_cases": Entry(SWEEP_GRID, ("cases",), "{:d}"),
@@ -101,12 +102,15 @@ def _number(text):
 
 def run_pytest():
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"], capture_output=True, text=True)
+    # the project's addopts already hold -q; a second -q would drop the summary line read here
+    p = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider"], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     tail = p.stdout.strip().splitlines()[-1] if p.stdout.strip() else ""
     counts = {k: int(v) for v, k in re.findall(r"(\d+) (passed|failed|xfailed|skipped|errors?)", tail)}
     if p.returncode != 0:
         raise SystemExit(f"error: the test suite failed: {tail}")
+    if "passed" not in counts:
+        raise SystemExit(f"error: cannot read the test summary line: {tail!r}")
     return {"passed": counts.get("passed", 0), "xfailed": counts.get("xfailed", 0), "wall_s": wall}
 
 
