@@ -13,7 +13,7 @@ import pytest
 from impactdamper.cli.main import main, parse_range
 from impactdamper.runtime.params import InputError, Params, Rig
 from impactdamper.runtime.simulate import simulate
-from impactdamper.runtime.sweep import KEEP_EVENTS, grid, partial_path, read_csv, sweep
+from impactdamper.runtime.sweep import KEEP_EVENTS, grid, partial_path, read_csv, sweep, write_csv
 
 CASES = grid([0.4, 1.0, 1.6], [0.08, 0.15], [0.8], starts=("limit-cycle", "rest"))
 
@@ -39,9 +39,9 @@ def test_results_do_not_depend_on_thread_count(local_rows):
     assert one == local_rows
 
 
-def test_dask_worker_killed_mid_sweep_costs_only_time(local_rows):
+def test_dask_worker_killed_mid_sweep_costs_only_time(local_rows, tmp_path):
     """A worker process is killed (SIGKILL) after the first chunk comes back; its tasks run again on
-    the other worker (or its restarted successor) and the rows are those of the local backend."""
+    the other worker (or its restarted successor) and the CSV is the local backend's, byte for byte."""
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
             distributed.Client(cl) as client:
@@ -54,11 +54,13 @@ def test_dask_worker_killed_mid_sweep_costs_only_time(local_rows):
                 os.kill(victim, signal.SIGKILL)
                 killed.append(done)
 
-        rows = sweep(CASES, "numeric", periods=150, backend="dask", scheduler=client, chunk_size=2, progress=kill_one)
+        sweep(CASES, "numeric", periods=150, backend="dask", scheduler=client, chunk_size=2, progress=kill_one,
+              out=tmp_path / "dask.csv")
     assert killed and killed[0] < len(CASES)
     with pytest.raises(ProcessLookupError):
         os.kill(victim, 0)
-    assert rows == local_rows
+    write_csv(tmp_path / "local.csv", local_rows)
+    assert (tmp_path / "dask.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
 
 
 def _sweep_args(out, *extra):
