@@ -75,7 +75,7 @@ def uninterrupted(tmp_path_factory):
     return out.read_bytes()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_killed_sweep_resumes_to_the_same_csv(tmp_path, sig, uninterrupted):
     """Kill a sweep (Ctrl-C or SIGKILL) once some rows are saved; --resume gives the uninterrupted CSV, byte
     for byte (rows ordered by case index)."""
