@@ -80,6 +80,11 @@ def _add_json(p, positionals=False):
     p.add_argument(JSON_FILE, dest="json", help=argparse.SUPPRESS)
 
 
+def _add_format(p):
+    p.add_argument("--format", choices=["png", "pdf", "svg"],
+                   help="figure format (default png; pdf and svg are vector, for papers)")
+
+
 def _add_recording(p):
     """A command that reads a recording (docs/recording-format.md)."""
     p.add_argument("recording", help="NAME.csv (time_s, displacement_m; see docs/recording-format.md), or NAME.npz, "
@@ -307,7 +312,7 @@ def cmd_orbit(args):
 
 
 def cmd_sweep(args):
-    from ..runtime.sweep import Progress, grid, sweep, write_csv
+    from ..runtime.sweep import Progress, grid, sweep
 
     d0s = parse_range("--d0", args.d0)
     rms = parse_range("--rm", args.rm)
@@ -326,14 +331,16 @@ def cmd_sweep(args):
     cases = grid(d0s, rms, chis, starts if args.method == "numeric" else ["limit-cycle"])
     if args.backend == "dask" and not args.scheduler:
         raise InputError("--backend dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
-    rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
-                 scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
-                 threads=args.threads)
-    if args.rig:  # SI columns beside the non-dimensional ones (only for a rig sheet: the default CSV is unchanged)
-        from ..runtime.rigsetup import si_row
+    from ..runtime.sweep import SweepInterrupted
 
-        rows = [dict(r, **si_row(args.setup.rig, r)) for r in rows]
-    write_csv(args.out, rows)
+    try:
+        rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
+                     scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
+                     threads=args.threads, chunk_size=args.chunk, out=args.out, resume=args.resume,
+                     rig=args.setup.rig if args.rig else None)  # SI columns only for a rig sheet
+    except SweepInterrupted as exc:
+        print(f"\ninterrupted: {exc}", file=sys.stderr)
+        return 130
     from collections import Counter
 
     counts = Counter(r["status"] for r in rows)
@@ -346,7 +353,7 @@ def cmd_sweep(args):
 def cmd_reproduce(args):
     from ..runtime.reproduce import reproduce
 
-    path = reproduce(args.out, quick=args.quick, log=lambda m: print(m, file=sys.stderr))
+    path = reproduce(args.out, quick=args.quick, log=lambda m: print(m, file=sys.stderr), fmt=args.format or "png")
     emit(args, {"report": str(path)}, f"report: {path}")
     return 0
 
@@ -358,7 +365,7 @@ def cmd_diagnose(args):
     rec = load_recording(args.recording, args.rig, drop_bad_rows=args.drop_bad_rows)
     _warn(rec.warnings)
     d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
-                 plots_dir=args.plots)
+                 plots_dir=args.plots, plots_format=args.format or "png")
     v = d["verdict"]
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
@@ -389,10 +396,11 @@ def cmd_identify(args):
     fit = identify(rec, fit_omega=not args.rig_frequency)
     _warn(fit["warnings"])
     if args.plot:
-        from ..runtime.plots import plot_identification
+        from ..runtime.plots import figure_path, plot_identification
 
-        plot_identification(args.plot, *model_vs_measurement(rec, fit, fit_omega=not args.rig_frequency), fit)
-        fit["plot"] = args.plot
+        plot = figure_path(args.plot, args.format)
+        plot_identification(plot, *model_vs_measurement(rec, fit, fit_omega=not args.rig_frequency), fit)
+        fit["plot"] = str(plot)
     m = fit["methods"]
     lines = [f"{'method':>10} {'alpha':>10} {'beta':>10} {'gamma':>10} {'x0 (mm)':>9} {'fit error':>9}"]
     for k in ("paper", "weak_form"):
@@ -500,7 +508,12 @@ def build_parser():
     p.add_argument("--periods", type=_number("periods", 0, lo_open=True), default=400.0,
                    help="natural periods integrated per numeric case; the last quarter is measured (default 400)")
     p.add_argument("--start", default="limit-cycle", help="numeric start(s): limit-cycle, rest, or limit-cycle,rest")
-    p.add_argument("--out", required=True, help="CSV file to write (atomically)")
+    p.add_argument("--out", required=True,
+                   help="CSV file to write; finished cases go to OUT.partial as they finish, OUT is written at the end")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep from OUT.partial (same command otherwise): only missing cases run")
+    p.add_argument("--chunk", type=_count("chunk"), metavar="N",
+                   help="cases per chunk, the unit of work saved at once (default 64 numeric, 16 otherwise)")
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")
@@ -512,7 +525,8 @@ def build_parser():
                                    "extensions.py) by BIC with a noise model and held-out data, and say which effect "
                                    "is missing, none, or unexplained.")
     _add_recording(p)
-    p.add_argument("--plots", metavar="DIR", help="write recording.png, residual.png and where.png into DIR")
+    p.add_argument("--plots", metavar="DIR", help="write the figures recording, residual and where into DIR")
+    _add_format(p)
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
     _add_json(p, positionals=True)
     p.set_defaults(func=cmd_diagnose)
@@ -523,6 +537,7 @@ def build_parser():
                                    "to chi, and friction identification (synthetic and real recordings).")
     p.add_argument("--out", default="reproduction", help="output folder (default: reproduction/)")
     p.add_argument("--quick", action="store_true", help="coarse grids: a few minutes on 2 cores")
+    _add_format(p)
     _add_json(p)
     p.set_defaults(func=cmd_reproduce)
 
@@ -543,7 +558,8 @@ def build_parser():
     _add_recording(p)
     p.add_argument("--rig-frequency", action="store_true",
                    help="keep omega = sqrt(k/M) from the rig sheet instead of fitting it")
-    p.add_argument("--plot", metavar="PNG", help="plot model against measurement")
+    p.add_argument("--plot", metavar="FILE", help="plot model against measurement (format from the suffix or --format)")
+    _add_format(p)
     p.add_argument("--write-rig", metavar="OUT.json",
                    help="write the recording's rig sheet with the identified friction (and fitted x0, effective mass) "
                         "for `simulate --rig OUT.json` and the other computing commands")

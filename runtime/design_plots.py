@@ -4,17 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import plt, save
-
-SINGLE, DOUBLE = 3.4, 7.0  # column widths, inches
+from .plots import DOUBLE, SINGLE, plt, save, styled
 
 
-def _style(ax):
-    ax.tick_params(labelsize=8)
-    ax.xaxis.label.set_size(9)
-    ax.yaxis.label.set_size(9)
-
-
+@styled
 def plot_pareto(path, result):
     p = result["problem"]
     q = int(round(100 * p.quantile))
@@ -31,11 +24,11 @@ def plot_pareto(path, result):
     w = result["winner"]
     ax.plot([w.rm * p.rig.M * 1e3], [result["optimisation"]["best"]["amplitude_q"]], "k*", ms=9, label="recommended")
     ax.set(xlabel="secondary mass $m$ (g)", ylabel=rf"{q} % quantile of $A_c/A_u$")
-    _style(ax)
-    fig.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=1, frameon=False)
+    fig.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=1, frameon=False)
     return save(fig, path) or path
 
 
+@styled
 def plot_distribution(path, result):
     p = result["problem"]
     fig, ax = plt.subplots(figsize=(SINGLE, 2.4))
@@ -47,11 +40,11 @@ def plot_distribution(path, result):
         ax.step(a, np.arange(1, len(a) + 1) / len(a), where="post", color="k" if i == 0 else f"C{i}", label=label)
     ax.axhline(p.quantile, color="0.6", lw=0.6, ls=":")
     ax.set(xlabel="$A_c/A_u$ (fresh samples)", ylabel="fraction of runs below")
-    _style(ax)
-    fig.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
+    fig.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     return save(fig, path) or path
 
 
+@styled
 def plot_maps(path, result):
     p = result["problem"]
     n = len(p.materials)
@@ -67,11 +60,8 @@ def plot_maps(path, result):
         if bad:
             ax.plot([s["d0"] for s in bad], [s["rm"] for s in bad], "x", color="C3", ms=4)
         ax.set(title=rf"{m.name} ($\chi$ = {m.chi_mean:g})", xlabel="$d_0$")
-        ax.title.set_size(8)
-        _style(ax)
-    axes[0][0].set_ylabel("$r_m$")
+        axes[0][0].set_ylabel("$r_m$")
     if sc is not None:
         cb = fig.colorbar(sc, ax=axes[0].tolist(), shrink=0.9)
-        cb.set_label(rf"{q} % quantile of $A_c/A_u$", size=8)
-        cb.ax.tick_params(labelsize=7)
+        cb.set_label(rf"{q} % quantile of $A_c/A_u$")
     return save(fig, path) or path

@@ -146,21 +146,3 @@ def si_orbit(rig: Rig, o: dict) -> dict:
     return {"a1_mm": o["a1"] * s["mm"] if o.get("a1") is not None else float("nan"), "frequency_Hz": f,
             "tau1_s": o["tau1"] * s["s"] if o.get("tau1") is not None else float("nan"),
             "impacts_per_s": len(o.get("pattern") or "") * f}
-
-
-SWEEP_SI = {"amplitude": ("amplitude_mm", "mm"), "a1": ("a1_mm", "mm"), "mean": ("mean_mm", "mm"),
-            "Omega": ("frequency_Hz", "Hz")}
-
-
-def si_row(rig: Rig, row: dict) -> dict:
-    """SI columns for one sweep row (empty where the row has no value)."""
-    s = si_scales(rig)
-    out = {}
-    for k, (name, unit) in SWEEP_SI.items():
-        v = row.get(k, "")
-        out[name] = v * s[unit] if isinstance(v, (int, float)) and math.isfinite(v) else ""
-    ipc, om = row.get("impacts_per_cycle", ""), row.get("Omega", "")
-    out["impacts_per_s"] = (ipc * om * s["Hz"] if all(isinstance(v, (int, float)) and math.isfinite(v) for v in (ipc, om))
-                            else "")
-    out["clearance_mm"] = 2 * row["d0"] * s["mm"] if isinstance(row.get("d0"), (int, float)) else ""
-    return out

@@ -107,11 +107,12 @@ def test_sweep_with_a_rig_has_si_columns(tmp_path, capsys):
                         "--out", str(out), "--quiet"], capsys)
     assert code == 0, err
     rows = list(csv.DictReader(out.open()))
-    assert [float(r["d0"]) for r in rows] == [1.2, 1.6]
-    assert [float(r["rm"]) for r in rows] == pytest.approx([0.08, 0.08]) and [float(r["chi"]) for r in rows] == [0.8, 0.8]
+    assert [float(r["d0_nondim"]) for r in rows] == [1.2, 1.6]
+    assert [float(r["rm_nondim"]) for r in rows] == pytest.approx([0.08, 0.08])
+    assert [float(r["chi_nondim"]) for r in rows] == [0.8, 0.8]
     for r in rows:
-        assert float(r["clearance_mm"]) == pytest.approx(2 * float(r["d0"]) * 10.0)
-        assert float(r["frequency_Hz"]) == pytest.approx(float(r["Omega"]) * F_PAPER, rel=1e-9)
+        assert float(r["clearance_d_mm"]) == pytest.approx(2 * float(r["d0_nondim"]) * 10.0)
+        assert float(r["frequency_Hz"]) == pytest.approx(float(r["Omega_nondim"]) * F_PAPER, rel=1e-9)
 
 
 # --- identify -> rig sheet -> simulate --rig ----------------------------------------------------------------------
