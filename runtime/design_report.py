@@ -63,15 +63,24 @@ def to_json(result) -> dict:
     w = result["verification"][0]
     lo, hi = p.rm_range
     at_bound = [b for b, v in (("lower", lo), ("upper", hi)) if abs(result["winner"].rm - v) < 1e-9 and lo < hi]
-    paper = {k: (None if v is None else dict(material=k, rm=v["design"].rm, d0=v["design"].d0,
-                                             analytic_Ac_over_Au=v["analytic_Ac_over_Au"]))
-             for k, v in result["paper"].items()}
+    verified = {(v["design"].material, v["design"].rm, v["design"].d0): ver(v) for v in result["verification"]}
+    win = ver(w)
+    paper = {}
+    for k, v in result["paper"].items():
+        if v is None:
+            paper[k] = None
+            continue
+        d = v["design"]
+        pv = verified[(d.material, d.rm, d.d0)]
+        paper[k] = dict(material=k, rm=d.rm, d0=d.d0, analytic_Ac_over_Au=v["analytic_Ac_over_Au"], verified=pv,
+                        # how much larger the paper's pick's quantile is than the recommended design's
+                        quantile_ratio=pv["amplitude_quantile_over_A1"] / win["amplitude_quantile_over_A1"])
     return dict(
         quantile=q, samples=len(result["samples"]), verification_samples=len(result["fresh"]),
         simulations=result["simulations"], rig=dict(M_kg=p.rig.M, k_N_per_m=p.rig.k, x0_m=p.rig.x0),
         A1_nondim=p.A1, friction=p.friction, friction_uncertainty=p.friction_rel, starts=list(p.starts),
         materials=[dict(name=m.name, chi_mean=m.chi_mean, chi_sd=m.chi_sd) for m in p.materials],
-        recommended=ver(w), verified=[ver(v) for v in result["verification"]], paper_pick=paper,
+        recommended=win, paper_pick=paper,
         best_per_material={k: dict(rm=s["rm"], d0=s["d0"], **_si(p, s["rm"], s["d0"]), amplitude_q=s["amplitude_q"])
                            for k, s in result["per_material"].items()},
         pareto=[dict(material=s["material"], rm=s["rm"], d0=s["d0"], amplitude_q=s["amplitude_q"],
@@ -106,9 +115,14 @@ def text(result) -> str:
     if j["rm_at_bound"]:
         lines.append(f"  note: rm is at the {j['rm_at_bound']} end of the range given; the optimum may lie beyond it "
                      "(see the Pareto front: amplitude quantile against secondary mass)")
-    for v in j["verified"][1:]:
-        lines.append(f"paper's pick ({v['material']}, analytic method): rm = {v['rm']:.4g}, d0 = {v['d0']:.4g}: "
-                     f"{q} % quantile {_f(v['amplitude_quantile_over_A1'])} [{_f(v['ci95'][0])}, {_f(v['ci95'][1])}]; "
+    for name, pick in j["paper_pick"].items():
+        if pick is None:
+            lines.append(f"paper's pick ({name}): the analytic method has no valid upper-branch solution in the ranges")
+            continue
+        v = pick["verified"]
+        lines.append(f"paper's pick ({name}, smallest analytic A_c/A_u = {pick['analytic_Ac_over_Au']:.3f}): "
+                     f"rm = {v['rm']:.4g}, d0 = {v['d0']:.4g}: {q} % quantile {_f(v['amplitude_quantile_over_A1'])} "
+                     f"[{_f(v['ci95'][0])}, {_f(v['ci95'][1])}], {pick['quantile_ratio']:.2f} x the recommended; "
                      "by start: " + ", ".join(f"{k} {_f(x)}" for k, x in v["why"]["quantile_by_start"].items())
                      + f"; above 0.5: {100 * v['why']['large_amplitude_fraction']:.0f} %" + _failed(v))
     lines.append("best clearance per material: " + "; ".join(

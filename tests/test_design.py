@@ -86,7 +86,8 @@ def test_design_command_end_to_end(tmp_path):
              "--out", str(tmp_path), "--format", "pdf", "--json")
     assert r.returncode == 0, r.stderr
     j = json.loads(r.stdout)
-    assert j["recommended"]["material"] == "steel" and j["simulations"] == 4 * 2 + 4 * len(j["verified"])
+    picks = {(p["rm"], p["d0"]) for p in j["paper_pick"].values() if p} - {(j["recommended"]["rm"], j["recommended"]["d0"])}
+    assert j["recommended"]["material"] == "steel" and j["simulations"] == 4 * 2 + 4 * (1 + len(picks))
     # SI beside non-dimensional, from the paper's rig: m = rm M, d = 2 d0 x0
     rec = j["recommended"]
     assert rec["secondary_mass_kg"] == pytest.approx(rec["rm"] * 0.56)
