@@ -8,7 +8,7 @@ Where an effect adds a force to the primary in free flight, it is written as an 
 the left of eq. (6), u'' + u + h(u') + f = 0, linear in the effect's parameters; its `features`
 are the partial derivatives of f with respect to them (what a least-squares fit regresses on).
 
-To add an effect: append an Effect to EFFECTS (and a fitter in runtime/diagnose.py).
+To add an effect: append an Effect to EFFECTS (and a fitter in runtime/diagnose.py's FITTERS).
 """
 from __future__ import annotations
 
@@ -119,6 +119,27 @@ def stick_slip():
                                       "> 0 while static friction holds a stuck mass")})
 
 
+def track_friction():
+    # The slider sits at track position s = v_belt tau - u (units x0, up to a constant): the drive's
+    # position minus the spring's extension. A track whose friction level varies along it (paper:
+    # fibres, load, humidity) adds delta(s) (units k x0) to the friction: f = -delta(s), written about
+    # s0 as the local level and gradient, delta0 + delta1 (s - s0). Non-stationary in time; a gradient
+    # along the track also acts as a stiffness (its -delta1 * (-u) term).
+    tau, vb, dl0, dl1, s0 = sp.symbols("tau v_belt delta0 delta1 s0", real=True)
+    s_pos = vb * tau - u
+    f = -(dl0 + dl1 * (s_pos - s0))
+    args = [(u, "displacement"), (tau, "time"), (vb, "belt (drive) speed V / (x0 omega)")]
+    return Effect("track_friction", "a friction level that varies along the track: the slider at track position "
+                  "s = V t - X feels an extra friction delta(s), a non-stationary offset (and, through its gradient, "
+                  "stiffness)", "free_flight",
+                  ((dl0, "friction level at s0 (units k x0)"), (dl1, "its gradient along the track (units k)")),
+                  {"track_position": (args, [s_pos], "track position s (units x0)"),
+                   "features": (args + [(s0, "track position of the expansion")], _features(f, (dl0, dl1)),
+                                "d f / d(delta0, delta1)"),
+                   "force": (args + [(dl0, "level"), (dl1, "gradient"), (s0, "track position of the expansion")],
+                             [f], "f, the extra term on the left of u'' + u + h(u') + f = 0")})
+
+
 EFFECTS = [secondary_friction(), contact_compliance(), restitution_velocity(), stick_slip(), spring_nonlinearity(),
-           clearance_asymmetry(), friction_higher_order()]
+           clearance_asymmetry(), friction_higher_order(), track_friction()]
 EFFECT_IDS = [e.id for e in EFFECTS]

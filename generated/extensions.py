@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: ee6236d26ce57190. Do not edit: change derivation/ and regenerate.
+# Derivation hash: cc802384eec662fd. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -145,3 +145,46 @@ def friction_higher_order_features(u, up, w):
     Returns: d f / d(delta4, delta5)
     """
     return (((up)*(up)*(up)*(up)), up**5.0)
+
+
+@numba.njit(cache=True, fastmath=False)
+def track_friction_track_position(u, tau, v_belt):
+    """track_friction: track position s (units x0).
+
+    Arguments, in order:
+        u: displacement
+        tau: time
+        v_belt: belt (drive) speed V / (x0 omega)
+    Returns: track position s (units x0)
+    """
+    return tau*v_belt - u
+
+
+@numba.njit(cache=True, fastmath=False)
+def track_friction_features(u, tau, v_belt, s0):
+    """track_friction: d f / d(delta0, delta1).
+
+    Arguments, in order:
+        u: displacement
+        tau: time
+        v_belt: belt (drive) speed V / (x0 omega)
+        s0: track position of the expansion
+    Returns: d f / d(delta0, delta1)
+    """
+    return (-1.0, s0 - tau*v_belt + u)
+
+
+@numba.njit(cache=True, fastmath=False)
+def track_friction_force(u, tau, v_belt, delta0, delta1, s0):
+    """track_friction: f, the extra term on the left of u'' + u + h(u') + f = 0.
+
+    Arguments, in order:
+        u: displacement
+        tau: time
+        v_belt: belt (drive) speed V / (x0 omega)
+        delta0: level
+        delta1: gradient
+        s0: track position of the expansion
+    Returns: f, the extra term on the left of u'' + u + h(u') + f = 0
+    """
+    return -delta0 + delta1*(s0 - tau*v_belt + u)
