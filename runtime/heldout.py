@@ -10,12 +10,13 @@ trained on the first half and scored on the second, and the reverse.
 Models (`MODELS`):
 - `baseline`: eq. (6) with a constant static offset x0 (what a fit on the other half can carry over);
 - `track_friction` (derivation/extensions.py): the friction level varies along the track,
-  delta(s) with s = V t - X the slider's position. Fitted as a piecewise-linear profile in s; in
-  prediction, the level and gradient at the slider's current position are estimated from the
-  measured past only (the last natural period, residual of the fitted dynamics), so nothing of the
-  held-out window is used. `track_level` is the same with the level only (no gradient), and the
-  `time_level` / `time_friction` variants use drive position V t instead of s, to tell a property
-  of the track from slow drift.
+  delta(s) with s = V t - X the slider's position. Fitted as a piecewise-linear profile in s (knots
+  the drive's travel in one natural period apart); in prediction, the level at the slider's current
+  position is estimated from the measured past only (the mean residual of the fitted dynamics over
+  the last natural period: a whole period, so the dynamics' periodic misfit averages out), so
+  nothing of the predicted window is used;
+- `track_gradient`: the same with the local gradient along the track fitted too (over that past
+  period; it enters as a stiffness, the -delta1 u term); kept to show it does not help.
 
 Dimensional inside the fits (m, s); the predictions run non-dimensionally (u = X/x0 - 1, tau = omega
 t) through the generated kernels `oscillator.free_flight_rhs` and `extensions.track_friction_force`.
@@ -144,19 +145,16 @@ class Fit:
         return w, self.a1 * w, self.b1 * self.x0 * w**2, self.c1 * self.x0**2 * w**3
 
 
-MODELS = {  # name -> (level varies?, gradient?, position uses -X?)
-    "baseline": (False, False, False),
-    "track_friction": (True, True, True),
-    "track_level": (True, False, True),
-    "time_friction": (True, True, False),
-    "time_level": (True, False, False),
+MODELS = {  # name -> (level varies along the track?, local gradient?)
+    "baseline": (False, False),
+    "track_friction": (True, False),
+    "track_gradient": (True, True),
 }
 
 
-def position(sig: Signal, model: str):
-    """Where the level is read: the slider's track position V t - X, or the drive's V t (m)."""
-    on_track = MODELS[model][2]
-    return sig.belt_speed * (sig.t - sig.t[0]) - (sig.x if on_track else 0.0)
+def position(sig: Signal):
+    """The slider's position along the track, V t - X (m, from the recording's start)."""
+    return sig.belt_speed * (sig.t - sig.t[0]) - sig.x
 
 
 def fit(sig: Signal, rows: Rows, model: str, lo: int, hi: int) -> Fit:
@@ -168,7 +166,7 @@ def fit(sig: Signal, rows: Rows, model: str, lo: int, hi: int) -> Fit:
         A = np.column_stack([np.ones(len(c)), rows.dyn])
         th = np.linalg.lstsq(A[sel], rows.b[sel], rcond=None)[0]
         return Fit(model, *th[1:], x0=float(th[0]))
-    pos = position(sig, model)
+    pos = position(sig)
     spacing = sig.belt_speed * KNOT_PERIODS * sig.period
     H, knots = _hats(pos, pos[lo:hi].min(), pos[lo:hi].max(), spacing)
     Hc = np.column_stack([rows.conv(h) for h in H])
@@ -194,8 +192,8 @@ def local_level(sig: Signal, rows: Rows, f: Fit, pos: np.ndarray, i0: int, past:
 def score(sig: Signal, rows: Rows, f: Fit, lo: int, hi: int, start_after: int):
     """(sum of squared errors, sum of squared oscillation) of one-period predictions on [lo, hi)."""
     w, alpha, beta, gamma = f.nondim()
-    varies, gradient, _ = MODELS[f.model]
-    pos = position(sig, f.model) if varies else None
+    varies, gradient = MODELS[f.model]
+    pos = position(sig)
     n = int(round(sig.period / sig.dt))
     past = int(round(PAST_PERIODS * sig.period / sig.dt))
     x0 = f.x0
@@ -203,20 +201,12 @@ def score(sig: Signal, rows: Rows, f: Fit, lo: int, hi: int, start_after: int):
     num = den = 0.0
     windows = 0
     for i0 in range(lo + start_after, hi - n, n):
-        if varies:
-            L, G = local_level(sig, rows, f, pos, i0, past, gradient)
-        else:
-            L, G = x0, 0.0
+        L, G = local_level(sig, rows, f, pos, i0, past, gradient) if varies else (x0, 0.0)
         tau0 = w * (sig.t[i0] - sig.t[0])
         u0 = sig.x[i0] / x0 - 1
-        s0 = vb * tau0 - u0 if MODELS[f.model][2] else vb * tau0
-        # the drive-position variant reads its level at V t only: no -u in the gradient term
-        d1 = G if MODELS[f.model][2] or not varies else 0.0
+        s0 = ext.track_friction_track_position(u0, tau0, vb)
         pred = predict_window(u0, sig.v[i0] / (x0 * w), tau0, n, w * sig.dt, alpha, beta, gamma, vb,
-                              L / x0 - 1, d1, s0, SUBSTEPS)
-        if varies and not MODELS[f.model][2] and gradient:
-            # level along the drive: add the gradient's drift in time directly (no stiffness term)
-            pred = pred + G / x0 * sig.belt_speed * sig.dt * np.arange(n)
+                              L / x0 - 1, G, s0, SUBSTEPS)
         seg = sig.x[i0:i0 + n]
         p = x0 * (1 + pred)
         num += float(np.sum((p - seg) ** 2)) if np.all(np.isfinite(p)) else float(np.sum((seg - seg.mean()) ** 2)) * 4
@@ -243,7 +233,7 @@ def heldout_error(sig: Signal, model: str, rows: Rows | None = None) -> dict:
     return out
 
 
-def compare(rec_or_sig, models=("baseline", "track_friction", "track_level", "time_friction", "time_level")) -> dict:
+def compare(rec_or_sig, models=tuple(MODELS)) -> dict:
     """Held-out errors of several models and each one's gain over the baseline, per direction."""
     sig = rec_or_sig if isinstance(rec_or_sig, Signal) else signal(rec_or_sig)
     rows = Rows(sig)

@@ -1,0 +1,227 @@
+"""Close the loop: simulate the calibrated models and compare each with the recording.
+
+After calibration (runtime/heldout.py fits eq. (6) to the whole recording, omega refitted), two
+models are simulated from the recording's first measured state over the recording's duration:
+- `baseline`: eq. (6) with a constant offset, by the project's simulator (runtime/integrator.py,
+  rm = 0: no damper);
+- `augmented`: the same with the named effect, `track_friction`: the friction level profile along
+  the track delta(s), s = V t - X, fitted on the recording (piecewise linear, knots the drive's
+  travel in one natural period apart) and read by the generated kernel
+  `extensions.track_friction_force` at the slider's simulated position (level and local gradient).
+Both are compared with the recording over its second half (the span `identify` measures the
+amplitude on): amplitude (half peak-to-peak), cycle amplitude (median half peak-to-peak per
+natural period), frequency (spectral centroid about the natural frequency, whole series), mean, the wander of the mean (RMS of one-period means
+about their average), impacts per cycle, the spectrum, and the return map of successive cycle
+maxima. SI at the boundary (m, s, Hz); the simulations run non-dimensionally.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..generated import extensions as ext
+from ..generated import oscillator as osc
+from . import heldout
+from . import integrator as ig
+from .simulate import power_spectrum
+
+
+@numba.njit(cache=True)
+def simulate_track(u0, up0, n, dtau, alpha, beta, gamma, v_belt, knots, levels, sub):
+    """u at n samples dtau apart from (u0, up0) at tau = 0 under u'' + u + h(u') + f = 0, with f the
+    track-friction term of the piecewise-linear profile (knots: track positions, units x0, of the
+    kernel's s = v_belt tau - u; levels: delta at the knots, units x0); clamped beyond its ends."""
+    out = np.empty(n)
+    u, up, tau = u0, up0, 0.0
+    h = dtau / sub
+    m = len(knots)
+
+    def acc(u, up, tau):
+        s = ext.track_friction_track_position(u, tau, v_belt)
+        j = np.searchsorted(knots, s) - 1
+        if j < 0:
+            d0, d1, s0 = levels[0], 0.0, knots[0]
+        elif j >= m - 1:
+            d0, d1, s0 = levels[m - 1], 0.0, knots[m - 1]
+        else:
+            d0, s0 = levels[j], knots[j]
+            d1 = (levels[j + 1] - levels[j]) / (knots[j + 1] - knots[j])
+        return osc.free_flight_rhs(u, up, 0.0, 0.0, alpha, beta, gamma)[1] - ext.track_friction_force(
+            u, tau, v_belt, d0, d1, s0)
+
+    for i in range(n):
+        out[i] = u
+        for _ in range(sub):
+            a1 = acc(u, up, tau)
+            u2, p2 = u + 0.5 * h * up, up + 0.5 * h * a1
+            a2 = acc(u2, p2, tau + 0.5 * h)
+            u3, p3 = u + 0.5 * h * p2, up + 0.5 * h * a2
+            a3 = acc(u3, p3, tau + 0.5 * h)
+            u4, p4 = u + h * p3, up + h * a3
+            a4 = acc(u4, p4, tau + h)
+            u += h / 6 * (up + 2 * p2 + 2 * p3 + p4)
+            up += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            tau += h
+        if not abs(u) < 1e6:
+            out[i:] = np.nan
+            break
+    return out
+
+
+def simulate_baseline(u0, up0, n, dtau, alpha, beta, gamma):
+    """The project's event-driven simulator with rm = 0 (no damper): u at n samples dtau apart."""
+    par = np.array([alpha, beta, gamma, 1.0, 0.0, 1.0])
+    out = ig.integrate(np.array([u0, up0, 0.0, 0.0]), ig.NO_DAMPER, (n - 1) * dtau + 1e-9, 0.0, dtau, n, par,
+                       1e-9, 1e-11, 0.1, 1, 10**8, 0.0)
+    return out[0][:, 0], ig.STATUS_TEXT[int(out[8])]
+
+
+def oscillation_frequency(t, x, omega_nat):
+    """Frequency of the oscillation (Hz): the power-weighted mean frequency of the spectrum between 0.5
+    and 1.5 natural frequencies (the slow wander of the mean and the harmonics left out; robust where
+    the peak is broad, as on a real track)."""
+    freq, p = power_spectrum(t, x)
+    fn = omega_nat / (2 * math.pi)
+    freq = freq / (2 * math.pi)
+    band = (freq > 0.5 * fn) & (freq < 1.5 * fn)
+    return float(np.sum(freq[band] * p[band]) / np.sum(p[band])) if np.sum(p[band]) > 0 else float("nan")
+
+
+def measures(t, x, omega_nat, impacts=0):
+    """Measures of a series over the second half (m, Hz). omega_nat sets the cycle length."""
+    t, x = np.asarray(t), np.asarray(x)
+    h = len(t) // 2
+    ts, xs = t[h:], x[h:]
+    ok = np.isfinite(xs)
+    if ok.sum() < 16:
+        return {"amplitude_m": float("nan"), "status": "diverged"}
+    ts, xs = ts[ok], xs[ok]
+    dt = float(ts[1] - ts[0])
+    n = max(4, int(round(2 * math.pi / omega_nat / dt)))
+    k = len(xs) // n
+    cyc = xs[: k * n].reshape(k, n)
+    fin = np.isfinite(x)
+    f = oscillation_frequency(t[fin], x[fin], omega_nat)  # the whole series: finer resolution
+    maxima = cyc.max(axis=1)
+    means = cyc.mean(axis=1)
+    cycles = (ts[-1] - ts[0]) * f
+    return {"amplitude_m": 0.5 * float(np.ptp(xs)),
+            "cycle_amplitude_m": float(np.median(0.5 * np.ptp(cyc, axis=1))),
+            "frequency_Hz": float(f), "mean_m": float(np.mean(xs)),
+            "mean_wander_m": float(np.std(means)),
+            "impacts_per_cycle": float(impacts / cycles) if cycles > 0 else float("nan"),
+            "return_map_correlation": float(np.corrcoef(maxima[:-1], maxima[1:])[0, 1]) if k > 3 else float("nan")}
+
+
+def run(rec_or_sig, baseline=None) -> dict:
+    """Simulate baseline and track_friction from the recording's first state; series and measures.
+
+    baseline: the calibrated model's {omega (rad/s), alpha, beta, gamma, x0 (m)} (what identify or
+    diagnose found, simulated with its offset constant, as eq. (6) has it); by default identify's
+    weak-form fit of this recording."""
+    sig = rec_or_sig if isinstance(rec_or_sig, heldout.Signal) else heldout.signal(rec_or_sig)
+    if baseline is None:
+        from .identify import weak_form_method
+
+        a, b, g, x0, _, _, w = weak_form_method(sig.t, sig.x, sig.omega)
+        baseline = dict(omega=w, alpha=a, beta=b, gamma=g, x0=x0)
+    rows = heldout.Rows(sig)
+    n = len(sig.t)
+    i0 = rows.half  # a state the velocity filter resolves
+    m = n - i0
+    series = {"time_s": sig.t[i0:] - sig.t[i0], "recording": sig.x[i0:]}
+    out = {"recording": measures(series["time_s"], series["recording"], sig.omega)}
+    for name in ("baseline", "track_friction"):
+        if name == "baseline":
+            w, alpha, beta, gamma, x0 = (float(baseline[k]) for k in ("omega", "alpha", "beta", "gamma", "x0"))
+            u0, up0 = sig.x[i0] / x0 - 1, sig.v[i0] / (x0 * w)
+            u, status = simulate_baseline(u0, up0, m, w * sig.dt, alpha, beta, gamma)
+        else:
+            f = heldout.fit(sig, rows, name, 0, n)
+            w, alpha, beta, gamma = f.nondim()
+            x0 = f.x0
+            u0, up0 = sig.x[i0] / x0 - 1, sig.v[i0] / (x0 * w)
+            vb = sig.belt_speed / (f.x0 * w)
+            # profile knots in the kernel's track coordinate: s = v_belt tau - u with tau from the start
+            # state, i.e. (track position in m - its value at the start) / x0 + s(start)
+            pos0 = float(heldout.position(sig)[i0])
+            knots = (f.profile_pos - pos0) / f.x0 + ext.track_friction_track_position(u0, 0.0, vb)
+            u = simulate_track(u0, up0, m, w * sig.dt, alpha, beta, gamma, vb, knots, f.profile / f.x0 - 1,
+                               heldout.SUBSTEPS)
+            status = "ok" if np.all(np.isfinite(u)) else "diverged"
+        x = x0 * (1 + u)
+        series[name] = x
+        key = "augmented" if name != "baseline" else "baseline"
+        out[key] = measures(series["time_s"], x, sig.omega)
+        out[key].update(status=status, model=name, omega_rad_per_s=float(w), alpha=float(alpha), beta=float(beta),
+                        gamma=float(gamma), x0_m=float(x0))
+    out["_series"] = series
+    out["_omega"] = sig.omega
+    out["summary"] = summary(out)
+    return out
+
+
+def summary(out) -> str:
+    def mm(d, k="amplitude_m"):
+        v = d.get(k, float("nan"))
+        return f"{v * 1e3:.3g} mm" if np.isfinite(v) else "n/a"
+
+    b, a, r = out["baseline"], out["augmented"], out["recording"]
+    return (f"amplitude: baseline simulation {mm(b)}, augmented (track_friction) {mm(a)}, recording {mm(r)}; "
+            f"cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / "
+            f"{mm(r, 'cycle_amplitude_m')}; frequency {b.get('frequency_Hz', float('nan')):.3g} / "
+            f"{a.get('frequency_Hz', float('nan')):.3g} / {r.get('frequency_Hz', float('nan')):.3g} Hz")
+
+
+def public(out) -> dict:
+    """The result without the series (for JSON)."""
+    return {k: v for k, v in out.items() if not k.startswith("_")}
+
+
+def figure(path, out, title=""):
+    """Recording and both simulations: time series (second half), spectra, phase portraits, return maps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import io
+
+    from .files import write_atomic
+
+    s = out["_series"]
+    t = s["time_s"]
+    h = len(t) // 2
+    styles = {"recording": ("k", 0.9, "recording"), "baseline": ("tab:red", 0.9, "baseline simulation"),
+              "track_friction": ("tab:blue", 0.9, "augmented: track_friction")}
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    dt = float(t[1] - t[0])
+    for key, (c, lw, lab) in styles.items():
+        x = s[key]
+        ax[0, 0].plot(t[h:], x[h:] * 1e3, color=c, lw=lw * 0.7, label=lab)
+        ok = np.isfinite(x[h:])
+        if ok.sum() > 16:
+            f, p = power_spectrum(t[h:][ok], x[h:][ok])
+            ax[0, 1].semilogy(f / (2 * math.pi), p + 1e-30, color=c, lw=0.8, label=lab)
+            v = np.gradient(x[h:], dt)
+            ax[1, 0].plot(x[h:] * 1e3, v * 1e3, color=c, lw=0.3, label=lab)
+            n = max(4, int(round(2 * math.pi / out["_omega"] / dt)))
+            k = (len(x) - h) // n
+            mx = x[h:h + k * n].reshape(k, n).max(axis=1) * 1e3
+            ax[1, 1].plot(mx[:-1], mx[1:], "o", color=c, ms=3, label=lab)
+    ax[0, 0].set(xlabel="time (s)", ylabel="X (mm)", title="second half of the recording")
+    ax[0, 1].set(xlabel="frequency (Hz)", ylabel="power", xlim=(0, 4 * out["recording"].get("frequency_Hz", 20)))
+    ax[1, 0].set(xlabel="X (mm)", ylabel="X' (mm/s)", title="phase portrait")
+    ax[1, 1].set(xlabel="cycle maximum n (mm)", ylabel="cycle maximum n+1 (mm)", title="return map")
+    ax[0, 0].legend(fontsize=7, loc="upper right")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fmt = str(path).rsplit(".", 1)[-1].lower()
+    fig.savefig(buf, format=fmt, dpi=110 if fmt == "png" else None)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
+    return path
