@@ -323,6 +323,12 @@ def cmd_diagnose(args):
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
     lines.append("where: " + d["mismatch"]["summary"])
+    sc = d.get("simulation_check", {})  # runtime/simulation_check.py
+    lines.append("simulation check: " + (sc["summary"] if sc.get("status") == "ok" else sc.get("note", "not run")))
+    if sc.get("status") == "ok":
+        from ..runtime.simulation_check import mass_line
+
+        lines.append("  " + mass_line(sc["effective_mass"]))
     for c in d["candidates"]:
         if c["applicable"]:
             lines.append(f"  {c['effect']:<22} delta BIC {c['delta_bic']:10.1f}  RMS gain {c['gain'] * 100:6.1f} %  "
@@ -365,10 +371,22 @@ def cmd_identify(args):
         lines.append(f"{k:>10} {f['alpha']:10.5g} {f['beta']:10.5g} {f['gamma']:10.5g} {f['x0'] * 1e3:9.4f} {f['fit_error']:9.4f}")
     lines.append(f"estimate (weak_form): alpha = {fit['alpha']:.5g}, beta = {fit['beta']:.5g}, gamma = {fit['gamma']:.5g}; "
                  f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
+    lines += _identify_simulation(rec, fit)
     if "source" in fit:
         lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
     emit(args, fit, "\n".join(lines))
     return 0
+
+
+def _identify_simulation(rec, fit):
+    """The model identify found, simulated (runtime/simulation_check.py), beside the recording."""
+    from ..runtime.simulation_check import for_identify, mass_line
+
+    sim = fit["simulation"] = for_identify(rec, fit)
+    b, r = sim["baseline"], sim["recording"]
+    return [f"simulated (this model, rm = 0, from the recording's first state): amplitude {b['amplitude_m'] * 1e3:.3g} mm "
+            f"(steady state {b['steady_amplitude_m'] * 1e3:.3g} mm), frequency {b['frequency_Hz']:.4g} Hz; measured: amplitude {r['amplitude_m'] * 1e3:.3g} mm, "
+            f"frequency {r['frequency_Hz']:.4g} Hz (second half; half peak-to-peak)", mass_line(sim["effective_mass"])]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -36,6 +36,7 @@ from ..generated import extensions as ext
 from .identify import _odd, _test_functions, despike, displacement_signal
 from .params import InputError
 from .recording import Recording
+from . import track_friction as _track_friction
 
 DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
@@ -811,6 +812,7 @@ FITTERS = {
     "spring_nonlinearity": lambda c: candidate_free_flight(c, "spring_nonlinearity", ("kappa2", "kappa3")),
     "clearance_asymmetry": candidate_asymmetry,
     "friction_higher_order": lambda c: candidate_free_flight(c, "friction_higher_order", ("delta4", "delta5")),
+    "track_friction": lambda c: _track_friction.candidate(c),  # runtime/track_friction.py
 }
 assert set(FITTERS) == set(EFFECT_IDS), "every effect of derivation/extensions.py needs a fitter"
 
@@ -997,6 +999,10 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
            "recording": rec.path, "warnings": list(rec.warnings)}
+    from . import simulation_check  # closing the loop: runtime/simulation_check.py
+
+    out["simulation_check"] = simulation_check.for_diagnosis(
+        ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands))
     if rec.rig.source is not None:
         out["source"] = rec.rig.source
     return out

@@ -55,15 +55,30 @@ class Signal:
         return 2 * math.pi / self.omega
 
 
-def signal(rec: Recording) -> Signal:
+def signal(rec: Recording, omega=None) -> Signal:
+    """The de-spiked displacement, its velocity, and the recording's own omega (weak-form fit unless given)."""
     t, x, dt = displacement_signal(rec, "the held-out check")
     x, _ = despike(x, rec.rig.omega, dt)
-    w = weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m)[-1]
+    w = omega or weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m)[-1]
     v = savgol_filter(x, _odd(2 * math.pi / w / 8 / dt), 3, deriv=1, delta=dt)
     vb = rec.rig.belt_speed_m_per_s
-    if vb is None:
-        raise InputError(f"{rec.path}: the track-position model needs belt_speed_m_per_s on the rig sheet")
-    return Signal(t, x, v, dt, w, float(vb))
+    return Signal(t, x, v, dt, w, float(vb) if vb else float("nan"))
+
+
+def effective_mass(sig: Signal, k_spring: float, M_sheet: float) -> dict:
+    """The mass the measured frequency implies, k / omega^2, with omega fitted (baseline weak form) on
+    each half of the recording separately: the value from the whole recording, and as uncertainty the
+    halves' spread (half their difference; two estimates, so a rough one)."""
+    rows = Rows(sig)
+    n = len(sig.t)
+    whole = fit(sig, rows, "baseline", 0, n).omega
+    halves = [fit(sig, rows, "baseline", *r).omega for r in ((0, n // 2), (n // 2, n))]
+    M = k_spring / whole**2
+    Mh = [k_spring / w**2 for w in halves]
+    dM = 0.5 * abs(Mh[0] - Mh[1])
+    return {"effective_mass_kg": M, "effective_mass_sigma_kg": dM, "halves_kg": Mh,
+            "ratio_to_sheet": M / M_sheet, "ratio_sigma": dM / M_sheet, "omega_rad_per_s": whole,
+            "omega_rig_rad_per_s": math.sqrt(k_spring / M_sheet)}
 
 
 class Rows:
@@ -88,10 +103,32 @@ class Rows:
         return np.convolve(g, k[::-1], "valid") * self.dt / self.norm
 
 
-def _hats(pos, lo, hi, spacing):
-    n = max(2, int(math.ceil((hi - lo) / spacing)) + 1)
-    knots = np.linspace(lo, hi, n)
-    return np.array([np.interp(pos, knots, np.eye(n)[i]) for i in range(n)]), knots
+MAX_KNOTS = 120  # a longer track gets a coarser profile (the stick-slip run: 16 mm in 376 s)
+
+
+def profile_knots(pos, spacing, lo=None, hi=None):
+    """Knots of a piecewise-linear profile along pos (m), `spacing` apart, at most MAX_KNOTS."""
+    lo = float(pos.min()) if lo is None else lo
+    hi = float(pos.max()) if hi is None else hi
+    return np.linspace(lo, hi, int(min(MAX_KNOTS, max(2, math.ceil((hi - lo) / spacing) + 1))))
+
+
+def hat_columns(pos, knots, phi, dt, centres, half, norm=1.0):
+    """int hat_j(pos(t)) phi(t - t_c) dt / norm for every knot j and window centre c.
+
+    Each hat is convolved over its own support only (the profile may have many knots)."""
+    cols = np.zeros((len(centres), len(knots)))
+    eye = np.eye(len(knots))
+    for j in range(len(knots)):
+        hat = np.interp(pos, knots, eye[j])
+        idx = np.flatnonzero(hat)
+        if not len(idx):
+            continue
+        a, b = max(0, idx[0] - half), min(len(pos), idx[-1] + half + 1)
+        sel = (centres - half >= a) & (centres + half < b)
+        full = np.convolve(hat[a:b], phi[::-1], "valid") * dt / norm
+        cols[sel, j] = full[centres[sel] - half - a]
+    return cols
 
 
 @numba.njit(cache=True)
@@ -162,24 +199,28 @@ def fit(sig: Signal, rows: Rows, model: str, lo: int, hi: int) -> Fit:
     c = rows.centres
     sel = (c - rows.half >= lo) & (c + rows.half < hi)
     varies = MODELS[model][0]
+    if varies and not np.isfinite(sig.belt_speed):
+        raise InputError("the track-position model needs belt_speed_m_per_s on the rig sheet")
     if not varies:
         A = np.column_stack([np.ones(len(c)), rows.dyn])
         th = np.linalg.lstsq(A[sel], rows.b[sel], rcond=None)[0]
         return Fit(model, *th[1:], x0=float(th[0]))
     pos = position(sig)
-    spacing = sig.belt_speed * KNOT_PERIODS * sig.period
-    H, knots = _hats(pos, pos[lo:hi].min(), pos[lo:hi].max(), spacing)
-    Hc = np.column_stack([rows.conv(h) for h in H])
-    A = np.column_stack([Hc, rows.dyn])
-    th = np.linalg.lstsq(A[sel], rows.b[sel], rcond=None)[0]
+    knots = profile_knots(pos, sig.belt_speed * KNOT_PERIODS * sig.period, *(float(f(pos[lo:hi])) for f in (np.min, np.max)))
+    stride = max(1, rows.half // 2)  # the fit needs no more rows than the test functions overlap
+    keep = np.flatnonzero(sel)[::stride]
+    Hc = hat_columns(pos, knots, rows.phi, rows.dt, c[keep], rows.half, rows.norm)
+    A = np.column_stack([Hc, rows.dyn[keep]])
+    th = np.linalg.lstsq(A, rows.b[keep], rcond=None)[0]
     nk = len(knots)
     return Fit(model, *th[nk:], x0=float(np.mean(th[:nk])), profile_pos=knots, profile=th[:nk])
 
 
 def local_level(sig: Signal, rows: Rows, f: Fit, pos: np.ndarray, i0: int, past: int, gradient: bool):
     """(level m, gradient) of the offset at sample i0 from rows whose support ends by i0 (the past only)."""
-    c = rows.centres
-    use = (c + rows.half <= i0) & (c + rows.half > i0 - past)
+    c = rows.centres  # consecutive samples from rows.half on: the past rows are one slice
+    k1 = i0 - 2 * rows.half + 1  # last row whose support ends by i0
+    use = slice(max(0, k1 - past), max(0, k1))
     r = rows.b[use] - rows.dyn[use] @ np.array([f.c2, f.a1, f.b1, f.c1])
     if not gradient:
         return float(np.mean(r)), 0.0

@@ -107,6 +107,8 @@ def measures(t, x, omega_nat, impacts=0):
     maxima = cyc.max(axis=1)
     means = cyc.mean(axis=1)
     cycles = (ts[-1] - ts[0]) * f
+    if np.ptp(xs) < 1e-9 * max(1e-300, float(np.max(np.abs(xs)))):
+        f = float("nan")  # no oscillation left: no frequency
     return {"amplitude_m": 0.5 * float(np.ptp(xs)),
             "cycle_amplitude_m": float(np.median(0.5 * np.ptp(cyc, axis=1))),
             "frequency_Hz": float(f), "mean_m": float(np.mean(xs)),
@@ -115,7 +117,7 @@ def measures(t, x, omega_nat, impacts=0):
             "return_map_correlation": float(np.corrcoef(maxima[:-1], maxima[1:])[0, 1]) if k > 3 else float("nan")}
 
 
-def run(rec_or_sig, baseline=None) -> dict:
+def run(rec_or_sig, baseline=None, augment=True) -> dict:
     """Simulate baseline and track_friction from the recording's first state; series and measures.
 
     baseline: the calibrated model's {omega (rad/s), alpha, beta, gamma, x0 (m)} (what identify or
@@ -131,9 +133,9 @@ def run(rec_or_sig, baseline=None) -> dict:
     n = len(sig.t)
     i0 = rows.half  # a state the velocity filter resolves
     m = n - i0
-    series = {"time_s": sig.t[i0:] - sig.t[i0], "recording": sig.x[i0:]}
+    series = {"time_s": sig.t[i0:] - sig.t[i0], "recording": sig.x[i0:], "recording_v": sig.v[i0:]}
     out = {"recording": measures(series["time_s"], series["recording"], sig.omega)}
-    for name in ("baseline", "track_friction"):
+    for name in ("baseline", "track_friction") if augment and np.isfinite(sig.belt_speed) else ("baseline",):
         if name == "baseline":
             w, alpha, beta, gamma, x0 = (float(baseline[k]) for k in ("omega", "alpha", "beta", "gamma", "x0"))
             u0, up0 = sig.x[i0] / x0 - 1, sig.v[i0] / (x0 * w)
@@ -153,8 +155,18 @@ def run(rec_or_sig, baseline=None) -> dict:
             status = "ok" if np.all(np.isfinite(u)) else "diverged"
         x = x0 * (1 + u)
         series[name] = x
+        if name == "baseline":
+            # its steady state: 200 natural periods on from where the recording's span ends
+            n_long = int(200 * 2 * math.pi / (w * sig.dt))
+            last = u[-1] if np.isfinite(u[-1]) else u0
+            v_end = (u[-1] - u[-2]) / (w * sig.dt) if np.all(np.isfinite(u[-2:])) else up0
+            long, _ = simulate_baseline(last, v_end, n_long, w * sig.dt, alpha, beta, gamma)
+            tail = long[3 * n_long // 4:]
+            steady = 0.5 * x0 * float(np.ptp(tail)) if np.all(np.isfinite(tail)) else float("nan")
         key = "augmented" if name != "baseline" else "baseline"
         out[key] = measures(series["time_s"], x, sig.omega)
+        if name == "baseline":
+            out[key]["steady_amplitude_m"] = steady
         out[key].update(status=status, model=name, omega_rad_per_s=float(w), alpha=float(alpha), beta=float(beta),
                         gamma=float(gamma), x0_m=float(x0))
     out["_series"] = series
@@ -168,11 +180,16 @@ def summary(out) -> str:
         v = d.get(k, float("nan"))
         return f"{v * 1e3:.3g} mm" if np.isfinite(v) else "n/a"
 
-    b, a, r = out["baseline"], out["augmented"], out["recording"]
-    return (f"amplitude: baseline simulation {mm(b)}, augmented (track_friction) {mm(a)}, recording {mm(r)}; "
-            f"cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / "
-            f"{mm(r, 'cycle_amplitude_m')}; frequency {b.get('frequency_Hz', float('nan')):.3g} / "
-            f"{a.get('frequency_Hz', float('nan')):.3g} / {r.get('frequency_Hz', float('nan')):.3g} Hz")
+    b, a, r = out["baseline"], out.get("augmented"), out["recording"]
+    fq = lambda d: f"{d.get('frequency_Hz', float('nan')):.3g}"  # noqa: E731
+    if a is None:
+        return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), recording "
+                f"{mm(r)} (no augmented model simulated: only track_friction has a simulation so far); cycle "
+                f"amplitude {mm(b, 'cycle_amplitude_m')} / {mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(r)} Hz")
+    return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), augmented "
+            f"(track_friction) {mm(a)}{'' if a.get('status') == 'ok' else ' (' + a.get('status', '') + ')'}, "
+            f"recording {mm(r)}; cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / "
+            f"{mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(a)} / {fq(r)} Hz")
 
 
 def public(out) -> dict:
@@ -193,25 +210,30 @@ def figure(path, out, title=""):
 
     s = out["_series"]
     t = s["time_s"]
-    h = len(t) // 2
+    dt = float(t[1] - t[0])
+    # the second half, at most its last 60 natural periods (a long run would bury the figure)
+    h = max(len(t) // 2, len(t) - int(60 * 2 * math.pi / out["_omega"] / dt))
     styles = {"recording": ("k", 0.9, "recording"), "baseline": ("tab:red", 0.9, "baseline simulation"),
               "track_friction": ("tab:blue", 0.9, "augmented: track_friction")}
     fig, ax = plt.subplots(2, 2, figsize=(10, 7))
-    dt = float(t[1] - t[0])
     for key, (c, lw, lab) in styles.items():
+        if key not in s:
+            continue
         x = s[key]
         ax[0, 0].plot(t[h:], x[h:] * 1e3, color=c, lw=lw * 0.7, label=lab)
         ok = np.isfinite(x[h:])
         if ok.sum() > 16:
             f, p = power_spectrum(t[h:][ok], x[h:][ok])
             ax[0, 1].semilogy(f / (2 * math.pi), p + 1e-30, color=c, lw=0.8, label=lab)
-            v = np.gradient(x[h:], dt)
+            if key == "recording":
+                ax[0, 1].set_ylim(1e-6 * p.max(), 10 * p.max())
+            v = s["recording_v"][h:] if key == "recording" else np.gradient(x[h:], dt)
             ax[1, 0].plot(x[h:] * 1e3, v * 1e3, color=c, lw=0.3, label=lab)
             n = max(4, int(round(2 * math.pi / out["_omega"] / dt)))
             k = (len(x) - h) // n
             mx = x[h:h + k * n].reshape(k, n).max(axis=1) * 1e3
             ax[1, 1].plot(mx[:-1], mx[1:], "o", color=c, ms=3, label=lab)
-    ax[0, 0].set(xlabel="time (s)", ylabel="X (mm)", title="second half of the recording")
+    ax[0, 0].set(xlabel="time (s)", ylabel="X (mm)", title="end of the recording")
     ax[0, 1].set(xlabel="frequency (Hz)", ylabel="power", xlim=(0, 4 * out["recording"].get("frequency_Hz", 20)))
     ax[1, 0].set(xlabel="X (mm)", ylabel="X' (mm/s)", title="phase portrait")
     ax[1, 1].set(xlabel="cycle maximum n (mm)", ylabel="cycle maximum n+1 (mm)", title="return map")
@@ -225,3 +247,46 @@ def figure(path, out, title=""):
     plt.close(fig)
     write_atomic(path, buf.getvalue())
     return path
+
+
+def for_diagnosis(ctx, verdict, plots_dir=None, augment=True) -> dict:
+    """diagnose's closing of the loop: its calibrated baseline and the track_friction model simulated
+    against the recording (rigs without a damper; with one, not done yet: says so)."""
+    rig = ctx.rec.rig
+    # augment: track_friction was applicable (a sliding run); its simulation is the only augmented one so far
+    if rig.has_damper:
+        return {"status": "not done", "note": "simulating a damper recording with the named effect is not "
+                "implemented yet (runtime/simulation_check.py handles rigs without a damper)"}
+    if not rig.belt_speed_m_per_s:
+        return {"status": "not done", "note": "needs belt_speed_m_per_s on the rig sheet (track position V t - X)"}
+    sig = heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, ctx.coef["omega"], float(rig.belt_speed_m_per_s))
+    out = run(sig, baseline=ctx.coef, augment=augment)
+    res = public(out)
+    res["effective_mass"] = heldout.effective_mass(sig, rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
+    res["augmented_is_verdict"] = verdict["effect"] == "track_friction"
+    res["status"] = "ok"
+    if plots_dir:
+        from pathlib import Path
+
+        for ext_ in ("png", "pdf"):
+            figure(Path(plots_dir) / f"simulation_check.{ext_}", out, Path(str(ctx.rec.path)).stem)
+        res["figure"] = str(Path(plots_dir) / "simulation_check.png")
+    return res
+
+
+def for_identify(rec, fit: dict) -> dict:
+    """identify's model (weak form: alpha, beta, gamma, x0, omega) simulated with rm = 0 from the
+    recording's first state, its amplitude and frequency beside the measured ones, and the effective
+    mass the measured frequency implies."""
+    sig = heldout.signal(rec, omega=fit["omega_rad_per_s"])
+    base = dict(omega=fit["omega_rad_per_s"], alpha=fit["alpha"], beta=fit["beta"], gamma=fit["gamma"], x0=fit["x0_m"])
+    out = public(run(sig, baseline=base))
+    rig = rec.rig
+    out["effective_mass"] = heldout.effective_mass(sig, rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
+    return out
+
+
+def mass_line(em: dict) -> str:
+    return (f"effective mass k/omega^2 = {em['effective_mass_kg'] * 1e3:.3g} +- {em['effective_mass_sigma_kg'] * 1e3:.2g} g, "
+            f"{em['ratio_to_sheet']:.3f} +- {em['ratio_sigma']:.3f} of the sheet's mass (omega fitted on each half; "
+            f"a finding about the rig: the oscillating mass or the spring is not what the sheet says)")
