@@ -36,7 +36,7 @@ from .identify import _odd, _test_functions, despike, displacement_signal, weak_
 from .params import InputError
 from .recording import Recording
 
-SUBSTEPS = 4  # RK4 steps per sample in the predictions
+SUBSTEPS = 4  # RK4 steps per sample in the predictions, at least (see substeps)
 PAST_PERIODS = 1.0  # how much measured past estimates the local friction level
 KNOT_PERIODS = 1.0  # profile knots along the track: the drive's travel in this many natural periods
 
@@ -159,6 +159,15 @@ def predict_window(u0, up0, tau0, n, dtau, alpha, beta, gamma, v_belt, delta0, d
     return out
 
 
+def substeps(alpha, beta, gamma, up_max, dtau):
+    """RK4 steps per sample: at least SUBSTEPS, and enough that the friction's damping rate
+    |dh/du'| at twice the recording's largest velocity stays inside RK4's stability region (a fitted
+    cubic with a large gamma makes the model stiff)."""
+    u = 2 * up_max
+    rate = abs(alpha) + 2 * abs(beta) * u + 3 * abs(gamma) * u**2 + 1.0
+    return int(max(SUBSTEPS, math.ceil(rate * dtau / 1.5)))
+
+
 @dataclass
 class Fit:
     """A fitted model: dimensional dynamics (c2, a1, b1, c1), reference offset x0, and how the level is found."""
@@ -239,6 +248,7 @@ def score(sig: Signal, rows: Rows, f: Fit, lo: int, hi: int, start_after: int):
     past = int(round(PAST_PERIODS * sig.period / sig.dt))
     x0 = f.x0
     vb = sig.belt_speed / (x0 * w)
+    sub = substeps(alpha, beta, gamma, float(np.max(np.abs(sig.v))) / (x0 * w), w * sig.dt)
     num = den = 0.0
     windows = 0
     for i0 in range(lo + start_after, hi - n, n):
@@ -247,7 +257,7 @@ def score(sig: Signal, rows: Rows, f: Fit, lo: int, hi: int, start_after: int):
         u0 = sig.x[i0] / x0 - 1
         s0 = ext.track_friction_track_position(u0, tau0, vb)
         pred = predict_window(u0, sig.v[i0] / (x0 * w), tau0, n, w * sig.dt, alpha, beta, gamma, vb,
-                              L / x0 - 1, G, s0, SUBSTEPS)
+                              L / x0 - 1, G, s0, sub)
         seg = sig.x[i0:i0 + n]
         p = x0 * (1 + pred)
         num += float(np.sum((p - seg) ** 2)) if np.all(np.isfinite(p)) else float(np.sum((seg - seg.mean()) ** 2)) * 4

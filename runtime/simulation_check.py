@@ -150,8 +150,8 @@ def run(rec_or_sig, baseline=None, augment=True) -> dict:
             # state, i.e. (track position in m - its value at the start) / x0 + s(start)
             pos0 = float(heldout.position(sig)[i0])
             knots = (f.profile_pos - pos0) / f.x0 + ext.track_friction_track_position(u0, 0.0, vb)
-            u = simulate_track(u0, up0, m, w * sig.dt, alpha, beta, gamma, vb, knots, f.profile / f.x0 - 1,
-                               heldout.SUBSTEPS)
+            sub = heldout.substeps(alpha, beta, gamma, float(np.max(np.abs(sig.v))) / (x0 * w), w * sig.dt)
+            u = simulate_track(u0, up0, m, w * sig.dt, alpha, beta, gamma, vb, knots, f.profile / f.x0 - 1, sub)
             status = "ok" if np.all(np.isfinite(u)) else "diverged"
         x = x0 * (1 + u)
         series[name] = x

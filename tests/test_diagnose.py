@@ -121,7 +121,7 @@ DATA = stickslip_data() or Path("/nonexistent")
 
 @pytest.mark.skipif(not DATA.exists(), reason="shared real data not present")
 @pytest.mark.parametrize("stem,expected", [("k168Nm_v42", {"stick_slip"}),
-                                           ("k168Nm_v4300", {"none", "unexplained"}),
+                                           ("k168Nm_v4300", {"track_friction"}),  # runtime/track_friction.py
                                            ("k1002Nm_v4300", {"none", "unexplained"})])
 def test_real_recordings(tmp_path, stem, expected):
     from impactdamper.runtime.convert import colas2019

@@ -1,0 +1,149 @@
+"""Closing the loop (runtime/simulation_check.py), the held-out one-period prediction error
+(runtime/heldout.py) and the track_friction effect, on test-only recordings (tests/track_synthetic.py:
+solve_ivp, a tanh + cubic friction law, a multiplicative friction profile along the track) and on the
+real sliding recordings (Colas et al. 2019, CeCILL-B)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from impactdamper.runtime import heldout, simulation_check as sc
+from impactdamper.runtime.analytic import limit_cycle
+from impactdamper.runtime.params import Params
+from impactdamper.runtime.paths import stickslip_data
+from impactdamper.runtime.recording import load_recording
+
+import track_synthetic as ts
+
+SEED_RMS = np.random.default_rng(2026).uniform(0.05, 0.15, 2)  # profile strengths drawn at random
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    d = tmp_path_factory.mktemp("track")
+    recs = {"clean": load_recording(*ts.record(str(d / "clean"), 0.0, 11))}
+    for i, rms in enumerate(SEED_RMS):
+        recs[f"profile{i}"] = load_recording(*ts.record(str(d / f"profile{i}"), float(rms), 20 + i))
+    return recs
+
+
+def test_baseline_simulation_reaches_the_averaged_limit_cycle():
+    # eq. (11): A1 = 2 sqrt(-alpha / (3 gamma)) for small alpha, gamma (beta = 0: no mean shift)
+    p = Params(alpha=-0.02, beta=0.0, gamma=0.01)
+    A1 = limit_cycle(p)["A1"]
+    n = int(300 * 64)
+    u, status = sc.simulate_baseline(0.2, 0.0, n, 2 * math.pi / 64, p.alpha, p.beta, p.gamma)
+    assert status == "ok"
+    assert 0.5 * np.ptp(u[-64 * 20:]) == pytest.approx(A1, rel=0.01)
+
+
+def test_track_simulator_with_a_flat_profile_is_the_baseline():
+    # two integrators (fixed-step RK4 with the generated track kernel, adaptive DP5(4)) of one model
+    a, b, g = -0.1, -0.02, 0.3
+    n, dtau = 64 * 10, 2 * math.pi / 64
+    ub, _ = sc.simulate_baseline(0.5, 0.1, n, dtau, a, b, g)
+    ut = sc.simulate_track(0.5, 0.1, n, dtau, a, b, g, 2.0, np.array([-1e3, 1e3]), np.zeros(2), 4)
+    assert np.max(np.abs(ub - ut)) < 1e-6
+
+
+def test_a_constant_level_shift_moves_only_the_mean():
+    # delta(s) = 0.1 everywhere: equilibrium u = 0.1, the same cycle about it
+    a, b, g = -0.1, 0.0, 0.3
+    n, dtau = 64 * 200, 2 * math.pi / 64
+    ut = sc.simulate_track(0.6, 0.0, n, dtau, a, b, g, 2.0, np.array([-1e5, 1e5]), np.full(2, 0.1), 4)
+    tail = ut[-64 * 20:]
+    A1 = 2 * math.sqrt(-a / (3 * g))
+    assert 0.5 * (tail.max() + tail.min()) == pytest.approx(0.1, abs=0.01)
+    assert 0.5 * np.ptp(tail) == pytest.approx(A1, rel=0.02)
+
+
+def test_heldout_error_finds_a_friction_profile_along_the_track(synthetic):
+    for key in ("profile0", "profile1"):
+        res = heldout.compare(synthetic[key], ("baseline", "track_friction"))["track_friction"]
+        assert res["first_to_second_gain"] >= 0.25 and res["second_to_first_gain"] >= 0.25, (key, res)
+
+
+def test_heldout_error_does_not_reward_the_profile_on_a_uniform_track(synthetic):
+    res = heldout.compare(synthetic["clean"], ("baseline", "track_friction"))["track_friction"]
+    assert res["first_to_second_gain"] < 0.05 and res["second_to_first_gain"] < 0.05, res
+
+
+def test_simulation_with_the_profile_matches_the_amplitude_better(synthetic, tmp_path):
+    for key in ("profile0", "profile1"):
+        out = sc.run(synthetic[key])
+        r, b, a = (out[k]["amplitude_m"] for k in ("recording", "baseline", "augmented"))
+        assert abs(a - r) < 0.5 * abs(b - r), (key, r, b, a)
+        assert out["augmented"]["frequency_Hz"] == pytest.approx(ts.OMEGA / (2 * math.pi), rel=0.05)
+    sc.figure(tmp_path / "check.pdf", out)
+    sc.figure(tmp_path / "check.png", out)
+    assert (tmp_path / "check.pdf").stat().st_size > 5000 and (tmp_path / "check.png").stat().st_size > 5000
+
+
+def test_effective_mass_on_a_rig_that_matches_its_sheet(synthetic):
+    sig = heldout.signal(synthetic["clean"])
+    em = heldout.effective_mass(sig, ts.MASS * ts.OMEGA**2, ts.MASS)
+    assert em["ratio_to_sheet"] == pytest.approx(1.0, abs=0.03)
+
+
+# --- the real sliding recordings -----------------------------------------------------------------
+DATA = stickslip_data()
+real = pytest.mark.skipif(DATA is None, reason="the Colas et al. 2019 recordings are not present (set "
+                          "IMPACTDAMPER_DATA to the folder holding k168Nm_v4300.mat ...)")
+SLIDING = ["k168Nm_v4300", "k1002Nm_v4300", "k168Nm_v1100"]
+
+
+def _real(tmp_path, stem):
+    from impactdamper.runtime.convert import colas2019
+
+    csv, js = colas2019(DATA / f"{stem}.mat", tmp_path)
+    return load_recording(csv, js)
+
+
+@real
+@pytest.mark.parametrize("stem", SLIDING)
+def test_real_track_friction_beats_the_baseline_held_out_both_ways(tmp_path, stem):
+    res = heldout.compare(_real(tmp_path, stem), ("baseline", "track_friction"))["track_friction"]
+    assert res["first_to_second_gain"] >= 0.25 and res["second_to_first_gain"] >= 0.25, res
+
+
+@real
+@pytest.mark.parametrize("stem", SLIDING[:2] + [pytest.param(SLIDING[2], marks=pytest.mark.xfail(
+    strict=True, reason="known miss: on k168Nm_v1100 (irregular slips, 58 % stuck) the model fitted with the "
+    "profile has gamma < 0 and its simulation runs away"))])
+def test_real_simulation_with_the_profile_matches_the_amplitude_better(tmp_path, stem):
+    out = sc.run(_real(tmp_path, stem))  # baseline: identify's weak-form fit
+    r, b, a = (out[k]["amplitude_m"] for k in ("recording", "baseline", "augmented"))
+    assert abs(a - r) < abs(b - r), (r, b, a)
+
+
+@real
+@pytest.mark.parametrize("stem,lo,hi", [("k168Nm_v4300", 0.5, 0.75), ("k1002Nm_v4300", 0.5, 0.75)])
+def test_real_effective_mass_is_below_the_sheet(tmp_path, stem, lo, hi):
+    rec = _real(tmp_path, stem)
+    em = heldout.effective_mass(heldout.signal(rec), rec.rig.spring_stiffness_N_per_m, rec.rig.primary_mass_kg)
+    assert lo < em["ratio_to_sheet"] < hi and em["ratio_sigma"] < 0.05, em
+
+
+@real
+def test_real_diagnose_names_track_friction_and_closes_the_loop(tmp_path):
+    from impactdamper.runtime.diagnose import diagnose
+
+    d = diagnose(_real(tmp_path, "k168Nm_v4300"), plots_dir=tmp_path / "plots")
+    assert d["verdict"]["effect"] == "track_friction", d["verdict"]
+    sc_ = d["simulation_check"]
+    r, b, a = (sc_[k]["amplitude_m"] for k in ("recording", "baseline", "augmented"))
+    assert abs(a - r) < abs(b - r)
+    assert "baseline simulation" in sc_["summary"] and (tmp_path / "plots" / "simulation_check.pdf").exists()
+
+
+@real
+def test_real_identify_prints_the_simulated_amplitude(tmp_path, capsys):
+    from impactdamper.cli.main import main
+    from impactdamper.runtime.convert import colas2019
+
+    csv, js = colas2019(DATA / "k168Nm_v4300.mat", tmp_path)
+    assert main(["identify", str(csv), "--rig", str(js)]) == 0
+    out = capsys.readouterr().out
+    assert "simulated (this model" in out and "measured: amplitude 0.193 mm" in out and "effective mass" in out
