@@ -384,8 +384,9 @@ def _identify_simulation(rec, fit):
 
     sim = fit["simulation"] = for_identify(rec, fit)
     b, r = sim["baseline"], sim["recording"]
-    return [f"simulated (this model, rm = 0, from the recording's first state): amplitude {b['amplitude_m'] * 1e3:.3g} mm "
-            f"(steady state {b['steady_amplitude_m'] * 1e3:.3g} mm), frequency {b['frequency_Hz']:.4g} Hz; measured: amplitude {r['amplitude_m'] * 1e3:.3g} mm, "
+    mm = lambda v: "0" if abs(v) < 1e-12 else f"{v * 1e3:.3g}"  # noqa: E731
+    return [f"simulated (this model, rm = 0, from the recording's first state): amplitude {mm(b['amplitude_m'])} mm "
+            f"(steady state {mm(b['steady_amplitude_m'])} mm), frequency {b['frequency_Hz']:.4g} Hz; measured: amplitude {r['amplitude_m'] * 1e3:.3g} mm, "
             f"frequency {r['frequency_Hz']:.4g} Hz (second half; half peak-to-peak)", mass_line(sim["effective_mass"])]
 
 

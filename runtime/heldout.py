@@ -294,3 +294,27 @@ def compare(rec_or_sig, models=tuple(MODELS)) -> dict:
         for d in ("first_to_second", "second_to_first"):
             res[m][f"{d}_gain"] = 1 - res[m][d] / base[d]
     return res
+
+
+def main(argv=None):
+    """python -m impactdamper.runtime.heldout REC.csv [REC.json ...]: the held-out table of each."""
+    import argparse
+
+    from .recording import load_recording
+
+    p = argparse.ArgumentParser(prog="python -m impactdamper.runtime.heldout",
+                                description="held-out one-period prediction error, baseline vs track_friction")
+    p.add_argument("recordings", nargs="+", help="REC.csv (its rig sheet REC.json beside it)")
+    args = p.parse_args(argv)
+    print(f"{'recording':<16} {'model':<15} {'1st->2nd':>9} {'gain':>7} {'2nd->1st':>9} {'gain':>7}")
+    for path in args.recordings:
+        res = compare(load_recording(path))
+        name = path.rsplit("/", 1)[-1].rsplit(".", 1)[0]
+        for m, r in res.items():
+            print(f"{name:<16} {m:<15} {r['first_to_second']:9.3f} {r['first_to_second_gain'] * 100:6.1f}% "
+                  f"{r['second_to_first']:9.3f} {r['second_to_first_gain'] * 100:6.1f}%")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

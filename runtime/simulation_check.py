@@ -178,7 +178,7 @@ def run(rec_or_sig, baseline=None, augment=True) -> dict:
 def summary(out) -> str:
     def mm(d, k="amplitude_m"):
         v = d.get(k, float("nan"))
-        return f"{v * 1e3:.3g} mm" if np.isfinite(v) else "n/a"
+        return ("0 mm" if abs(v) < 1e-12 else f"{v * 1e3:.3g} mm") if np.isfinite(v) else "n/a"
 
     b, a, r = out["baseline"], out.get("augmented"), out["recording"]
     fq = lambda d: f"{d.get('frequency_Hz', float('nan')):.3g}"  # noqa: E731
@@ -287,6 +287,9 @@ def for_identify(rec, fit: dict) -> dict:
 
 
 def mass_line(em: dict) -> str:
+    r, dr = em["ratio_to_sheet"], em["ratio_sigma"]
+    off = abs(r - 1) > max(3 * dr, 0.05)
     return (f"effective mass k/omega^2 = {em['effective_mass_kg'] * 1e3:.3g} +- {em['effective_mass_sigma_kg'] * 1e3:.2g} g, "
-            f"{em['ratio_to_sheet']:.3f} +- {em['ratio_sigma']:.3f} of the sheet's mass (omega fitted on each half; "
-            f"a finding about the rig: the oscillating mass or the spring is not what the sheet says)")
+            f"{r:.3f} +- {dr:.3f} of the sheet's mass (omega fitted on each half)"
+            + ("; a finding about the rig: the oscillating mass or the spring is not what the sheet says" if off else
+               "; consistent with the sheet"))
