@@ -114,7 +114,8 @@ def measures(t, x, omega_nat, impacts=0):
             "frequency_Hz": float(f), "mean_m": float(np.mean(xs)),
             "mean_wander_m": float(np.std(means)),
             "impacts_per_cycle": float(impacts / cycles) if cycles > 0 else float("nan"),
-            "return_map_correlation": float(np.corrcoef(maxima[:-1], maxima[1:])[0, 1]) if k > 3 else float("nan")}
+            "return_map_correlation": float(np.corrcoef(maxima[:-1], maxima[1:])[0, 1])
+            if k > 3 and np.std(maxima) > 0 else float("nan")}
 
 
 def run(rec_or_sig, baseline=None, augment=True) -> dict:
@@ -251,12 +252,11 @@ def figure(path, out, title=""):
 
 def for_diagnosis(ctx, verdict, plots_dir=None, augment=True) -> dict:
     """diagnose's closing of the loop: its calibrated baseline and the track_friction model simulated
-    against the recording (rigs without a damper; with one, not done yet: says so)."""
+    against the recording (with a damper: the baseline only, damper_check)."""
     rig = ctx.rec.rig
     # augment: track_friction was applicable (a sliding run); its simulation is the only augmented one so far
     if rig.has_damper:
-        return {"status": "not done", "note": "simulating a damper recording with the named effect is not "
-                "implemented yet (runtime/simulation_check.py handles rigs without a damper)"}
+        return damper_check(ctx, plots_dir)
     if not rig.belt_speed_m_per_s:
         return {"status": "not done", "note": "needs belt_speed_m_per_s on the rig sheet (track position V t - X)"}
     sig = heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, ctx.coef["omega"], float(rig.belt_speed_m_per_s))
@@ -265,6 +265,69 @@ def for_diagnosis(ctx, verdict, plots_dir=None, augment=True) -> dict:
     res["effective_mass"] = heldout.effective_mass(sig, rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
     res["augmented_is_verdict"] = verdict["effect"] == "track_friction"
     res["status"] = "ok"
+    if plots_dir:
+        from pathlib import Path
+
+        for ext_ in ("png", "pdf"):
+            figure(Path(plots_dir) / f"simulation_check.{ext_}", out, Path(str(ctx.rec.path)).stem)
+        res["figure"] = str(Path(plots_dir) / "simulation_check.png")
+    return res
+
+
+def simulate_damper(u0, up0, n, dtau, alpha, beta, gamma, d0, rm, chi):
+    """The event-driven simulator with the damper, the secondary released centred and moving with the
+    primary: (u samples, impact times (tau), walls, status)."""
+    par = np.array([alpha, beta, gamma, d0, rm, chi])
+    periods = n * dtau / (2 * math.pi)
+    out = ig.integrate(np.array([u0, up0, u0, up0]), ig.FREE, (n - 1) * dtau + 1e-9, 0.0, dtau, n, par, 1e-9, 1e-11,
+                       0.1, int(50 * periods + 1000), 10**8, 1e-6)
+    return out[0][:, 0], out[1], out[2], ig.STATUS_TEXT[int(out[8])]
+
+
+def damper_check(ctx, plots_dir=None) -> dict:
+    """With a damper: the calibrated baseline (friction, omega, x0 fitted; rm and chi from the impact
+    law where diagnose fitted them, else the sheet's; d0 from the sheet's clearance) simulated from the
+    recording's first state, beside the recording, impacts per cycle included. The augmented model
+    (the named effect) is not simulated for damper effects yet."""
+    rig = ctx.rec.rig
+    c = ctx.coef
+    x0, w = c["x0"], c["omega"]
+    rm, chi, src = ctx.rm, rig.restitution, "sheet"
+    if ctx.il is not None:
+        p, q = ctx.il[3]
+        if 0 < q and 0 < p[0] * (1 + q) - 1 <= 1:
+            rm, chi, src = float(q), float(p[0] * (1 + q) - 1), "fitted (impact law)"
+    if not (rm > 0 and chi and 0 < chi <= 1 and ctx.half_clearance):
+        return {"status": "not done", "note": "no usable rm, chi or clearance for the damper simulation"}
+    d0 = ctx.half_clearance / x0
+    i0 = max(4, int(round(0.25 * 2 * math.pi / w / ctx.dt)))
+    m = len(ctx.t) - i0
+    u0, up0 = ctx.x[i0] / x0 - 1, ctx.v[i0] / (x0 * w)
+    u, ev_t, ev_w, status = simulate_damper(u0, up0, m, w * ctx.dt, c["alpha"], c["beta"], c["gamma"], d0, rm, chi)
+    ts = ctx.t[i0:] - ctx.t[i0]
+    x = x0 * (1 + u)
+    half_t = ts[len(ts) // 2]
+    rec_m = measures(ts, ctx.x[i0:], w)
+    sim_m = measures(ts, x, w)
+    span = ts[-1] - half_t
+    if ctx.imp is not None and np.isfinite(rec_m.get("frequency_Hz", np.nan)):
+        n_rec = int(np.count_nonzero(ctx.imp.t - ctx.t[i0] >= half_t))
+        rec_m["impacts_per_cycle"] = n_rec / (span * rec_m["frequency_Hz"])
+    if np.isfinite(sim_m.get("frequency_Hz", np.nan)):
+        n_sim = int(np.count_nonzero((np.abs(ev_w) == 1) & (ev_t / w >= half_t)))
+        sim_m["impacts_per_cycle"] = n_sim / (span * sim_m["frequency_Hz"])
+    sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
+    out = {"recording": rec_m, "baseline": sim_m,
+           "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
+    fq = lambda d: f"{d.get('frequency_Hz', float('nan')):.4g}"  # noqa: E731
+    out["summary"] = (f"amplitude: baseline simulation {sim_m['amplitude_m'] * 1e3:.4g} mm, recording "
+                      f"{rec_m['amplitude_m'] * 1e3:.4g} mm; frequency {fq(sim_m)} / {fq(rec_m)} Hz; impacts per cycle "
+                      f"{sim_m.get('impacts_per_cycle', float('nan')):.3g} / {rec_m.get('impacts_per_cycle', float('nan')):.3g} "
+                      "(the named effect's simulation with a damper: not implemented yet)")
+    res = public(out)
+    res["status"] = "ok"
+    res["effective_mass"] = heldout.effective_mass(heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, w, float("nan")),
+                                                   rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
     if plots_dir:
         from pathlib import Path
 

@@ -147,3 +147,21 @@ def test_real_identify_prints_the_simulated_amplitude(tmp_path, capsys):
     assert main(["identify", str(csv), "--rig", str(js)]) == 0
     out = capsys.readouterr().out
     assert "simulated (this model" in out and "measured: amplitude 0.193 mm" in out and "effective mass" in out
+
+
+def test_damper_baseline_simulation_reproduces_a_clean_recording(tmp_path):
+    # a clean recording of the catalogue's other rig with a damper (its own simulator): the calibrated
+    # baseline, simulated by the event-driven simulator, gives the recording's amplitude, frequency
+    # and impacts per cycle (on the paper rig the motion is irregular and 4 s of it differ by ~15 %)
+    from diagnose_catalogue import OTHER, simulate, write
+    from impactdamper.runtime.diagnose import diagnose
+
+    damper = dict(m=0.036, d=0.0096, chi=0.8)
+    t, X = simulate(OTHER, damper=damper, noise=3e-6, seed=5)
+    d = diagnose(load_recording(write(tmp_path, "rec", t, X, OTHER, damper)))
+    s = d["simulation_check"]
+    assert s["status"] == "ok" and s["baseline"]["status"] == "ok"
+    r, b = s["recording"], s["baseline"]
+    assert b["amplitude_m"] == pytest.approx(r["amplitude_m"], rel=0.05)
+    assert b["frequency_Hz"] == pytest.approx(r["frequency_Hz"], rel=0.02)
+    assert b["impacts_per_cycle"] == pytest.approx(r["impacts_per_cycle"], rel=0.1)
