@@ -18,6 +18,10 @@ Models (`MODELS`):
 - `track_gradient`: the same with the local gradient along the track fitted too (over that past
   period; it enters as a stiffness, the -delta1 u term); kept to show it does not help.
 
+Caveats: the start velocity comes from a centred Savitzky-Golay filter (a natural period / 8), so
+it sees a sixteenth of a period ahead, for every model alike; a prediction that runs away counts
+as twice the window's RMS oscillation.
+
 Dimensional inside the fits (m, s); the predictions run non-dimensionally (u = X/x0 - 1, tau = omega
 t) through the generated kernels `oscillator.free_flight_rhs` and `extensions.track_friction_force`.
 """

@@ -12,7 +12,9 @@ Both are compared with the recording over its second half (the span `identify` m
 amplitude on): amplitude (half peak-to-peak), cycle amplitude (median half peak-to-peak per
 natural period), frequency (spectral centroid about the natural frequency, whole series), mean, the wander of the mean (RMS of one-period means
 about their average), impacts per cycle, the spectrum, and the return map of successive cycle
-maxima. SI at the boundary (m, s, Hz); the simulations run non-dimensionally.
+maxima. With a damper (damper_check) only the baseline is simulated, by the event-driven
+simulator with rm, chi from diagnose's impact-law fit, and impacts per cycle are compared too.
+SI at the boundary (m, s, Hz); the simulations run non-dimensionally.
 """
 from __future__ import annotations
 
