@@ -91,6 +91,23 @@ def oscillation_frequency(t, x, omega_nat):
     return float(np.sum(freq[band] * p[band]) / np.sum(p[band])) if np.sum(p[band]) > 0 else float("nan")
 
 
+def spectral_distance(t, x_rec, x_sim, omega_nat, bins=24):
+    """RMS difference (decades) of the log power of recording and simulation (second halves), in
+    `bins` equal bands from 0 to 3 natural frequencies: 0 for the same spectrum, 1 for a tenfold
+    difference in power on average."""
+    h = len(t) // 2
+    if not np.all(np.isfinite(x_sim[h:])):
+        return float("nan")
+    f, pr = power_spectrum(t[h:], x_rec[h:])
+    _, ps = power_spectrum(t[h:], x_sim[h:])
+    edges = np.linspace(0, 3 * omega_nat, bins + 1)
+    idx = np.digitize(f, edges) - 1
+    ok = (idx >= 0) & (idx < bins)
+    band = lambda p: np.bincount(idx[ok], p[ok], bins) + 1e-300  # noqa: E731
+    d = np.log10(band(ps)) - np.log10(band(pr))
+    return float(np.sqrt(np.mean(np.clip(d, -30, 30) ** 2)))
+
+
 def measures(t, x, omega_nat, impacts=0):
     """Measures of a series over the second half (m, Hz). omega_nat sets the cycle length."""
     t, x = np.asarray(t), np.asarray(x)
@@ -168,6 +185,7 @@ def run(rec_or_sig, baseline=None, augment=True) -> dict:
             steady = 0.5 * x0 * float(np.ptp(tail)) if np.all(np.isfinite(tail)) else float("nan")
         key = "augmented" if name != "baseline" else "baseline"
         out[key] = measures(series["time_s"], x, sig.omega)
+        out[key]["spectrum_distance_decades"] = spectral_distance(series["time_s"], series["recording"], x, sig.omega)
         if name == "baseline":
             out[key]["steady_amplitude_m"] = steady
         out[key].update(status=status, model=name, omega_rad_per_s=float(w), alpha=float(alpha), beta=float(beta),
@@ -192,7 +210,9 @@ def summary(out) -> str:
     return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), augmented "
             f"(track_friction) {mm(a)}{'' if a.get('status') == 'ok' else ' (' + a.get('status', '') + ')'}, "
             f"recording {mm(r)}; cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / "
-            f"{mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(a)} / {fq(r)} Hz")
+            f"{mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(a)} / {fq(r)} Hz; spectrum off by "
+            f"{b.get('spectrum_distance_decades', float('nan')):.2g} / {a.get('spectrum_distance_decades', float('nan')):.2g} "
+            "decades (RMS, 0-3 natural frequencies)")
 
 
 def public(out) -> dict:
@@ -311,6 +331,7 @@ def damper_check(ctx, plots_dir=None) -> dict:
     half_t = ts[len(ts) // 2]
     rec_m = measures(ts, ctx.x[i0:], w)
     sim_m = measures(ts, x, w)
+    sim_m["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], x, w)
     span = ts[-1] - half_t
     if ctx.imp is not None and np.isfinite(rec_m.get("frequency_Hz", np.nan)):
         n_rec = int(np.count_nonzero(ctx.imp.t - ctx.t[i0] >= half_t))
