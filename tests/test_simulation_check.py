@@ -165,3 +165,20 @@ def test_damper_baseline_simulation_reproduces_a_clean_recording(tmp_path):
     assert b["amplitude_m"] == pytest.approx(r["amplitude_m"], rel=0.05)
     assert b["frequency_Hz"] == pytest.approx(r["frequency_Hz"], rel=0.02)
     assert b["impacts_per_cycle"] == pytest.approx(r["impacts_per_cycle"], rel=0.1)
+
+
+def test_diagnose_names_track_friction_on_a_varying_track_and_none_on_a_uniform_one(synthetic, tmp_path, capsys):
+    from impactdamper.cli.main import main
+    from impactdamper.runtime.diagnose import diagnose
+
+    assert diagnose(synthetic["clean"])["verdict"]["effect"] == "none"
+    for key in ("profile0", "profile1"):
+        d = diagnose(synthetic[key])
+        assert d["verdict"]["effect"] == "track_friction", (key, d["verdict"])
+        s = d["simulation_check"]
+        assert s["status"] == "ok" and s["augmented_is_verdict"]
+    rec = synthetic["profile0"]
+    assert main(["diagnose", str(rec.path), "--plots", str(tmp_path / "p")]) == 0
+    assert (tmp_path / "p" / "simulation_check.png").exists()
+    out = capsys.readouterr().out
+    assert "verdict: track_friction" in out and "simulation check: amplitude: baseline simulation" in out
