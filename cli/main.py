@@ -370,6 +370,12 @@ def cmd_diagnose(args):
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
     lines.append("where: " + d["mismatch"]["summary"])
+    sc = d.get("simulation_check", {})  # runtime/simulation_check.py
+    lines.append("simulation check: " + (sc["summary"] if sc.get("status") == "ok" else sc.get("note", "not run")))
+    if sc.get("status") == "ok":
+        from ..runtime.simulation_check import mass_line
+
+        lines.append("  " + mass_line(sc["effective_mass"]))
     for c in d["candidates"]:
         if c["applicable"]:
             lines.append(f"  {c['effect']:<22} delta BIC {c['delta_bic']:10.1f}  RMS gain {c['gain'] * 100:6.1f} %  "
@@ -408,11 +414,22 @@ def cmd_identify(args):
         lines.append(f"{k:>10} {f['alpha']:10.5g} {f['beta']:10.5g} {f['gamma']:10.5g} {f['x0'] * 1e3:9.4f} {f['fit_error']:9.4f}")
     lines.append(f"estimate (weak_form): alpha = {fit['alpha']:.5g}, beta = {fit['beta']:.5g}, gamma = {fit['gamma']:.5g}; "
                  f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
+    lines.append(_effective_mass_line(rec, fit))
     if "source" in fit:
         lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
     lines += _identified_vs_measured(args, rec, fit)
     emit(args, fit, "\n".join(lines))
     return 0
+
+
+def _effective_mass_line(rec, fit):
+    """The mass the measured natural frequency implies, from each half of the recording (simulation_check)."""
+    from ..runtime import heldout
+    from ..runtime.simulation_check import mass_line
+
+    sig = heldout.signal(rec, omega=fit["omega_rad_per_s"])
+    em = fit["effective_mass"] = heldout.effective_mass(sig, rec.rig.spring_stiffness_N_per_m, rec.rig.primary_mass_kg)
+    return mass_line(em)
 
 
 def _identified_vs_measured(args, rec, fit):
