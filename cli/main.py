@@ -148,17 +148,37 @@ def cmd_limit_cycle(args):
     return 0
 
 
+def _root_line(s):
+    return f"a = {s.a:.4f} (Ac/Au {s.Ac_over_Au:.3f}), Omega = {s.Omega:.4f}, tau1 = {s.tau1:.4f}, {s.branch} branch"
+
+
 def cmd_solve(args):
-    from ..runtime.analytic import solve
+    from ..runtime.analytic import solve, solve_all
     from ..runtime.params import Params
 
-    sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    roots, chosen = solve_all(params=p)
+    sol = chosen if chosen is not None else solve(params=p)  # solve() explains why nothing is valid
     d = sol.as_dict()
+    d["roots"] = [r.as_dict() for r in roots]
+    d["chosen_root"] = next((i for i, r in enumerate(roots) if r is chosen), None)
     if sol.ok:
         human = (f"a = {sol.a:.6f}  Omega = {sol.Omega:.6f}  tau1 = {sol.tau1:.6f}  Ac/Au = {sol.Ac_over_Au:.4f}\n"
-                 f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}")
+                 f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}\n"
+                 f"printed: the largest valid root, on the {sol.branch} branch "
+                 + ("(connected to the uncontrolled limit cycle by continuation in rm)" if sol.branch == "upper"
+                    else "(not connected to the uncontrolled limit cycle: no valid upper root here)"))
     else:
         human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
+    others = [r for r in roots if r is not chosen]
+    if others:
+        human += f"\n{len(others)} other root(s) of the 3 equations:"
+        for r in others:
+            why = "rejected: " + "; ".join(r.problems) if r.problems else "valid, smaller a"
+            human += f"\n  {_root_line(r)}: {why}"
+    if sol.ok:
+        human += ("\nvalid = solves the 11 equations of section 5.2 and passes the two-impact checks; whether the "
+                  "motion exists is for `orbit` (exact orbit, multipliers) and `simulate`")
     emit(args, d, human)
     return 0 if sol.ok else 3
 

@@ -67,6 +67,7 @@ class Solution:
     residual_norm: float
     problems: list = field(default_factory=list)
     params: dict = field(default_factory=dict)
+    branch: str = ""  # 'upper' (connected to the uncontrolled limit cycle), 'lower', or '' (not classified)
 
     @property
     def ok(self):
@@ -257,3 +258,62 @@ def continue_in_d0(d0_values, rm: float, chi: float, *, progress=None, **frictio
         if progress:
             progress(i + 1)
     return out
+
+
+def _distinct_roots(params: Params, guess=None) -> list:
+    """Every converged root of the 3 equations from the fixed starts (and `guess`), each once."""
+    roots = []
+    starts = ([guess] if guess is not None else []) + list(default_guesses(params))
+    for y0 in starts:
+        y, converged, rnorm, _ = _root(y0, params)
+        if converged and not any(np.linalg.norm(y - r[0]) < 1e-6 * (1 + np.linalg.norm(y)) for r in roots):
+            roots.append((y, rnorm))
+    return roots
+
+
+RM_TO_ZERO = 1e-3  # where the continuation in rm towards the uncontrolled oscillator stops
+
+
+def connects_to_limit_cycle(y, params: Params, min_step=1e-5) -> bool:
+    """Does the root y continue, as rm falls to ~0, into the uncontrolled limit cycle (a -> A1)?
+
+    Natural continuation in rm downwards with step halving; a branch that folds back in rm (no
+    root below some rm) or arrives at a != A1 is not connected. At rm -> 0 the secondary no
+    longer acts on the primary, so the primary's motion there is the uncontrolled one: a = A1
+    (to first order in rm: the tolerance is 5 %).
+    """
+    y = np.asarray(y, float)
+    rm, step = params.rm, params.rm / 20
+    while rm > RM_TO_ZERO:
+        r_next = max(RM_TO_ZERO, rm - step)
+        y_next, ok, _, _ = _warm_root(y, params.with_(rm=r_next))
+        if ok and np.linalg.norm(y_next - y) < 0.2 * (1 + abs(y[0])):  # no jump to another root
+            y, rm = y_next, r_next
+            step = min(step * 1.5, params.rm / 10)
+        else:
+            step *= 0.5
+            if step < min_step * params.rm:
+                return False
+    return abs(y[0] / limit_cycle(params)["A1"] - 1) < 0.05 and abs(y[1] - 1) < 0.05
+
+
+def solve_all(d0: float | None = None, rm: float | None = None, chi: float | None = None, *,
+              params: Params | None = None, guess=None, **friction) -> tuple:
+    """(every root found, the chosen one). Each root is a Solution with `valid`, `problems` and
+    `branch` ('upper': connected to the uncontrolled limit cycle by continuation in rm; 'lower').
+
+    The chosen root is the one `solve` returns: the largest valid one (None when none is valid).
+    Roots are listed by decreasing a.
+    """
+    if params is None:
+        params = Params(d0=d0, rm=rm, chi=chi, **friction)
+    if params.rm == 0:
+        return [], None
+    sols = []
+    for y, rnorm in _distinct_roots(params, guess):
+        sol = _make_solution(y, params, True, rnorm)
+        sol.branch = "upper" if connects_to_limit_cycle(y, params) else "lower"
+        sols.append(sol)
+    sols.sort(key=lambda s: -s.a)
+    valid = [s for s in sols if s.valid]
+    return sols, (valid[0] if valid else None)
