@@ -207,11 +207,19 @@ def cmd_simulate(args):
     d = r.as_dict(series=args.series)
     d["rig_units"] = {"peak_to_peak_mm": rig.metres(2 * r.amplitude) * 1e3, "mean_mm": rig.metres(r.mean) * 1e3,
                       "frequency_Hz": rig.hertz(r.Omega), "rig": {"M_kg": rig.M, "k_N_per_m": rig.k, "x0_m": rig.x0}}
+    if args.lyapunov_periods > 0 and r.final is not None and r.status == "ok":
+        from ..runtime.lyapunov import motion_from
+
+        motion = motion_from(p, *r.final, periods=args.lyapunov_periods)
+        d["motion"] = motion.as_dict()
+        motion_txt = f"\nmotion (next {args.lyapunov_periods:g} periods): {motion.describe()}"
+    else:
+        motion_txt = ""
     human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
              f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
              f"start = {r.start}  status: {r.status}\n"
              f"paper's rig: peak-to-peak {d['rig_units']['peak_to_peak_mm']:.2f} mm, mean {d['rig_units']['mean_mm']:.3f} mm, "
-             f"{d['rig_units']['frequency_Hz']:.3f} Hz")
+             f"{d['rig_units']['frequency_Hz']:.3f} Hz" + motion_txt)
     emit(args, d, human)
     return 0 if r.status == "ok" else 4
 
@@ -433,6 +441,9 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
+    p.add_argument("--lyapunov-periods", type=_number("lyapunov-periods", 0), default=1000.0, metavar="N",
+                   help="classify the motion after the run (periodic / quasi-periodic / chaotic, largest Lyapunov "
+                        "exponent with its 95 %% CI) over N further natural periods (default 1000; 0: skip)")
     p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")

@@ -16,6 +16,7 @@ from .analytic import limit_cycle
 from .params import InputError, Params
 
 SAMPLES_PER_PERIOD = 64  # of the natural period 2 pi: resolves the harmonics that matter
+NOT_REPEATING = "not repeating"  # the walls hit show no repeating block (what the motion is: lyapunov.py)
 
 
 @dataclass
@@ -38,9 +39,11 @@ class SimResult:
     x1: np.ndarray | None = field(default=None, repr=False)
     impact_times: np.ndarray | None = field(default=None, repr=False)
     impact_walls: np.ndarray | None = field(default=None, repr=False)
+    final: tuple | None = field(default=None, repr=False)  # (state, mode) at the end of the run
 
     def as_dict(self, series=False):
-        d = {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray) and v is not None}
+        d = {k: v for k, v in asdict(self).items()
+             if not isinstance(v, np.ndarray) and v is not None and k != "final"}
         if series:
             d["time"] = self.time.tolist()
             d["x1"] = self.x1.tolist()
@@ -89,7 +92,7 @@ def impact_pattern(walls) -> str:
             # canonical rotation: start with R where possible
             rots = [block[i:] + block[:i] for i in range(n)]
             return min(rots, key=lambda b: (b[0] != "R", b))
-    return "irregular"
+    return NOT_REPEATING
 
 
 def start_state(start, params: Params, settle_periods=150):
@@ -200,7 +203,9 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
         c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(params.kernel_args, float), rtol, atol, 0.1, c.max_events,
         10**8, chatter_speed)
     n_impacts = int(np.count_nonzero(np.abs(ev_w) == 1))
-    return measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
+    r = measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
+    r.final = (y.copy(), int(mode_end))
+    return r
 
 
 def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None) -> list:
