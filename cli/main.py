@@ -250,6 +250,19 @@ def _orbit_line(o):
             + ("STABLE" if o.stable else "UNSTABLE: the simulated steady state is another motion"))
 
 
+def _compare_with_simulation(p, o, start, human, d):
+    """Is the simulated motion this orbit? Measured on the section, not by pattern or frequency."""
+    from ..runtime.orbit import is_on_orbit, section_distance, simulated_motion_state
+
+    y, _ = simulated_motion_state(p, start)
+    dist = section_distance(p, o, y)
+    on = is_on_orbit(dist, o)
+    d["simulation"] = {"start": start, "periods": 300, "section_distance": dist, "is_this_orbit": on}
+    human += (f"\nthe simulation from {start} (after 300 periods) is {dist:.3g} from this orbit on the impact section: "
+              + ("it IS this orbit" if on else "it is NOT this orbit (another motion with the same walls)"))
+    return human, d
+
+
 def cmd_orbit(args):
     from ..runtime.orbit import continue_orbit, find_orbit, guess_from_simulation
     from ..runtime.params import Params
@@ -295,7 +308,10 @@ def cmd_orbit(args):
                              f"a right-wall impact), got {args.guess!r}")
     o = find_orbit(p, pattern=pattern, guess=guess)
     human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
-    emit(args, o.as_dict(), human)
+    d = o.as_dict()
+    if args.guess == "simulate" and o.converged:
+        human, d = _compare_with_simulation(p, o, args.start, human, d)
+    emit(args, d, human)
     return 0 if o.converged else 3
 
 

@@ -220,9 +220,13 @@ class Motion:
     def describe(self):
         lam = f"lambda_max = {self.lyapunov:+.4f} per tau (95 % CI {self.ci[0]:+.4f} .. {self.ci[1]:+.4f})"
         if self.cls == "periodic":
+            if self.method != "variational":
+                return f"periodic, {self.period_impacts} events per period ({self.pattern}); {lam} (two trajectories)"
             return f"periodic, {self.period_impacts} impacts per period ({self.pattern}); {lam}"
         if self.cls in ("chaotic", "quasi-periodic"):
-            return f"{self.cls}: {lam}; section states do not repeat (spread {self.section_spread:.3g})"
+            how = ("section states do not repeat" if self.method == "variational"
+                   else "impacts do not repeat; exponent from two nearby trajectories (the motion has chatter)")
+            return f"{self.cls}: {lam}; {how}"
         return f"{self.cls}: {self.status}"
 
 

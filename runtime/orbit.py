@@ -232,3 +232,61 @@ def find_orbit(params: Params, pattern="RL", guess=None, tol=1e-10, max_iter=30)
     return Orbit(True, Om, float(out[1][0]), first_harmonic(t[ok], x[ok], Om), amp, amp / A1,
                  [[float(m.real), float(m.imag)] for m in mult], bool(np.max(np.abs(mult)) < 1), pattern,
                  list(map(float, u)), float(np.linalg.norm(Pu - u)), msg, params.as_dict())
+
+
+ON_ORBIT_TOL = 1e-6  # section distance (relative to the states' size) below which a motion is the orbit
+
+
+def orbit_section_states(orbit: Orbit, params: Params) -> np.ndarray:
+    """The orbit's post-impact states (x1, x1', x2') at every right-wall impact of one period."""
+    u = np.array(orbit.section_state, float)
+    pieces, chunk = [], ""
+    for c in orbit.pattern[1:] + "R":
+        chunk += c
+        if c == "R":
+            pieces.append(chunk)
+            chunk = ""
+    states = [u]
+    for piece in pieces[:-1]:
+        u = return_map(u, params, piece)[0]
+        states.append(u)
+    return np.array(states)
+
+
+def motion_section_states(params: Params, y, n_impacts=60):
+    """Post-impact states (x1, x1', x2') at the right-wall impacts among the next `n_impacts`
+    impacts of the motion continuing from the free-flight state y (event-driven integrator)."""
+    par = np.array(params.kernel_args, float)
+    y = np.asarray(y, float).copy()
+    states = []
+    for _ in range(n_impacts):
+        out = ig.integrate(y, ig.FREE, 200.0, 0.0, 1.0, 1, par, 1e-12, 1e-14, 0.1, 3, 10**7, 1e-6, 1)
+        if out[4] != 1 or abs(out[2][0]) != 1 or out[6] != ig.FREE:
+            raise InputError("the simulated motion stops impacting freely (chatter or no impact within 200 tau)")
+        y = out[5]
+        if out[2][0] == 1:
+            states.append([y[0], y[1], y[3]])
+    return np.array(states)
+
+
+def section_distance(params: Params, orbit: Orbit, y_motion, n_impacts=60) -> float:
+    """Largest distance on the right-wall section between the motion's states (over its next
+    `n_impacts` impacts) and the nearest of the orbit's own right-wall states: 0 when the motion
+    is the orbit, whatever R of the period it is seen at."""
+    ref = orbit_section_states(orbit, params)
+    pts = motion_section_states(params, y_motion, n_impacts)
+    if len(pts) == 0:
+        return math.inf
+    return float(max(np.min(np.linalg.norm(ref - p, axis=1)) for p in pts))
+
+
+def is_on_orbit(distance, orbit: Orbit) -> bool:
+    return distance < ON_ORBIT_TOL * max(1.0, float(np.max(np.abs(orbit.section_state))))
+
+
+def simulated_motion_state(params: Params, start="limit-cycle", periods=300):
+    """The state a simulation from `start` reaches after `periods` natural periods (and its mode)."""
+    par = np.array(params.kernel_args, float)
+    y, _ = start_state(start, params)
+    out = ig.integrate(y, ig.FREE, periods * 2 * math.pi, 0.0, 1.0, 1, par, 1e-10, 1e-12, 0.1, 10**6, 10**8, 1e-6)
+    return out[5], out[6]

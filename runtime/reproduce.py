@@ -124,10 +124,33 @@ def uncontrolled(rep: Report):
     return steady
 
 
+def _what_the_motion_is(p, r):
+    """Classification (and exponent) of the motion continuing from a simulation's end, and, when
+    periodic, its exact orbit with the section distance that shows the motion is that orbit."""
+    from .lyapunov import motion_from
+    from .orbit import find_orbit, guess_from_simulation, is_on_orbit, section_distance
+    from .params import InputError
+
+    m = motion_from(p, *r.final)
+    txt = m.describe()
+    if m.cls != "periodic":
+        return txt
+    try:
+        pat, u = guess_from_simulation(p)
+        o = find_orbit(p, pat, guess=u)
+        if not o.converged:
+            return f"{txt}; shooting did not converge"
+        dist = section_distance(p, o, r.final[0])
+    except InputError as exc:
+        return f"{txt}; no exact orbit ({exc})"
+    mx = max(abs(complex(*z)) for z in o.multipliers)
+    return (f"{txt}; exact orbit {o.pattern}, Omega {o.Omega:.6f}, {'stable' if o.stable else 'unstable'} "
+            f"(max |multiplier| {mx:.3f}); section distance {dist:.2g}: "
+            + ("the motion is this orbit" if is_on_orbit(dist, o) else "the motion is NOT this orbit"))
+
+
 def fig9(rep: Report):
     from . import plots
-    from .orbit import find_orbit, guess_from_simulation
-    from .params import InputError
     from .simulate import power_spectrum, simulate
 
     rep.stage("Fig. 9: two controlled cases")
@@ -139,14 +162,7 @@ def fig9(rep: Report):
         n = 12 * 64
         _csv(rep.out / f"fig9_d0_{d0}_rm_{rm}.csv", ["tau", "x1"], zip(r.time[-n:], r.x1[-n:]))
         _csv(rep.out / f"fig9_spectrum_d0_{d0}_rm_{rm}.csv", ["Omega", "power"], zip(f, P))
-        try:
-            pat, u = guess_from_simulation(p)
-            o = find_orbit(p, pat, guess=u)
-            orbit_txt = (f"exact orbit {o.pattern}, Omega {o.Omega:.5f}, "
-                         f"{'stable' if o.stable else 'unstable'} (max |multiplier| "
-                         f"{max(abs(complex(*m)) for m in o.multipliers):.3f})") if o.converged else "no periodic orbit"
-        except InputError as exc:
-            orbit_txt = f"not periodic ({str(exc).split('(')[0].strip()})"
+        orbit_txt = _what_the_motion_is(p, r)
         rows.append((d0, rm, r.Omega, om_paper, r.Ac_over_Au, r.pattern, orbit_txt))
         panels.append((f"d0 = {d0}, rm = {rm}: Omega = {r.Omega:.4f} (paper {om_paper})", r.time[-n:], r.x1[-n:], f, P))
     plots.fig9(rep.out / "fig9_controlled.png", panels)
@@ -155,7 +171,11 @@ def fig9(rep: Report):
             "| --- | --- | --- | --- | --- | --- | --- |",
             *[f"| {d0} | {rm} | {om:.4f} | {omp} | {ac:.3f} | {pat or '-'} | {_cell(txt)} |" for d0, rm, om, omp, ac, pat, txt in rows],
             "", "![fig9](fig9_controlled.png)", "",
-            "Omega is the interpolated spectral peak of the last quarter of a 400-period run from the limit-cycle start.",
+            "Omega is the interpolated spectral peak of the last quarter of a 400-period run from the limit-cycle start. "
+            "What the motion is: the largest Lyapunov exponent (variational equations with saltation matrices, "
+            "95 % batch-means CI) over the next 1000 periods, and, where the walls repeat, the exact orbit shot from "
+            "the motion and the distance between the motion's right-wall post-impact states and the orbit's "
+            "(the motion is the orbit only when that distance is ~0).",
             "Data: `fig9_*.csv`.", "")
     for d0, rm, om, omp, *_ in rows:
         rep.check(f"Omega = {omp} at d0 = {d0}, rm = {rm}, chi = 0.8 (Fig. 9)", f"ours {om:.4f} ({(om - omp) / omp * 100:+.2f} %)",
