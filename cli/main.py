@@ -315,6 +315,46 @@ def cmd_orbit(args):
     return 0 if o.converged else 3
 
 
+def cmd_continue(args):
+    from ..runtime.continuation import continue_analytic, continue_orbit_palc
+    from ..runtime.params import Params
+
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    if args.to == getattr(p, args.param):
+        raise InputError(f"--to must differ from the start value of {args.param} ({args.to})")
+    guess = None
+    if args.guess:
+        try:
+            guess = [float(v) for v in args.guess.split(",")]
+        except ValueError:
+            guess = []
+        if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
+            raise InputError("--guess must be three numbers (orbit: x1,y1,y2 after a right-wall impact; analytic: "
+                             f"a,Omega,tau1); got {args.guess!r}")
+    kw = dict(ds=args.ds, ds_max=max(args.ds, 0.1), max_steps=args.max_steps)
+    if args.what == "analytic":
+        br = continue_analytic(p, args.param, args.to, guess=guess, **kw)
+    else:
+        br = continue_orbit_palc(p, args.param, args.to, pattern=args.pattern, guess=guess, **kw)
+    name = args.param
+    if br.problem == "orbit":
+        lines = [f"{name:>9} {'Omega':>9} {'max|mult|':>10}  stable   (pattern {br.pattern})"]
+        lines += [f"{pt.p:9.5f} {pt.info['Omega']:9.6f} {pt.info['max_abs_multiplier']:10.4g}  "
+                  f"{'yes' if pt.info['stable'] else 'no'}" for pt in br.points]
+    else:
+        lines = [f"{name:>9} {'a':>9} {'Omega':>9} {'tau1':>9}"]
+        lines += [f"{pt.p:9.5f} {pt.x[0]:9.5f} {pt.x[1]:9.6f} {pt.x[2]:9.5f}" for pt in br.points]
+    lines.append(f"special points ({len(br.special)}):")
+    for s in br.special:
+        extra = ""
+        if "multipliers" in s.info:
+            extra = "  multipliers " + ", ".join(f"{complex(*m):.4f}" for m in s.info["multipliers"])
+        lines.append(f"  {s.kind} at {name} = {s.p:.7f}{extra}  {s.note}")
+    lines.append(f"end: {br.end}")
+    emit(args, dict(br.as_dict(), params=p.as_dict()), "\n".join(lines))
+    return 0
+
+
 def cmd_sweep(args):
     from ..runtime.sweep import Progress, grid, sweep, write_csv
 
@@ -478,6 +518,21 @@ def build_parser():
     p.add_argument("--start", default="limit-cycle", help="start of the simulation for --guess simulate")
     p.add_argument("--continue", dest="cont", metavar="D0_RANGE",
                    help="continue the orbit in d0 over start:stop:step (stop included), each from the previous one")
+    p = _subcommand(sub, "continue", cmd_continue, "pseudo-arclength continuation with folds and bifurcations",
+                    "Follow the analytic two-impact solution or an exact orbit (any impact pattern) in d0, rm or chi "
+                    "by pseudo-arclength continuation, around folds. Reports folds (limit points), period doublings "
+                    "(a multiplier through -1), Neimark-Sacker points (a complex pair through the unit circle), each "
+                    "located to 1e-6 in the parameter, and stops at grazing (an impact at zero relative velocity, or "
+                    "the secondary touching a wall between impacts) or where the root stops being valid.",
+                    damper=True)
+    p.add_argument("--what", choices=["orbit", "analytic"], default="orbit")
+    p.add_argument("--param", choices=["d0", "rm", "chi"], default="d0", help="the continued parameter (default d0)")
+    p.add_argument("--to", type=_number("to"), required=True, help="continue towards this value of --param")
+    p.add_argument("--pattern", default="RL", help="orbit: walls hit in one period, starting with R (default RL)")
+    p.add_argument("--guess", help="orbit: x1,y1,y2 after a right-wall impact (default: from the analytic solution); "
+                                   "analytic: a,Omega,tau1")
+    p.add_argument("--ds", type=_number("ds", 0, lo_open=True), default=0.02, help="first arclength step (default 0.02)")
+    p.add_argument("--max-steps", type=_count("max-steps"), default=400)
     p = _subcommand(sub, "sweep", cmd_sweep, "sweep d0 x rm x chi by solve, simulate or orbit; one CSV row per case",
                     "Run many cases and write one CSV row per case (parameters, measures, status). Ranges are "
                     "start:stop:step with stop included, or comma lists. The local backend runs numeric cases in "

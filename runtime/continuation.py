@@ -19,6 +19,8 @@ Test functions (orbits; mu = Floquet multipliers, eigenvalues of DP):
   period doubling: prod(1 + mu_i) changes sign (a real multiplier through -1);
   Neimark-Sacker: prod_{i<j} (mu_i mu_j - 1) changes sign with a complex pair on the unit circle
   (a real pair with mu_i mu_j = 1, a neutral saddle, is not reported);
+  branch point: det(DP - I) changes sign while dp/ds does not (a multiplier through +1 without a
+  fold: another branch crosses; reported, not followed);
   grazing: the smallest closing speed at the pattern's impacts, or the smallest interior minimum
   of a wall gap between impacts (the secondary touching a wall), reaching 0: a boundary.
 The analytic solution has the fold test and the validity checks (a boundary).
@@ -142,7 +144,7 @@ class OrbitProblem:
         info = {"Omega": 2 * math.pi / T, "multipliers": [[float(m.real), float(m.imag)] for m in mu],
                 "max_abs_multiplier": float(np.max(np.abs(mu))), "stable": bool(np.max(np.abs(mu)) < 1),
                 "min_impact_speed": speed, "min_gap_between_impacts": gap}
-        return {"period_doubling": pd, "neimark_sacker": ns}, info
+        return {"period_doubling": pd, "neimark_sacker": ns, "multiplier_one": float(np.prod(mu - 1).real)}, info
 
 
 # ------------------------------------------------------------------ the steps
@@ -262,6 +264,8 @@ def _ns_is_complex(info):
 
 
 def _name_special(kind, pt):
+    if kind == "multiplier_one":  # det(DP - I): a fold when dp/ds changes sign too (reported as such)
+        return "branch point", "a real multiplier through +1 without a fold"
     if kind == "neimark_sacker":
         return ("Neimark-Sacker", "") if _ns_is_complex(pt.info) else (None, "")
     return {"fold": ("fold", ""), "period_doubling": ("period doubling", "")}[kind]
@@ -314,8 +318,11 @@ def pseudo_arclength(problem, x0, p0, p_stop, ds=0.02, ds_min=1e-5, ds_max=0.1, 
             br.end = f"stopped at a {kind} at {problem.name} = {before.p:.7f}: {note}"
             return br
         # special points between pt and new
+        fold_here = np.sign(pt.tests["fold"]) != np.sign(new.tests["fold"])
         for key, v0 in pt.tests.items():
             v1 = new.tests[key]
+            if key == "multiplier_one" and fold_here:
+                continue
             if np.sign(v0) != np.sign(v1) and v0 != 0:
                 s0 = np.sign(v0)
                 before, after = locate(problem, pt, ds, lambda q, k=key, s=s0: np.sign(q.tests[k]) != s)

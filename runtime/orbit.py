@@ -173,19 +173,32 @@ def guess_from_simulation(params: Params, start="limit-cycle", periods=300):
 def continue_orbit(params: Params, d0_values, pattern="RL", progress=None) -> list:
     """Orbits along d0, each Newton started from the previous orbit (natural continuation).
 
-    Where the previous orbit does not converge at the next d0 (a fold, or a pattern change), the
-    analytic start is tried before giving up on that point.
+    Until the first orbit is found each d0 starts from the analytic solution. Once found, the
+    branch is followed only from the previous orbit: where that fails (a fold, a grazing or a
+    pattern change) the branch is lost and the remaining rows say so; no row is taken from
+    another start, which could be an unrelated orbit. `runtime/continuation.py` follows the
+    branch around folds (pseudo-arclength) and locates its bifurcations.
     """
-    out, u = [], None
+    out, u, lost_at = [], None, None
+    nan = float("nan")
     for i, d0 in enumerate(d0_values):
         p = params.with_(d0=float(d0))
-        o = find_orbit(p, pattern, guess=u) if u is not None else None
-        if o is None or not o.converged:
+        if lost_at is not None:
+            o = Orbit(False, *[nan] * 5, [], None, pattern, [], nan,
+                      f"branch lost after d0 = {lost_at:.6g} (fold, grazing or pattern change; "
+                      "`impactdamper continue` follows it)", p.as_dict())
+        elif u is not None:
+            o = find_orbit(p, pattern, guess=u)
+            if not o.converged:
+                lost_at = float(d0_values[i - 1])
+                o.message = (f"branch lost between d0 = {lost_at:.6g} and {float(d0):.6g} (fold, grazing or pattern "
+                             f"change; `impactdamper continue` follows it): {o.message}")
+        else:
             try:
                 o = find_orbit(p, pattern)
             except InputError as exc:  # no analytic start at this d0
-                o = Orbit(False, *[float("nan")] * 5, [], None, pattern, [], float("nan"), str(exc), p.as_dict())
-        u = o.section_state if o.converged else None
+                o = Orbit(False, *[nan] * 5, [], None, pattern, [], nan, str(exc), p.as_dict())
+        u = o.section_state if o.converged else u
         out.append(o)
         if progress:
             progress(i + 1)
