@@ -213,6 +213,7 @@ def locate(problem, a: Point, ds, change, tol=LOCATE_TOL, max_iter=60):
     (the last point before, the first point after) once their parameters differ by < tol."""
     lo, hi = 0.0, ds
     p_lo, p_hi = a, None
+    locate.width = math.inf
     for _ in range(max_iter):
         mid = 0.5 * (lo + hi)
         try:
@@ -228,6 +229,8 @@ def locate(problem, a: Point, ds, change, tol=LOCATE_TOL, max_iter=60):
             break
         if p_hi is None and abs(hi - lo) * (abs(a.t[-1]) + 1e-3) < tol * 1e-2:
             break
+    # how well the parameter is known: the bracket's width (ds times dp/ds when no point after)
+    locate.width = abs(p_hi.p - p_lo.p) if p_hi is not None else abs(hi - lo) * (abs(p_lo.t[-1]) + 1e-3)
     return p_lo, p_hi
 
 
@@ -313,8 +316,10 @@ def pseudo_arclength(problem, x0, p0, p_stop, ds=0.02, ds_min=1e-5, ds_max=0.1, 
             # a boundary: locate where the branch stops existing
             before, _ = locate(problem, pt, ds * 4, lambda q: False)
             kind, note = _boundary_name(problem, before, str(exc))
+            note += f" (located to {locate.width:.1g} in {problem.name})"
             br.special.append(SpecialPoint(kind, before.p, list(map(float, before.x)), before.info, note))
-            br.points.append(before)
+            if before is not pt:
+                br.points.append(before)
             br.end = f"stopped at a {kind} at {problem.name} = {before.p:.7f}: {note}"
             return br
         # special points between pt and new

@@ -133,3 +133,17 @@ def test_orbit_continue_flags_the_lost_branch(capsys):
     assert rows[0]["converged"] and rows[1]["converged"]
     assert not any(r["converged"] for r in rows[2:])  # no row from another orbit after the loss
     assert all("branch lost" in r["message"] for r in rows[2:])
+
+
+def test_grazing_stops_the_branch_where_the_pattern_changes():
+    # the stable RRRLLL orbit at d0 = 0.4, rm = 0.15 continued down in d0: the secondary comes to
+    # touch a wall between impacts; just before, the orbit exists; just after, it gains an impact
+    p = Params(d0=0.4, rm=0.15, chi=0.8)
+    br = continue_orbit_palc(p, "d0", 0.1, pattern="RRRLLL", guess=[1.876126, 1.328438, 0.293482])
+    graze = [s for s in br.special if s.kind == "grazing"]
+    assert len(graze) == 1 and br.special[-1] is graze[0]
+    g = graze[0]
+    assert g.info["min_gap_between_impacts"] < 1e-5
+    before = find_orbit(p.with_(d0=g.p + 1e-4), "RRRLLL", guess=g.x)  # the branch comes down in d0
+    after = find_orbit(p.with_(d0=g.p - 1e-4), "RRRLLL", guess=g.x)
+    assert before.converged and not after.converged
