@@ -192,11 +192,15 @@ class Point:
 def evaluate(problem, z, t_prev):
     """A corrected point: its tangent, test functions and what to report."""
     n = len(z) - 1
-    if problem.admissible(z[:n], z[n]):
-        raise CorrectorFailed("; ".join(problem.admissible(z[:n], z[n])))
-    Fx, Fp = problem.jacobians(z[:n], z[n])
-    t = tangent(Fx, Fp, t_prev)
-    tests, info = problem.monitor(z[:n], z[n], Fx)
+    problems = problem.admissible(z[:n], z[n])
+    if problems:
+        raise CorrectorFailed("; ".join(problems))
+    try:
+        Fx, Fp = problem.jacobians(z[:n], z[n])
+        t = tangent(Fx, Fp, t_prev)
+        tests, info = problem.monitor(z[:n], z[n], Fx)
+    except (ReturnMapError, np.linalg.LinAlgError) as exc:  # at the edge of the pattern (grazing)
+        raise CorrectorFailed(str(exc)) from None
     tests = dict(tests, fold=float(t[-1]))
     return Point(float(z[n]), z[:n].copy(), t, tests, info)
 

@@ -222,12 +222,21 @@ class Motion:
         if self.cls == "periodic":
             if self.method != "variational":
                 return f"periodic, {self.period_impacts} events per period ({self.pattern}); {lam} (two trajectories)"
-            return f"periodic, {self.period_impacts} impacts per period ({self.pattern}); {lam}"
+            return f"periodic, {self.period_impacts} impacts per period ({short_pattern(self.pattern)}); {lam}"
         if self.cls in ("chaotic", "quasi-periodic"):
             how = ("section states do not repeat" if self.method == "variational"
                    else "impacts do not repeat; exponent from two nearby trajectories (the motion has chatter)")
             return f"{self.cls}: {lam}; {how}"
         return f"{self.cls}: {self.status}"
+
+
+def short_pattern(pattern):
+    """RLLRRRLLRR... as (RLLRR)x6 when the walls repeat within the period (the states do not)."""
+    for n in range(1, len(pattern) // 2 + 1):
+        k = len(pattern) // n
+        if len(pattern) % n == 0 and pattern[:n] * k == pattern:
+            return f"({pattern[:n]})x{k}"
+    return pattern
 
 
 def canonical_pattern(block):
@@ -250,7 +259,8 @@ def section_period(section, walls, tol=PERIODIC_TOL, window=60):
         if d < tol * scale:
             i1, i0 = int(section[-1, 3]), int(section[-1 - n, 3])  # impacts counted before each
             letters = ig.impact_letters(walls[i0:i1])  # the R of section -1-n .. the R of section -1
-            return n, i1 - i0, canonical_pattern("R" + letters[:-1]) if letters else "", d
+            pattern = canonical_pattern("R" + letters[:-1]) if letters else ""
+            return n, i1 - i0, pattern, d
     return None
 
 

@@ -172,3 +172,46 @@ def diagnosis(folder, ctx, best):
     ax[1].plot((x[c] - ctx.offset[c]) / x0, gf.r / gf.sigma, ".", ms=2)
     ax[1].set(xlabel="u (displacement, x0)", title="against displacement")
     save(fig, folder / "where.png")
+
+
+_SPECIAL_MARKERS = {"fold": "^", "period doubling": "s", "Neimark-Sacker": "D", "grazing": "x", "boundary": "|",
+                    "branch point": "*"}
+
+
+def bifurcation_diagram(path, panels):
+    """Per panel (title, brute rows, orbit segments, orbit specials, analytic segments, analytic specials,
+    paper d0): Poincare points x1' vs d0 with continued branches above, lambda_max vs d0 beneath."""
+    fig, axes = plt.subplots(2, len(panels), figsize=(6.5 * len(panels), 7.5), sharex="col",
+                             gridspec_kw={"height_ratios": [2.2, 1]}, squeeze=False)
+    for k, (title, rows, osegs, ospec, asegs, aspec, d0_paper) in enumerate(panels):
+        ax, axl = axes[0, k], axes[1, k]
+        for start, color in (("limit-cycle", "C0"), ("rest", "C1")):
+            xs = [(r[0], v) for r in rows if r[1] == start for v in r[7]]
+            if xs:
+                ax.plot(*zip(*xs), ",", color=color, alpha=0.7)
+                ax.plot([], [], ".", color=color, label=f"simulated from {start}")
+            lam = [(r[0], r[3], r[3] - r[4], r[5] - r[3]) for r in rows if r[1] == start and r[3] == r[3]]
+            if lam:
+                d, l_, lo, hi = zip(*lam)
+                axl.errorbar(d, l_, yerr=[lo, hi], fmt=".", color=color, ms=4, lw=0.8, label=start)
+        for seg in osegs:
+            for a, b in zip(seg, seg[1:]):
+                ax.plot([a[0], b[0]], [a[1], b[1]], "-" if a[2] and b[2] else "--", color="k", lw=1.0)
+        ax.plot([], [], "k-", label="exact orbit, stable")
+        ax.plot([], [], "k--", label="exact orbit, unstable")
+        for seg in asegs:
+            ax.plot(*zip(*seg), ":", color="0.5", lw=1.2)
+        ax.plot([], [], ":", color="0.5", label="analytic (equivalent linearization)")
+        for kind, p, x in ospec + aspec:
+            ax.plot(p, x, _SPECIAL_MARKERS.get(kind, "o"), color="C3", ms=6, mfc="none")
+        for kind, m in _SPECIAL_MARKERS.items():
+            if any(s[0] == kind for s in ospec + aspec):
+                ax.plot([], [], m, color="C3", mfc="none", label=kind)
+        ax.axvline(d0_paper, color="C2", lw=0.8)
+        axl.axvline(d0_paper, color="C2", lw=0.8)
+        ax.set(title=title, ylabel="x1' just after right-wall impacts")
+        ax.legend(fontsize=7, loc="best")
+        axl.axhline(0, color="0.6", lw=0.6)
+        axl.set(xlabel="d0", ylabel="lambda_max (per tau)")
+        axl.legend(fontsize=7)
+    save(fig, path)

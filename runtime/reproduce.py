@@ -450,12 +450,65 @@ def identification(rep: Report):
             "oscillation is large).", "", "![identify](identify_k168Nm_v4300.png)", "")
 
 
+def bifurcation_section(rep: Report):
+    """Bifurcation diagrams (chi = 0.8, rm = 0.08 and 0.15), lambda_max beneath, basin stability."""
+    from . import plots
+    from .bifurcation import analytic_branch, basin_stability, brute_force, orbit_branch
+    from .lyapunov import short_pattern
+
+    rep.stage("bifurcation diagrams")
+    step = 0.4 if rep.quick else 0.1
+    d0s = [round(0.2 + i * step, 10) for i in range(int(math.floor(2.2 / step + 1e-9)) + 1)]
+    # continuation starts: the RL orbit from the analytic solution at the paper's d0 (rm 0.08), the
+    # orbit the simulation settles to at the paper's d0 (rm 0.15, RRRLLL)
+    cases = [(0.08, 1.6, "RL", None), (0.15, 0.4, "RRRLLL", [1.876126, 1.328438, 0.293482])]
+    steps = 40 if rep.quick else 150
+    panels, lines, csv_rows = [], [], []
+    for rm, d0_paper, pattern, guess in cases:
+        rows = brute_force(rm, 0.8, d0s)
+        osegs, ospec = orbit_branch(rm, 0.8, d0_paper, 0.2, 2.4, pattern, guess, max_steps=steps)
+        asegs, aspec = analytic_branch(rm, 0.8, 1.6 if rm == 0.08 else 1.0, 0.2, 2.4, max_steps=steps)
+        panels.append((f"chi = 0.8, rm = {rm} (paper's Fig. 9 point: d0 = {d0_paper})", rows, osegs, ospec,
+                       asegs, aspec, d0_paper))
+        csv_rows += [(rm, *r[:7], " ".join(f"{v:.6g}" for v in r[7])) for r in rows]
+        pt = [r for r in brute_force(rm, 0.8, [d0_paper])]
+        for r in pt:
+            what = (f"periodic, {short_pattern(r[6])}" if r[2] == "periodic" else r[2])
+            lines.append(f"| {rm} | {d0_paper} | {r[1]} | {what} | {r[3]:+.4f} ({r[4]:+.4f} .. {r[5]:+.4f}) |")
+        for kind, p, _ in ospec:
+            lines.append(f"| {rm} | {p:.7f} | (continued {pattern} orbit) | {kind} | |")
+    plots.bifurcation_diagram(rep.out / "bifurcation_chi_0.8.png", panels)
+    _csv(rep.out / "bifurcation_chi_0.8.csv",
+         ["rm", "d0", "start", "class", "lambda_max", "ci_low", "ci_high", "pattern", "x1dot_section"], csv_rows)
+    basins = basin_stability(0.15, 0.8, d0s[::4] if not rep.quick else d0s[:2], n_starts=4 if rep.quick else 8)
+    brows = [f"| {d0} | {g['class']}{' ' + short_pattern(g['pattern']) if g['pattern'] else ''} | {g['Ac_over_Au']:.3f} | "
+             f"{g['lyapunov']:+.4f} | {g['fraction']:.2f} | {'yes' if g['limit_cycle_start'] else ''} |"
+             for d0, gs in basins for g in gs]
+    rep.add("## Bifurcation diagrams, Lyapunov exponents and basins (chi = 0.8)", "",
+            "Dots: x1' just after each right-wall impact over the last 300 periods of runs from the limit-cycle "
+            "start (blue) and from rest (orange), after 200 periods of transient, d0 every " + f"{step}. Lines: exact "
+            "orbits continued in d0 by pseudo-arclength (solid stable, dashed unstable) with their special points "
+            "(fold, period doubling, Neimark-Sacker, grazing; red), and the analytic two-impact branch (grey, "
+            "dotted; no stability: equivalent linearization). Beneath: lambda_max (variational equations and "
+            "saltation matrices, 95 % batch-means CI; two trajectories where the motion has chatter). Green line: "
+            "the paper's Fig. 9 point.", "", "![bifurcation](bifurcation_chi_0.8.png)", "",
+            "| rm | d0 | start | what the motion is | lambda_max (95 % CI) |", "| --- | --- | --- | --- | --- |",
+            *lines, "",
+            "Basin stability at rm = 0.15: starts x1, x1' uniform in [-A1, A1], x2 - x1 uniform in (-d0, d0), "
+            "x2' = 0 (seeded); attractors told apart by their section states (periodic) or class and amplitude "
+            "(others); the fraction is over the random starts, and the last column says where the paper's "
+            "limit-cycle start goes.", "",
+            "| d0 | attractor | Ac/Au | lambda_max | fraction | limit-cycle start |", "| --- | --- | --- | --- | --- | --- |",
+            *brows, "", "Data: `bifurcation_chi_0.8.csv`.", "")
+
+
 def reproduce(out="reproduction", quick=False, log=print) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rep = Report(out, quick, log)
     uncontrolled(rep)
     fig9(rep)
+    bifurcation_section(rep)
     ana, num, orb, d0s = ac_grid(rep)
     ranges = two_impact_ranges(rep, ana, num, orb)
     conclusions(rep, ana, num, orb, ranges)
