@@ -40,3 +40,12 @@ def test_table1_matches_eq11(report):
     rows = {r["quantity"]: r for r in csv.DictReader((report / "table1.csv").open())}
     pp = float(rows["peak-to-peak displacement (mm)"]["ours"])
     assert pp == pytest.approx(49.237, rel=2e-3)  # 2 A1 x0 from eq. (11) with the eq. (12) values
+
+
+def test_bifurcation_section_names_what_the_motion_is_at_the_fig9_points(report):
+    text = (report / "report.md").read_text()
+    assert "Bifurcation diagrams" in text and (report / "bifurcation_chi_0.8.png").stat().st_size > 10_000
+    rows = [line for line in text.splitlines() if line.startswith("| 0.08 | 1.6 |") or line.startswith("| 0.15 | 0.4 |")]
+    assert len(rows) == 4  # both Fig. 9 points, both starts
+    assert all(("periodic" in r or "chaotic" in r or "quasi-periodic" in r) and "(" in r for r in rows)
+    assert "irregular" not in text
