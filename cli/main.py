@@ -198,6 +198,7 @@ def cmd_simulate(args):
         print(file=sys.stderr)
         lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
         lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
+                  f"{g['class']} (lambda_max {g['lyapunov']:+.4f})  "
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
         emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
         return 0

@@ -210,7 +210,11 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
 
 def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None) -> list:
     """Simulate from `n_starts` starts ('limit-cycle', 'rest', then seeded random states) and
-    group the steady states by impact pattern and amplitude (to 1 % of A1)."""
+    group the steady states by what they are (lyapunov.py): periodic motions are the same
+    attractor when their post-impact section states coincide, others when their class, pattern
+    and amplitude (to 1 % of A1) agree. Each group carries its class and lambda_max."""
+    from .lyapunov import motion_from
+
     if n_starts < 1:
         raise InputError(f"--starts must be >= 1, got {n_starts}")
     A1 = limit_cycle(params)["A1"]
@@ -224,14 +228,27 @@ def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None
     for i, st in enumerate(starts):
         r = simulate(params, start=st, periods=periods)
         label = st if isinstance(st, str) else ",".join(f"{v:.4g}" for v in st)
+        m = motion_from(params, *r.final, periods=300) if r.final is not None and r.status == "ok" else None
+        cls = m.cls if m is not None else "not classified"
+        sec = m.section_states[-12:, :3] if m is not None and m.section_states is not None else np.empty((0, 3))
         for g in groups:
-            if g["pattern"] == r.pattern and abs(g["amplitude"] - r.amplitude) < 0.01 * A1:
+            if g["class"] != cls:
+                continue
+            if cls == "periodic" and len(sec) and len(g["_section"]):
+                d = min(float(np.min(np.linalg.norm(g["_section"] - s_, axis=1))) for s_ in sec[-3:])
+                same = d < 1e-4 * A1
+            else:
+                same = g["pattern"] == r.pattern and abs(g["amplitude"] - r.amplitude) < 0.01 * A1
+            if same:
                 g["starts"].append(label)
                 break
         else:
             groups.append({"amplitude": r.amplitude, "Ac_over_Au": r.Ac_over_Au, "Omega": r.Omega,
                            "pattern": r.pattern, "impacts_per_cycle": r.impacts_per_cycle, "status": r.status,
-                           "starts": [label]})
+                           "class": cls, "lyapunov": m.lyapunov if m is not None else float("nan"),
+                           "ci": m.ci if m is not None else [float("nan")] * 2, "starts": [label], "_section": sec})
         if progress:
             progress(i + 1)
+    for g in groups:
+        del g["_section"]
     return groups

@@ -57,3 +57,16 @@ def test_unstable_orbit_is_not_the_simulated_motion():
     y, _ = simulated_motion_state(p)
     d = section_distance(p, o, y)
     assert not is_on_orbit(d, o) and d > 1e-3
+
+
+def test_chaotic_attractor_with_the_same_walls_is_told_apart_by_the_section(orbit04):
+    # a start that `simulate --starts 4` draws: the walls run RRRLLL as on the stable orbit, at the
+    # same amplitude, but the motion is chaotic (the independent estimate: +0.045 per tau)
+    from impactdamper.runtime.lyapunov import steady_motion
+
+    start = [0.6744, -1.133, 0.3071, 0.0]
+    m = steady_motion(P04, start=start)
+    assert m.cls == "chaotic" and m.ci[0] > 0
+    assert m.lyapunov == pytest.approx(0.045, abs=0.01)
+    y, _ = simulated_motion_state(P04, start=",".join(map(str, start)))
+    assert section_distance(P04, orbit04, y) > 0.1
