@@ -91,15 +91,17 @@ def orbit_branch(rm, chi, d0_start, d0_lo, d0_hi, pattern="RL", guess=None, max_
 
 
 def _same_attractor(a, b, A1):
-    """Periodic motions: the same when their section states coincide (to 1e-4 A1); other
-    motions: the same class and amplitude to 2 % of A1 (a chaotic attractor has no finite set)."""
+    """Periodic motions: the same when their section states coincide (to 1e-4 A1). Chaotic and
+    quasi-periodic motions of one class are grouped together: their extent over a finite window
+    fluctuates too much (intermittency) to tell attractors apart by it; the group reports the
+    range of extents."""
     if a["cls"] != b["cls"]:
         return False
     if a["cls"] == "periodic" and len(a["section"]) and len(b["section"]):
         d = min(np.linalg.norm(np.asarray(a["section"]) - s, axis=1).min() for s in b["section"][-3:])
         # a slowly converging orbit is still that far from its limit: tolerance from its recurrence
         return d < max(1e-4 * A1, 10 * max(a["recurrence"], b["recurrence"]))
-    return abs(a["amplitude"] - b["amplitude"]) < 0.02 * A1
+    return True
 
 
 def basin_stability(rm, chi, d0s, n_starts=8, transient=200, periods=200, seed=0, progress=None):
@@ -119,7 +121,10 @@ def basin_stability(rm, chi, d0s, n_starts=8, transient=200, periods=200, seed=0
         for label, y0 in starts:
             y, mode = _settle(p, y0, transient)
             par = np.array(p.kernel_args, float)
-            amp_run = ig.integrate(y, mode, 20 * 2 * math.pi, 0.0, 0.1, 1257, par, 1e-10, 1e-12, 0.1, 10**5, 10**8, 1e-6)
+            # the attractor's extent: half peak-to-peak over 100 periods (a chaotic motion's extent
+            # over a few periods fluctuates)
+            amp_run = ig.integrate(y, mode, 100 * 2 * math.pi, 0.0, 0.1, 6284, par, 1e-10, 1e-12, 0.1, 10**6, 10**8,
+                                   1e-6)
             x = amp_run[0][:, 0]
             amp = 0.5 * float(np.nanmax(x) - np.nanmin(x))
             if mode == ig.FREE:
@@ -135,10 +140,13 @@ def basin_stability(rm, chi, d0s, n_starts=8, transient=200, periods=200, seed=0
                 if _same_attractor(g, rec, A1):
                     g["count"] += label == "random"
                     g["limit_cycle_start"] |= label == "limit-cycle"
+                    g["extent"] = (min(g["extent"][0], amp), max(g["extent"][1], amp))
                     break
             else:
-                groups.append(dict(rec, count=int(label == "random"), limit_cycle_start=label == "limit-cycle"))
+                groups.append(dict(rec, count=int(label == "random"), limit_cycle_start=label == "limit-cycle",
+                                   extent=(amp, amp)))
         out.append((float(d0), [{"class": g["cls"], "pattern": g["pattern"], "Ac_over_Au": g["amplitude"] / A1,
+                                 "Ac_over_Au_range": [g["extent"][0] / A1, g["extent"][1] / A1],
                                  "lyapunov": g["lyapunov"], "fraction": g["count"] / n_starts,
                                  "limit_cycle_start": g["limit_cycle_start"]} for g in groups]))
         if progress:

@@ -481,7 +481,8 @@ def bifurcation_section(rep: Report):
     _csv(rep.out / "bifurcation_chi_0.8.csv",
          ["rm", "d0", "start", "class", "lambda_max", "ci_low", "ci_high", "pattern", "x1dot_section"], csv_rows)
     basins = basin_stability(0.15, 0.8, d0s[::4] if not rep.quick else d0s[:2], n_starts=4 if rep.quick else 8)
-    brows = [f"| {d0} | {g['class']}{' ' + short_pattern(g['pattern']) if g['pattern'] else ''} | {g['Ac_over_Au']:.3f} | "
+    brows = [f"| {d0} | {g['class']}{' ' + short_pattern(g['pattern']) if g['pattern'] else ''} | "
+             f"{g['Ac_over_Au_range'][0]:.3f}{'' if g['class'] == 'periodic' else ' .. %.3f' % g['Ac_over_Au_range'][1]} | "
              f"{g['lyapunov']:+.4f} | {g['fraction']:.2f} | {'yes' if g['limit_cycle_start'] else ''} |"
              for d0, gs in basins for g in gs]
     rep.add("## Bifurcation diagrams, Lyapunov exponents and basins (chi = 0.8)", "",
@@ -495,8 +496,9 @@ def bifurcation_section(rep: Report):
             "| rm | d0 | start | what the motion is | lambda_max (95 % CI) |", "| --- | --- | --- | --- | --- |",
             *lines, "",
             "Basin stability at rm = 0.15: starts x1, x1' uniform in [-A1, A1], x2 - x1 uniform in (-d0, d0), "
-            "x2' = 0 (seeded); attractors told apart by their section states (periodic) or class and amplitude "
-            "(others); the fraction is over the random starts, and the last column says where the paper's "
+            "x2' = 0 (seeded); periodic attractors told apart by their section states; chaotic motions are "
+            "grouped as one (their extent, half peak-to-peak over 100 periods, fluctuates too much to tell chaotic "
+            "attractors apart; its range is given); the fraction is over the random starts, and the last column says where the paper's "
             "limit-cycle start goes.", "",
             "| d0 | attractor | Ac/Au | lambda_max | fraction | limit-cycle start |", "| --- | --- | --- | --- | --- | --- |",
             *brows, "", "Data: `bifurcation_chi_0.8.csv`.", "")
