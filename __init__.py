@@ -14,6 +14,10 @@ _API = {
     "limit_cycle": "impactdamper.runtime.analytic",
     "solve": "impactdamper.runtime.analytic",
     "continue_in_d0": "impactdamper.runtime.analytic",
+    "solve_all": "impactdamper.runtime.analytic",
+    "steady_motion": "impactdamper.runtime.lyapunov",
+    "continue_analytic": "impactdamper.runtime.continuation",
+    "continue_orbit_palc": "impactdamper.runtime.continuation",
 }
 
 
