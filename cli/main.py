@@ -214,10 +214,11 @@ def cmd_simulate(args):
         motion = motion_from(p, *r.final, periods=args.lyapunov_periods)
         d["motion"] = motion.as_dict()
         motion_txt = f"\nmotion (next {args.lyapunov_periods:g} periods): {motion.describe()}"
+        walls_only = motion.cls != "periodic" and r.pattern not in ("", "not repeating")
     else:
-        motion_txt = ""
+        motion_txt, walls_only = "", False
     human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
-             f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
+             f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}{' (walls only: the state does not repeat)' if walls_only else ''}  "
              f"start = {r.start}  status: {r.status}\n"
              f"paper's rig: peak-to-peak {d['rig_units']['peak_to_peak_mm']:.2f} mm, mean {d['rig_units']['mean_mm']:.3f} mm, "
              f"{d['rig_units']['frequency_Hz']:.3f} Hz" + motion_txt)
