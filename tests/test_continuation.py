@@ -147,3 +147,16 @@ def test_grazing_stops_the_branch_where_the_pattern_changes():
     before = find_orbit(p.with_(d0=g.p + 1e-4), "RRRLLL", guess=g.x)  # the branch comes down in d0
     after = find_orbit(p.with_(d0=g.p - 1e-4), "RRRLLL", guess=g.x)
     assert before.converged and not after.converged
+
+
+def test_continue_cli_json_reports_the_fold(capsys):
+    assert main(["continue", "--what", "analytic", "--d0", "2.0", "--rm", "0.08", "--chi", "0.8", "--to", "2.4",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    folds = [s for s in d["special_points"] if s["kind"] == "fold"]
+    assert len(folds) == 1 and 2.2 < folds[0]["p"] < 2.3 and d["end"]
+
+
+def test_continue_cli_rejects_an_empty_interval(capsys):
+    assert main(["continue", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--to", "1.6"]) == 2
+    assert capsys.readouterr().err.startswith("error:")
