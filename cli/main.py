@@ -178,18 +178,38 @@ def cmd_limit_cycle(args):
     return 0
 
 
+def _root_line(s):
+    return f"a = {s.a:.4f} (Ac/Au {s.Ac_over_Au:.3f}), Omega = {s.Omega:.4f}, tau1 = {s.tau1:.4f}, {s.branch} branch"
+
+
 def cmd_solve(args):
-    from ..runtime.analytic import solve
+    from ..runtime.analytic import solve, solve_all
     from ..runtime.params import Params
     from ..runtime.rigsetup import si_solution
 
-    sol = solve(params=Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args)))
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    roots, chosen = solve_all(params=p)
+    sol = chosen if chosen is not None else solve(params=p)  # solve() explains why nothing is valid
     d = sol.as_dict()
+    d["roots"] = [r.as_dict() for r in roots]
+    d["chosen_root"] = next((i for i, r in enumerate(roots) if r is chosen), None)
     if sol.ok:
         human = (f"a = {sol.a:.6f}  Omega = {sol.Omega:.6f}  tau1 = {sol.tau1:.6f}  Ac/Au = {sol.Ac_over_Au:.4f}\n"
-                 f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}")
+                 f"rho1 = {sol.rho1:.6f}  rho2 = {sol.rho2:.6f}  v1 = {sol.v1:.5f}  v2 = {sol.v2:.5f}\n"
+                 f"printed: the largest valid root, on the {sol.branch} branch "
+                 + ("(connected to the uncontrolled limit cycle by continuation in rm)" if sol.branch == "upper"
+                    else "(not connected to the uncontrolled limit cycle: no valid upper root here)"))
     else:
         human = ("no valid two-impact periodic solution: " + "; ".join(sol.problems))
+    others = [r for r in roots if r is not chosen]
+    if others:
+        human += f"\n{len(others)} other root(s) of the 3 equations:"
+        for r in others:
+            why = "rejected: " + "; ".join(r.problems) if r.problems else "valid, smaller a"
+            human += f"\n  {_root_line(r)}: {why}"
+    if sol.ok:
+        human += ("\nvalid = solves the 11 equations of section 5.2 and passes the two-impact checks; whether the "
+                  "motion exists is for `orbit` (exact orbit, multipliers) and `simulate`")
     rig = args.setup.rig
     emit(args, *with_si(args, d, human, si_solution(rig, d, args.rm) if rig and sol.ok else {}))
     return 0 if sol.ok else 3
@@ -207,6 +227,7 @@ def cmd_simulate(args):
         groups = attractors(p, args.starts, periods=args.periods, progress=lambda i: bar(i, args.starts))
         lines = [f"{len(groups)} distinct steady state(s) from {args.starts} starts:"]
         lines += [f"  Ac/Au = {g['Ac_over_Au']:.4f}  Omega = {g['Omega']:.5f}  pattern = {g['pattern'] or '-'}  "
+                  f"{g['class']} (lambda_max {g['lyapunov']:+.4f})  "
                   f"from {len(g['starts'])} start(s): {', '.join(g['starts'][:3])}" for g in groups]
         rig = args.setup.rig
         if rig:  # SI beside each steady state
@@ -222,9 +243,19 @@ def cmd_simulate(args):
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
                  keep_series=args.series)
     d = r.as_dict(series=args.series)
+    if args.lyapunov_periods > 0 and r.final is not None and r.status == "ok":
+        from ..runtime.lyapunov import motion_from
+
+        motion = motion_from(p, *r.final, periods=args.lyapunov_periods)
+        d["motion"] = motion.as_dict()
+        motion_txt = f"\nmotion (next {args.lyapunov_periods:g} periods): {motion.describe()}"
+        walls_only = motion.cls != "periodic" and r.pattern not in ("", "not repeating")
+    else:
+        motion_txt, walls_only = "", False
     human = (f"amplitude = {r.amplitude:.5f} (Ac/Au = {r.Ac_over_Au:.4f})  a1 = {r.a1:.5f}  Omega = {r.Omega:.5f}  "
-             f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}  "
-             f"start = {r.start}  status: {r.status}")
+             f"mean = {r.mean:.5f}\nimpacts per cycle = {r.impacts_per_cycle:.3f}  pattern = {r.pattern or '-'}"
+             f"{' (walls only: the state does not repeat)' if walls_only else ''}  "
+             f"start = {r.start}  status: {r.status}" + motion_txt)
     rig = args.setup.rig
     emit(args, *with_si(args, d, human, si_simulation(rig, d) if rig else None))
     return 0 if r.status == "ok" else 4
@@ -254,6 +285,19 @@ def _orbit_line(o):
     return (f"periodic orbit {o.pattern}: Omega = {o.Omega:.6f}  tau1 = {o.tau1:.6f}  a1 = {o.a1:.5f}  "
             f"Ac/Au = {o.Ac_over_Au:.4f}\n|multipliers| = {mods}: "
             + ("STABLE" if o.stable else "UNSTABLE: the simulated steady state is another motion"))
+
+
+def _compare_with_simulation(p, o, start, human, d):
+    """Is the simulated motion this orbit? Measured on the section, not by pattern or frequency."""
+    from ..runtime.orbit import is_on_orbit, section_distance, simulated_motion_state
+
+    y, _ = simulated_motion_state(p, start)
+    dist = section_distance(p, o, y)
+    on = is_on_orbit(dist, o)
+    d["simulation"] = {"start": start, "periods": 300, "section_distance": dist, "is_this_orbit": on}
+    human += (f"\nthe simulation from {start} (after 300 periods) is {dist:.3g} from this orbit on the impact section: "
+              + ("it IS this orbit" if on else "it is NOT this orbit (another motion with the same walls)"))
+    return human, d
 
 
 def cmd_orbit(args):
@@ -306,9 +350,52 @@ def cmd_orbit(args):
 
     o = find_orbit(p, pattern=pattern, guess=guess)
     human = _orbit_line(o) if o.converged else f"no periodic orbit with pattern {o.pattern}: {o.message}"
+    d = o.as_dict()
+    if args.guess == "simulate" and o.converged:
+        human, d = _compare_with_simulation(p, o, args.start, human, d)
     rig = args.setup.rig
-    emit(args, *with_si(args, o.as_dict(), human, si_orbit(rig, o.as_dict()) if rig and o.converged else {}))
+    emit(args, *with_si(args, d, human, si_orbit(rig, d) if rig and o.converged else {}))
     return 0 if o.converged else 3
+
+
+def cmd_continue(args):
+    from ..runtime.continuation import continue_analytic, continue_orbit_palc
+    from ..runtime.params import Params
+
+    p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    if args.to == getattr(p, args.param):
+        raise InputError(f"--to must differ from the start value of {args.param} ({args.to})")
+    guess = None
+    if args.guess:
+        try:
+            guess = [float(v) for v in args.guess.split(",")]
+        except ValueError:
+            guess = []
+        if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
+            raise InputError("--guess must be three numbers (orbit: x1,y1,y2 after a right-wall impact; analytic: "
+                             f"a,Omega,tau1); got {args.guess!r}")
+    kw = dict(ds=args.ds, ds_max=max(args.ds, 0.1), max_steps=args.max_steps)
+    if args.what == "analytic":
+        br = continue_analytic(p, args.param, args.to, guess=guess, **kw)
+    else:
+        br = continue_orbit_palc(p, args.param, args.to, pattern=args.pattern, guess=guess, **kw)
+    name = args.param
+    if br.problem == "orbit":
+        lines = [f"{name:>9} {'Omega':>9} {'max|mult|':>10}  stable   (pattern {br.pattern})"]
+        lines += [f"{pt.p:9.5f} {pt.info['Omega']:9.6f} {pt.info['max_abs_multiplier']:10.4g}  "
+                  f"{'yes' if pt.info['stable'] else 'no'}" for pt in br.points]
+    else:
+        lines = [f"{name:>9} {'a':>9} {'Omega':>9} {'tau1':>9}"]
+        lines += [f"{pt.p:9.5f} {pt.x[0]:9.5f} {pt.x[1]:9.6f} {pt.x[2]:9.5f}" for pt in br.points]
+    lines.append(f"special points ({len(br.special)}):")
+    for s in br.special:
+        extra = ""
+        if "multipliers" in s.info:
+            extra = "  multipliers " + ", ".join(f"{complex(*m):.4f}" for m in s.info["multipliers"])
+        lines.append(f"  {s.kind} at {name} = {s.p:.7f}{extra}  {s.note}")
+    lines.append(f"end: {br.end}")
+    emit(args, dict(br.as_dict(), params=p.as_dict()), "\n".join(lines))
+    return 0
 
 
 def cmd_sweep(args):
@@ -494,6 +581,9 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
+    p.add_argument("--lyapunov-periods", type=_number("lyapunov-periods", 0), default=1000.0, metavar="N",
+                   help="classify the motion after the run (periodic / quasi-periodic / chaotic, largest Lyapunov "
+                        "exponent with its 95 %% CI) over N further natural periods (default 1000; 0: skip)")
     p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")
@@ -512,6 +602,21 @@ def build_parser():
     p.add_argument("--start", default="limit-cycle", help="start of the simulation for --guess simulate")
     p.add_argument("--continue", dest="cont", metavar="D0_RANGE",
                    help="continue the orbit in d0 over start:stop:step (stop included), each from the previous one")
+    p = _subcommand(sub, "continue", cmd_continue, "pseudo-arclength continuation with folds and bifurcations",
+                    "Follow the analytic two-impact solution or an exact orbit (any impact pattern) in d0, rm or chi "
+                    "by pseudo-arclength continuation, around folds. Reports folds (limit points), period doublings "
+                    "(a multiplier through -1), Neimark-Sacker points (a complex pair through the unit circle), each "
+                    "located to 1e-6 in the parameter, and stops at grazing (an impact at zero relative velocity, or "
+                    "the secondary touching a wall between impacts) or where the root stops being valid.",
+                    damper=True)
+    p.add_argument("--what", choices=["orbit", "analytic"], default="orbit")
+    p.add_argument("--param", choices=["d0", "rm", "chi"], default="d0", help="the continued parameter (default d0)")
+    p.add_argument("--to", type=_number("to"), required=True, help="continue towards this value of --param")
+    p.add_argument("--pattern", default="RL", help="orbit: walls hit in one period, starting with R (default RL)")
+    p.add_argument("--guess", help="orbit: x1,y1,y2 after a right-wall impact (default: from the analytic solution); "
+                                   "analytic: a,Omega,tau1")
+    p.add_argument("--ds", type=_number("ds", 0, lo_open=True), default=0.02, help="first arclength step (default 0.02)")
+    p.add_argument("--max-steps", type=_count("max-steps"), default=400)
     p = _subcommand(sub, "sweep", cmd_sweep, "sweep d0 x rm x chi by solve, simulate or orbit; one CSV row per case",
                     "Run many cases and write one CSV row per case (parameters, measures, status). Ranges are "
                     "start:stop:step with stop included, or comma lists. The local backend runs numeric cases in "

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analytic import limit_cycle, solve
+from .analytic import limit_cycle, solve_all
 from .params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Params, Rig
 from .simulate import start_state
 from .sweep import sweep
@@ -275,17 +275,19 @@ def pareto_front(summaries, rig: Rig | None = None):
 
 
 def paper_design(problem: Problem, material: Material, rms=(0.08, 0.10, 0.12, 0.15), d0_step=0.1):
-    """The paper's pick: the smallest analytic A_c/A_u (section 5, upper branch, nominal chi and
-    friction) over its mass ratios and a d0 grid inside the problem's ranges. None if no valid root."""
+    """The paper's pick: the smallest analytic A_c/A_u on the branch the paper draws (section 5: the
+    valid root connected to the uncontrolled limit cycle, nominal chi and friction) over its mass
+    ratios and a d0 grid inside the problem's ranges. None if no valid upper root."""
     (rlo, rhi), (dlo, dhi) = problem.rm_range, problem.d0_range
     best = None
     for rm in rms:
         if not rlo - 1e-12 <= rm <= rhi + 1e-12:
             continue
         for d0 in np.arange(dlo, dhi + 1e-9, d0_step):
-            s = solve(params=Params(d0=float(d0), rm=rm, chi=material.chi_mean, **problem.friction))
-            if s.ok and (best is None or s.Ac_over_Au < best[2]):
-                best = (rm, round(float(d0), 10), s.Ac_over_Au)
+            roots, _ = solve_all(params=Params(d0=float(d0), rm=rm, chi=material.chi_mean, **problem.friction))
+            for s in roots:
+                if s.ok and s.branch == "upper" and (best is None or s.Ac_over_Au < best[2]):
+                    best = (rm, round(float(d0), 10), s.Ac_over_Au)
     if best is None:
         return None
     return dict(design=Design(best[0], best[1], material.name), analytic_Ac_over_Au=best[2])

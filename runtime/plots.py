@@ -281,3 +281,55 @@ def diagnosis(folder, ctx, best, fmt="png"):
     ax[1].set(xlabel="$u$ (displacement, units of $x_0$)", title="(b) against displacement")
     fig.tight_layout(pad=0.3, w_pad=0.6)
     save(fig, folder / figure_name("where", fmt))
+
+
+_SPECIAL_MARKERS = {"fold": "^", "period doubling": "s", "Neimark-Sacker": "D", "grazing": "x", "boundary": "|",
+                    "branch point": "*"}
+
+
+@styled
+def bifurcation_diagram(path, panels):
+    """Per panel (title, brute rows, orbit segments, orbit specials, analytic segments, analytic specials,
+    paper d0): Poincare points x1' vs d0 with continued branches above, lambda_max vs d0 beneath."""
+    fig, axes = plt.subplots(2, len(panels), figsize=(DOUBLE, 5.2), sharex="col",
+                             gridspec_kw={"height_ratios": [2.2, 1]}, squeeze=False)
+    for k, (title, rows, osegs, ospec, asegs, aspec, d0_paper) in enumerate(panels):
+        ax, axl = axes[0, k], axes[1, k]
+        for start, color in (("limit-cycle", "C0"), ("rest", "C1")):
+            xs = [(r[0], v) for r in rows if r[1] == start for v in r[7]]
+            if xs:
+                ax.plot(*zip(*xs), ",", color=color, alpha=0.7)
+                ax.plot([], [], ".", color=color, label=f"simulated from {start}")
+            lam = [(r[0], r[3], r[3] - r[4], r[5] - r[3]) for r in rows if r[1] == start and r[3] == r[3]]
+            if lam:
+                d, l_, lo, hi = zip(*lam)
+                axl.errorbar(d, l_, yerr=[lo, hi], fmt=".", color=color, ms=3, lw=0.6)
+        for seg in osegs:
+            for a, b in zip(seg, seg[1:]):
+                ax.plot([a[0], b[0]], [a[1], b[1]], "-" if a[2] and b[2] else "--", color="k", lw=1.0)
+        if any(a[2] and b[2] for seg in osegs for a, b in zip(seg, seg[1:])):
+            ax.plot([], [], "k-", label="exact orbit, stable")
+        if any(not (a[2] and b[2]) for seg in osegs for a, b in zip(seg, seg[1:])):
+            ax.plot([], [], "k--", label="exact orbit, unstable")
+        for seg in asegs:
+            ax.plot(*zip(*seg), ":", color="0.5", lw=1.2)
+        if asegs:
+            ax.plot([], [], ":", color="0.5", label="analytic (equivalent linearization)")
+        for kind, p, x in ospec + aspec:
+            ax.plot(p, x, _SPECIAL_MARKERS.get(kind, "o"), color="C3", ms=4, mfc="none")
+        for kind, m in _SPECIAL_MARKERS.items():
+            if any(s[0] == kind for s in ospec + aspec):
+                ax.plot([], [], m, color="C3", mfc="none", label=kind)
+        ax.axvline(d0_paper, color="C2", lw=0.8, label="paper's Fig. 9 point")
+        axl.axvline(d0_paper, color="C2", lw=0.8)
+        ax.set(title=title, ylabel=r"$x_1'$ just after right-wall impacts")
+        axl.axhline(0, color="0.6", lw=0.6)
+        axl.set(xlabel=D0, ylabel=r"$\lambda_{max}$ (per $\tau$)")
+    # one legend for all panels, outside the axes, each entry once
+    handles, labels = {}, []
+    for a in axes[0]:
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles), loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3)
+    fig.tight_layout(pad=0.3)
+    save(fig, path)

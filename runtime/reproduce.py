@@ -129,10 +129,33 @@ def uncontrolled(rep: Report):
     return steady
 
 
+def _what_the_motion_is(p, r):
+    """Classification (and exponent) of the motion continuing from a simulation's end, and, when
+    periodic, its exact orbit with the section distance that shows the motion is that orbit."""
+    from .lyapunov import motion_from
+    from .orbit import find_orbit, guess_from_simulation, is_on_orbit, section_distance
+    from .params import InputError
+
+    m = motion_from(p, *r.final)
+    txt = m.describe()
+    if m.cls != "periodic":
+        return txt
+    try:
+        pat, u = guess_from_simulation(p)
+        o = find_orbit(p, pat, guess=u)
+        if not o.converged:
+            return f"{txt}; shooting did not converge"
+        dist = section_distance(p, o, r.final[0])
+    except InputError as exc:
+        return f"{txt}; no exact orbit ({exc})"
+    mx = max(abs(complex(*z)) for z in o.multipliers)
+    return (f"{txt}; exact orbit {o.pattern}, Omega {o.Omega:.6f}, {'stable' if o.stable else 'unstable'} "
+            f"(max |multiplier| {mx:.3f}); section distance {dist:.2g}: "
+            + ("the motion is this orbit" if is_on_orbit(dist, o) else "the motion is NOT this orbit"))
+
+
 def fig9(rep: Report):
     from . import plots
-    from .orbit import find_orbit, guess_from_simulation
-    from .params import InputError
     from .simulate import power_spectrum, simulate
 
     rep.stage("Fig. 9: two controlled cases")
@@ -144,14 +167,7 @@ def fig9(rep: Report):
         n = 12 * 64
         _csv(rep.out / f"fig9_d0_{d0}_rm_{rm}.csv", ["tau", "x1"], zip(r.time[-n:], r.x1[-n:]))
         _csv(rep.out / f"fig9_spectrum_d0_{d0}_rm_{rm}.csv", ["Omega", "power"], zip(f, P))
-        try:
-            pat, u = guess_from_simulation(p)
-            o = find_orbit(p, pat, guess=u)
-            orbit_txt = (f"exact orbit {o.pattern}, Omega {o.Omega:.5f}, "
-                         f"{'stable' if o.stable else 'unstable'} (max |multiplier| "
-                         f"{max(abs(complex(*m)) for m in o.multipliers):.3f})") if o.converged else "no periodic orbit"
-        except InputError as exc:
-            orbit_txt = f"not periodic ({str(exc).split('(')[0].strip()})"
+        orbit_txt = _what_the_motion_is(p, r)
         rows.append((d0, rm, r.Omega, om_paper, r.Ac_over_Au, r.pattern, orbit_txt))
         panels.append((rf"$d_0$ = {d0}, $r_m$ = {rm}: $\Omega$ = {r.Omega:.4f} (paper {om_paper})", r.time[-n:], r.x1[-n:], f, P))
     plots.fig9(rep.out / rep.fig("fig9_controlled"), panels)
@@ -160,7 +176,11 @@ def fig9(rep: Report):
             "| --- | --- | --- | --- | --- | --- | --- |",
             *[f"| {d0} | {rm} | {om:.4f} | {omp} | {ac:.3f} | {pat or '-'} | {_cell(txt)} |" for d0, rm, om, omp, ac, pat, txt in rows],
             "", f"![fig9]({rep.fig('fig9_controlled')})", "",
-            "Omega is the interpolated spectral peak of the last quarter of a 400-period run from the limit-cycle start.",
+            "Omega is the interpolated spectral peak of the last quarter of a 400-period run from the limit-cycle start. "
+            "What the motion is: the largest Lyapunov exponent (variational equations with saltation matrices, "
+            "95 % batch-means CI) over the next 1000 periods, and, where the walls repeat, the exact orbit shot from "
+            "the motion and the distance between the motion's right-wall post-impact states and the orbit's "
+            "(the motion is the orbit only when that distance is ~0).",
             "Data: `fig9_*.csv`.", "")
     for d0, rm, om, omp, *_ in rows:
         rep.check(f"Omega = {omp} at d0 = {d0}, rm = {rm}, chi = 0.8 (Fig. 9)", f"ours {om:.4f} ({(om - omp) / omp * 100:+.2f} %)",
@@ -435,6 +455,60 @@ def identification(rep: Report):
             "oscillation is large).", "", f"![identify]({rep.fig('identify_k168Nm_v4300')})", "")
 
 
+def bifurcation_section(rep: Report):
+    """Bifurcation diagrams (chi = 0.8, rm = 0.08 and 0.15), lambda_max beneath, basin stability."""
+    from . import plots
+    from .bifurcation import analytic_branch, basin_stability, brute_force, orbit_branch
+    from .lyapunov import short_pattern
+
+    rep.stage("bifurcation diagrams")
+    step = 0.4 if rep.quick else 0.1
+    d0s = [round(0.2 + i * step, 10) for i in range(int(math.floor(2.2 / step + 1e-9)) + 1)]
+    # continuation starts: the RL orbit from the analytic solution at the paper's d0 (rm 0.08), the
+    # orbit the simulation settles to at the paper's d0 (rm 0.15, RRRLLL)
+    cases = [(0.08, 1.6, "RL", None), (0.15, 0.4, "RRRLLL", [1.876126, 1.328438, 0.293482])]
+    steps = 40 if rep.quick else 150
+    panels, lines, csv_rows = [], [], []
+    for rm, d0_paper, pattern, guess in cases:
+        rows = brute_force(rm, 0.8, d0s)
+        osegs, ospec = orbit_branch(rm, 0.8, d0_paper, 0.2, 2.4, pattern, guess, max_steps=steps)
+        asegs, aspec = analytic_branch(rm, 0.8, 1.6 if rm == 0.08 else 1.0, 0.2, 2.4, max_steps=steps)
+        panels.append((f"chi = 0.8, rm = {rm} (paper's Fig. 9 point: d0 = {d0_paper})", rows, osegs, ospec,
+                       asegs, aspec, d0_paper))
+        csv_rows += [(rm, *r[:7], " ".join(f"{v:.6g}" for v in r[7])) for r in rows]
+        pt = [r for r in brute_force(rm, 0.8, [d0_paper])]
+        for r in pt:
+            what = (f"periodic, {short_pattern(r[6])}" if r[2] == "periodic" else r[2])
+            lines.append(f"| {rm} | {d0_paper} | {r[1]} | {what} | {r[3]:+.4f} ({r[4]:+.4f} .. {r[5]:+.4f}) |")
+        for kind, p, _ in ospec:
+            lines.append(f"| {rm} | {p:.7f} | (continued {pattern} orbit) | {kind} | |")
+    plots.bifurcation_diagram(rep.out / rep.fig("bifurcation_chi_0.8"), panels)
+    _csv(rep.out / "bifurcation_chi_0.8.csv",
+         ["rm", "d0", "start", "class", "lambda_max", "ci_low", "ci_high", "pattern", "x1dot_section"], csv_rows)
+    basins = basin_stability(0.15, 0.8, d0s[::4] if not rep.quick else d0s[:2], n_starts=4 if rep.quick else 8)
+    brows = [f"| {d0} | {g['class']}{' ' + short_pattern(g['pattern']) if g['pattern'] else ''} | "
+             f"{g['Ac_over_Au_range'][0]:.3f}{'' if g['class'] == 'periodic' else ' .. %.3f' % g['Ac_over_Au_range'][1]} | "
+             f"{g['lyapunov']:+.4f} | {g['fraction']:.2f} | {'yes' if g['limit_cycle_start'] else ''} |"
+             for d0, gs in basins for g in gs]
+    rep.add("## Bifurcation diagrams, Lyapunov exponents and basins (chi = 0.8)", "",
+            "Dots: x1' just after each right-wall impact over the last 300 periods of runs from the limit-cycle "
+            "start (blue) and from rest (orange), after 200 periods of transient, d0 every " + f"{step}. Lines: exact "
+            "orbits continued in d0 by pseudo-arclength (solid stable, dashed unstable) with their special points "
+            "(fold, period doubling, Neimark-Sacker, grazing; red), and the analytic two-impact branch (grey, "
+            "dotted; no stability: equivalent linearization). Beneath: lambda_max (variational equations and "
+            "saltation matrices, 95 % batch-means CI; two trajectories where the motion has chatter). Green line: "
+            "the paper's Fig. 9 point.", "", f"![bifurcation]({rep.fig('bifurcation_chi_0.8')})", "",
+            "| rm | d0 | start | what the motion is | lambda_max (95 % CI) |", "| --- | --- | --- | --- | --- |",
+            *lines, "",
+            "Basin stability at rm = 0.15: starts x1, x1' uniform in [-A1, A1], x2 - x1 uniform in (-d0, d0), "
+            "x2' = 0 (seeded); periodic attractors told apart by their section states; chaotic motions are "
+            "grouped as one (their extent, half peak-to-peak over 100 periods, fluctuates too much to tell chaotic "
+            "attractors apart; its range is given); the fraction is over the random starts, and the last column says where the paper's "
+            "limit-cycle start goes.", "",
+            "| d0 | attractor | Ac/Au | lambda_max | fraction | limit-cycle start |", "| --- | --- | --- | --- | --- | --- |",
+            *brows, "", "Data: `bifurcation_chi_0.8.csv`.", "")
+
+
 def reproduce(out="reproduction", quick=False, log=print, fmt="png") -> Path:
     from .plots import figure_name
 
@@ -444,6 +518,7 @@ def reproduce(out="reproduction", quick=False, log=print, fmt="png") -> Path:
     rep = Report(out, quick, log, fmt)
     uncontrolled(rep)
     fig9(rep)
+    bifurcation_section(rep)
     ana, num, orb, d0s = ac_grid(rep)
     ranges = two_impact_ranges(rep, ana, num, orb)
     conclusions(rep, ana, num, orb, ranges)

@@ -16,6 +16,7 @@ from .analytic import limit_cycle
 from .params import InputError, Params
 
 SAMPLES_PER_PERIOD = 64  # of the natural period 2 pi: resolves the harmonics that matter
+NOT_REPEATING = "not repeating"  # the walls hit show no repeating block (what the motion is: lyapunov.py)
 
 
 @dataclass
@@ -38,9 +39,11 @@ class SimResult:
     x1: np.ndarray | None = field(default=None, repr=False)
     impact_times: np.ndarray | None = field(default=None, repr=False)
     impact_walls: np.ndarray | None = field(default=None, repr=False)
+    final: tuple | None = field(default=None, repr=False)  # (state, mode) at the end of the run
 
     def as_dict(self, series=False):
-        d = {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray) and v is not None}
+        d = {k: v for k, v in asdict(self).items()
+             if not isinstance(v, np.ndarray) and v is not None and k != "final"}
         if series:
             d["time"] = self.time.tolist()
             d["x1"] = self.x1.tolist()
@@ -89,7 +92,7 @@ def impact_pattern(walls) -> str:
             # canonical rotation: start with R where possible
             rots = [block[i:] + block[:i] for i in range(n)]
             return min(rots, key=lambda b: (b[0] != "R", b))
-    return "irregular"
+    return NOT_REPEATING
 
 
 def start_state(start, params: Params, settle_periods=150):
@@ -204,12 +207,18 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
         c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(params.kernel_args, float), rtol, atol, 0.1, c.max_events,
         10**8, chatter_speed)
     n_impacts = int(np.count_nonzero(np.abs(ev_w) == 1))
-    return measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
+    r = measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
+    r.final = (y.copy(), int(mode_end))
+    return r
 
 
 def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None) -> list:
     """Simulate from `n_starts` starts ('limit-cycle', 'rest', then seeded random states) and
-    group the steady states by impact pattern and amplitude (to 1 % of A1)."""
+    group the steady states by what they are (lyapunov.py): periodic motions are the same
+    attractor when their post-impact section states coincide, others when their class, pattern
+    and amplitude (to 1 % of A1) agree. Each group carries its class and lambda_max."""
+    from .lyapunov import motion_from
+
     if n_starts < 1:
         raise InputError(f"--starts must be >= 1, got {n_starts}")
     A1 = limit_cycle(params)["A1"]
@@ -223,14 +232,27 @@ def attractors(params: Params, n_starts: int, periods=400, seed=0, progress=None
     for i, st in enumerate(starts):
         r = simulate(params, start=st, periods=periods)
         label = st if isinstance(st, str) else ",".join(f"{v:.4g}" for v in st)
+        m = motion_from(params, *r.final, periods=300) if r.final is not None and r.status == "ok" else None
+        cls = m.cls if m is not None else "not classified"
+        sec = m.section_states[-12:, :3] if m is not None and m.section_states is not None else np.empty((0, 3))
         for g in groups:
-            if g["pattern"] == r.pattern and abs(g["amplitude"] - r.amplitude) < 0.01 * A1:
+            if g["class"] != cls:
+                continue
+            if cls == "periodic" and len(sec) and len(g["_section"]):
+                d = min(float(np.min(np.linalg.norm(g["_section"] - s_, axis=1))) for s_ in sec[-3:])
+                same = d < 1e-4 * A1
+            else:
+                same = g["pattern"] == r.pattern and abs(g["amplitude"] - r.amplitude) < 0.01 * A1
+            if same:
                 g["starts"].append(label)
                 break
         else:
             groups.append({"amplitude": r.amplitude, "Ac_over_Au": r.Ac_over_Au, "Omega": r.Omega,
                            "pattern": r.pattern, "impacts_per_cycle": r.impacts_per_cycle, "status": r.status,
-                           "starts": [label]})
+                           "class": cls, "lyapunov": m.lyapunov if m is not None else float("nan"),
+                           "ci": m.ci if m is not None else [float("nan")] * 2, "starts": [label], "_section": sec})
         if progress:
             progress(i + 1)
+    for g in groups:
+        del g["_section"]
     return groups

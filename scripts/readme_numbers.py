@@ -46,6 +46,7 @@ MANY_IMPACTS_SWEEP = ("cli", "sweep", "--d0", "0.01", "--rm", "0.1", "--chi", "0
                       "--quiet")
 MANY_IMPACTS_SIM = ("cli", "simulate", "--d0", "0.01", "--rm", "0.1", "--chi", "0.95")
 REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
+REPRODUCE_FULL = ("cli", "reproduce", "--out", "{tmp}/reproduction_full")
 
 REGISTRY = {
     "machine": Entry(("machine",), ("text",)),
@@ -58,6 +59,7 @@ REGISTRY = {
     "many_impacts_sim_ipc": Entry(MANY_IMPACTS_SIM, ("impacts_per_cycle",), "{:.2f}"),
     "many_impacts_sweep_ipc": Entry(MANY_IMPACTS_SWEEP, ("csv", "impacts_per_cycle"), "{:.2f}"),
     "reproduce_quick_s": Entry(REPRODUCE_QUICK, ("wall_s",), "{:.0f}"),
+    "reproduce_full_s": Entry(REPRODUCE_FULL, ("wall_s",), "{:.0f}"),
 }
 SCALE = {"tests_minutes": 1 / 60}  # seconds -> minutes
 
