@@ -1,0 +1,379 @@
+"""Blind randomized test catalogue for `impactdamper diagnose` (issue 11, "Proof").
+
+    python tests/blind_catalogue.py --out DIR [--half tune|holdout|all] [--subset N] [--jobs 1]
+
+writes DIR/<id>.csv + DIR/<id>.json (the rig sheet a user would have) and DIR/truth/<id>.json (label,
+strength, all true parameters, noise, visibility metrics) apart from the sheet. Even seeds are the tune half,
+odd seeds the holdout half; a recording depends on its seed only. The design (forms, ranges, the visibility
+criterion) is described in docs/blind_catalogue_design.md. Simulator: tests/blind_sim.py (SI).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import butter, lfilter
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from blind_sim import Diverged, Sticks, simulate, system_from_nondim  # noqa: E402
+
+PER_HALF = 63  # 3 noise levels x 21 label slots
+FS = 2000.0
+DURATION = 10.0
+NOISE_LEVELS = (0.001, 0.003, 0.01)  # of the amplitude
+EFFECTS = ("spring_nonlinearity", "friction_higher_order", "restitution_velocity", "secondary_friction",
+           "contact_compliance", "stick_slip", "clearance_asymmetry")
+NEEDS_DAMPER = {"restitution_velocity", "secondary_friction", "contact_compliance", "clearance_asymmetry"}
+# 21 slots: one clean recording in every three; each effect twice
+SCHEDULE = [lab for q in range(7) for lab in ("none", EFFECTS[q], EFFECTS[(q + 3) % 7])]
+RIGS = {  # name: (M kg, k N/m, x0 m)
+    "paper": (0.56, 763.0, 0.010),
+    "second": (0.35, 1400.0, 0.006),
+    "third": (1.2, 3000.0, 0.008),
+}
+# visibility (noise-free, effect on vs off): short span from a common state, or steady statistics
+VIS_SHORT = 1.0  # RMS difference over the first 3 periods from the same state, in units of the noise sigma
+VIS_AMPLITUDE = 0.05  # relative change of the amplitude over the recording
+VIS_MEAN = 0.02  # shift of the mean, / amplitude
+VIS_RATE = 0.15  # relative change of the impact rate
+VIS_STICK = 0.02  # fraction of time stuck (stick_slip)
+MAX_ATTEMPTS = 10
+MIN_IMPACT_RATE = 4.0  # per second, with a damper (fewer: the damper has quenched the motion)
+MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
+
+
+def seeds(half):
+    n = 2 * PER_HALF
+    return {"tune": range(0, n, 2), "holdout": range(1, n, 2), "all": range(n)}[half]
+
+
+def plan(seed):
+    j = seed // 2
+    return NOISE_LEVELS[j % 3], SCHEDULE[(j // 3) % len(SCHEDULE)]
+
+
+def _u(rng, lo, hi):
+    return float(rng.uniform(lo, hi))
+
+
+def _signed(rng, lo, hi):
+    return float(rng.choice([-1.0, 1.0]) * rng.uniform(lo, hi))
+
+
+def draw_base(rng, label):
+    """Rig, friction (non-dimensional, eq. (6)), damper, belt speed. The limit-cycle amplitude A1 of eq. (11)
+    is drawn above 2 d0 so the damper works in the impacting regime the paper studies (below it the
+    damper often quenches the motion to an irregular small one)."""
+    rig = str(rng.choice(list(RIGS)))
+    M, k, x0 = RIGS[rig]
+    damper = label in NEEDS_DAMPER or rng.uniform() < 0.8
+    dam = {"rm": _u(rng, 0.08, 0.15), "chi": _u(rng, 0.6, 0.85), "d0": _u(rng, 0.8, 1.6)} if damper else {}
+    A1 = _u(rng, max(2.0, 2.0 * dam.get("d0", 0.0)), 3.6)
+    gamma = _u(rng, 0.006, min(0.012, 0.08 / (0.75 * A1**2)))
+    nd = {"alpha": -0.75 * gamma * A1**2, "beta": _u(rng, -0.015, 0.003), "gamma": gamma}
+    if label == "stick_slip":
+        v_belt = _u(rng, 0.35, 0.8) * A1
+    else:
+        v_belt = _u(rng, 1.7, 2.4) * A1
+    return {"rig": rig, "M": M, "k": k, "x0": x0, **nd, "v_belt": v_belt, "A1": A1, **dam}
+
+
+def build(base, effect=None, d_true=None):
+    kw = {k: base[k] for k in ("rm", "d0", "chi") if k in base}
+    if d_true is not None:
+        kw["d0"] = d_true / (2 * base["x0"])
+    return system_from_nondim(base["M"], base["k"], base["x0"], base["v_belt"], base["alpha"], base["beta"],
+                              base["gamma"], **kw, **(effect or {}))
+
+
+def draw_effect(rng, label, base, sys_off, v_imp, amp, scale):
+    """The effect's physics and a scalar strength; `scale` >= 1 widens the strength on redraws.
+    amp: the effect-free motion's amplitude / x0 (scales the spring and friction laws)."""
+    x0, A1, V0 = base["x0"], amp, sys_off.V0
+    vel = A1 * x0 * sys_off.omega
+    if label == "spring_nonlinearity":
+        if rng.uniform() < 0.5:
+            c = _signed(rng, 0.08, 0.3) * scale
+            c = max(c, -0.6)
+            return {"spring": {"form": "tanh2", "c": c, "L": _u(rng, 0.7, 1.5) * A1 * x0}}, c, "c of k x (1 + c tanh^2(x/L))"
+        q, r = _signed(rng, 0.03, 0.12) * scale, _signed(rng, 0.01, 0.05) * scale
+        return ({"spring": {"form": "quad_quartic", "q": q, "r": r, "L": A1 * x0}}, math.hypot(q, r),
+                "|(q, r)| of k (x + q x^2/L + r x^4/L^3)")
+    if label == "friction_higher_order":
+        form = str(rng.choice(["stribeck_exp", "stribeck_gauss", "stribeck_rational", "tanh_coulomb"]))
+        w = _u(rng, 0.4, 1.0) * vel if form == "stribeck_exp" else _u(rng, 0.5, 1.0) * V0
+        fe = {"form": form, "w": w, "eps": _signed(rng, 0.02, 0.06) * scale, "norm": 1.0}
+        probe = build(base, {"friction_extra": dict(fe)})
+        s = np.linspace(V0 - 1.3 * vel, V0 + 1.3 * vel, 201)
+        rem = np.array([probe.friction_extra_force(si) for si in s]) / (fe["eps"] * probe.F0)
+        fe["norm"] = float(np.abs(rem).max())
+        return {"friction_extra": fe}, fe["eps"], "eps: largest beyond-cubic friction over the slip range, / F(V0)"
+    if label == "restitution_velocity":
+        chi = base["chi"]
+        if rng.uniform() < 0.5:
+            p = min(_u(rng, 0.15, 0.5) * scale, 1.2)
+            return ({"restitution": {"form": "power", "e_ref": chi, "v_ref": v_imp, "p": p}}, p,
+                    "p of e = chi (v/v_ref)^-p")
+        e_hi = min(1.0, chi + _u(rng, 0.1, 0.25) * scale)
+        vs = v_imp * _u(rng, 0.5, 1.5)
+        E = math.exp(-v_imp / vs)
+        e_lo = (chi - e_hi * E) / (1 - E)
+        if e_lo < 0.05:
+            e_lo = 0.05
+        return ({"restitution": {"form": "exp", "e_lo": e_lo, "e_hi": e_hi, "v_star": vs}}, e_hi - e_lo,
+                "e_hi - e_lo of e = e_lo + (e_hi - e_lo) exp(-v/v*)")
+    if label == "secondary_friction":
+        m, om = sys_off.m, sys_off.omega
+        if rng.uniform() < 0.5:
+            kap = _u(rng, 0.1, 0.6) * scale
+            return {"drag": {"c": kap * m * om, "mu": 0.0, "w": 1.0}}, kap, "c / (m omega), viscous"
+        mu, kap = _u(rng, 0.05, 0.35) * scale, _u(rng, 0.0, 0.2)
+        return ({"drag": {"c": kap * m * om, "mu": mu, "w": 0.01 * x0 * om}}, mu,
+                "mu of Coulomb (tanh) + viscous drag, with c / (m omega) = %.3g" % kap)
+    if label == "contact_compliance":
+        Tc = _u(rng, 2e-3, 8e-3) * min(scale, 2.0)
+        M, m = sys_off.M, sys_off.m
+        meff = M * m / (M + m)
+        # Hertz contact duration T = 2.943 (5 meff / (4 K))^(2/5) v^(-1/5), at the typical impact speed
+        K = 1.25 * meff * (2.943 / (Tc * v_imp**0.2)) ** 2.5
+        return {"contact": {"K": K, "Tc": Tc, "v_ref": v_imp}}, Tc, "contact duration at the typical impact speed, s"
+    if label == "stick_slip":
+        s = _u(rng, 0.1, 0.6) * scale
+        return {"static": {"s": s}}, s, "s of static friction (1 + s) F_k(0+)"
+    if label == "clearance_asymmetry":
+        delta = _signed(rng, 0.08, 0.25) * min(scale, 1.6)
+        return {"d_true": sys_off.d * (1 + delta)}, delta, "(d_true - d_sheet) / d_sheet"
+    raise ValueError(label)
+
+
+def _stats(res, t_rec0, n_rec):
+    X = res.y[0][1 : 2 * n_rec + 1 : 2]
+    lo, hi = np.percentile(X, [0.5, 99.5])
+    imp = [i for i in res.impacts if i[0] >= t_rec0]
+    n_imp = len(imp) + len([c for c in res.contacts if c[0] >= t_rec0])
+    stick = sum(max(0.0, b - max(a, t_rec0)) for a, b in res.sticks if b > t_rec0)
+    return {"amplitude_m": (hi - lo) / 2, "mean_m": float(X.mean()), "impacts_per_s": n_imp / DURATION,
+            "stick_fraction": stick / DURATION,
+            "median_impact_speed_m_per_s": float(np.median([i[2] for i in imp])) if imp else None}
+
+
+def _queries(t_pre, n):
+    # k = 2i: the sample t_i; k = 2i +- 1: half a sample either side (velocities for the accelerometer)
+    return t_pre + np.arange(-1, 2 * n + 1) / (2 * FS)
+
+
+def _run(sys_, y0, t_pre, n, no_stick):
+    q = _queries(t_pre, n)
+    res = simulate(sys_, y0, q[-1] + 1e-6, q, raise_on_stick=no_stick)
+    return res, q  # res.y[:, k + 1] is the state at query k
+
+
+def generate(seed):
+    """(sheet, truth, time, signal column name, signal) of one recording."""
+    level, label = plan(seed)
+    rng = np.random.default_rng([seed, 20261212])
+    n = int(round(DURATION * FS))
+    last_err = None
+    rejected = []
+    for attempt in range(MAX_ATTEMPTS):
+        scale = 1.0 + 0.35 * attempt
+        base = draw_base(rng, label)
+        sys_off = build(base)
+        x0, om = base["x0"], sys_off.omega
+        amp0 = base["A1"] * _u(rng, 0.55, 1.05)
+        ph = _u(rng, 0, 2 * math.pi)
+        y0 = [x0 * (1 + amp0 * math.cos(ph)), -x0 * om * amp0 * math.sin(ph),
+              _u(rng, -0.45, 0.45) * sys_off.d, 0.0]
+        t_pre = _u(rng, 3.0, 5.0)
+        no_stick = label != "stick_slip"
+        try:
+            off, q = _run(sys_off, y0, t_pre, n, no_stick=no_stick)
+            st_off = _stats(off, t_pre, n)
+            if base.get("rm") and (st_off["impacts_per_s"] < MIN_IMPACT_RATE
+                                   or st_off["amplitude_m"] < MIN_AMPLITUDE_D0 * base["d0"] * x0):
+                raise Diverged("quenched: too few impacts or too small an amplitude")
+            effect, strength, strength_def = ({}, 0.0, "") if label == "none" else draw_effect(
+                rng, label, base, sys_off, st_off["median_impact_speed_m_per_s"] or 1.0,
+                st_off["amplitude_m"] / x0, scale)
+            d_true = effect.pop("d_true", None)
+            sys_on = build(base, effect, d_true)
+            if label == "none":
+                on, st_on = off, st_off
+            else:
+                on, _ = _run(sys_on, y0, t_pre, n, no_stick=no_stick)
+                st_on = _stats(on, t_pre, n)
+                if sys_on.m > 0 and (st_on["impacts_per_s"] < MIN_IMPACT_RATE
+                                     or st_on["amplitude_m"] < MIN_AMPLITUDE_D0 * base["d0"] * x0):
+                    raise Diverged("quenched by the effect")
+            vis = visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level)
+        except (Sticks, Diverged) as exc:
+            last_err = f"attempt {attempt}: {type(exc).__name__}: {exc}"
+            rejected.append(last_err)
+            continue
+        if label == "none" or vis["visible"]:
+            break
+        last_err = f"attempt {attempt}: not visible " + json.dumps({k: round(float(v), 4) for k, v in vis.items() if k not in ("thresholds", "visible")})
+        rejected.append(last_err)
+    else:
+        raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")
+    sensor = "acceleration" if rng.uniform() < 1 / 3 else "displacement"
+    t = np.arange(n) / FS
+    X = on.y[0][1 : 2 * n + 1 : 2]
+    # acceleration averaged over each sample interval [t_i - dt/2, t_i + dt/2]: (V(t_i + dt/2) - V(t_i - dt/2)) / dt
+    V = on.y[1]
+    acc = (V[2 : 2 * n + 2 : 2] - V[0 : 2 * n : 2]) * FS
+    clean = X if sensor == "displacement" else acc
+    amp_x = st_on["amplitude_m"]
+    amp = amp_x if sensor == "displacement" else amp_x * sys_on.omega**2
+    signal, noise = add_noise(rng, clean, amp, level, sensor)
+    sheet = {"primary_mass_kg": base["M"], "spring_stiffness_N_per_m": base["k"], "static_offset_m": x0,
+             "belt_speed_m_per_s": sys_on.V0}
+    fr_err = {k: _u(rng, -0.1, 0.1) for k in ("alpha", "beta", "gamma")}
+    sheet["friction"] = {k: base[k] * (1 + fr_err[k]) for k in ("alpha", "beta", "gamma")}
+    if base.get("rm"):
+        sheet.update({"secondary_mass_kg": base["rm"] * base["M"], "clearance_m": 2 * base["d0"] * x0,
+                      "restitution": base["chi"]})
+    else:
+        sheet["secondary_mass_kg"] = 0.0
+    sheet["source"] = f"blind catalogue (tests/blind_catalogue.py), seed {seed}"
+    truth = {"id": rec_id(seed), "seed": seed, "half": "tune" if seed % 2 == 0 else "holdout", "label": label,
+             "strength": strength, "strength_definition": strength_def, "attempts": attempt + 1, "rejected": rejected,
+             "sensor": sensor, "rig": base["rig"], "nondim": {k: base[k] for k in
+                                                              ("alpha", "beta", "gamma", "v_belt", "A1", "rm", "chi", "d0") if k in base},
+             "true": {"M": sys_on.M, "k": sys_on.k, "F0": sys_on.F0, "x0": sys_on.x0, "V0": sys_on.V0,
+                      "F1": sys_on.F1, "F2": sys_on.F2, "F3": sys_on.F3, "m": sys_on.m, "d": sys_on.d,
+                      "e": sys_on.e, "spring": sys_on.spring, "friction_extra": sys_on.friction_extra,
+                      "restitution": sys_on.restitution, "drag": sys_on.drag, "contact": sys_on.contact,
+                      "static": sys_on.static},
+             "sheet_friction_error": fr_err, "start": {"y0": y0, "pre_roll_s": t_pre},
+             "noise": noise, "stats_effect_on": st_on, "stats_effect_off": st_off, "visibility": vis}
+    return sheet, truth, t, ("displacement_m" if sensor == "displacement" else "acceleration_m_per_s2"), signal
+
+
+def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level):
+    """Effect on vs off, noise-free. short: from the SAME state at the recording's start, RMS difference of X
+    over 3 periods, in units of this recording's noise sigma (level x amplitude) (a common start keeps the
+    sensitivity of impacting motion out of it);
+    stats: amplitude, mean, impact rate over the recording from the same initial state."""
+    amp = st_on["amplitude_m"]
+    if label == "none":
+        return {"visible": True, "criterion": "clean"}
+    T = 2 * math.pi / sys_on.omega
+    y_start = on.y[:, 1].copy()
+    if label == "clearance_asymmetry":  # a state inside the narrower clearance
+        half = 0.999 * min(sys_on.d, sys_off.d) / 2
+        y_start[2] = min(max(y_start[2], -half), half)
+    tq = np.linspace(0, 3 * T, 600)
+    try:
+        a = simulate(sys_on, y_start, tq[-1] + 1e-9, tq, raise_on_stick=no_stick).y[0]
+        b = simulate(sys_off, y_start, tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
+        short = float(np.sqrt(np.mean((a - b) ** 2)) / (level * amp))
+    except (Sticks, Diverged):
+        short = float("nan")
+    d_amp = abs(st_on["amplitude_m"] - st_off["amplitude_m"]) / st_off["amplitude_m"]
+    d_mean = abs(st_on["mean_m"] - st_off["mean_m"]) / amp
+    d_rate = (abs(st_on["impacts_per_s"] - st_off["impacts_per_s"]) / st_off["impacts_per_s"]
+              if st_off["impacts_per_s"] > 0 else 0.0)
+    ok = (short > VIS_SHORT) or d_amp > VIS_AMPLITUDE or d_mean > VIS_MEAN or d_rate > VIS_RATE
+    if label == "stick_slip":
+        ok = ok and st_on["stick_fraction"] > VIS_STICK
+    return {"visible": bool(ok), "short_rms_over_noise_sigma": short, "amplitude_change": d_amp,
+            "mean_shift_over_amplitude": d_mean, "impact_rate_change": d_rate,
+            "stick_fraction": st_on["stick_fraction"],
+            "thresholds": {"short": VIS_SHORT, "amplitude": VIS_AMPLITUDE, "mean": VIS_MEAN, "rate": VIS_RATE,
+                           "stick": VIS_STICK}}
+
+
+def add_noise(rng, clean, amp, level, sensor):
+    n = len(clean)
+    sigma = level * amp
+    kind = str(rng.choice(["white", "white", "ar1", "lowpass"]))
+    w = rng.standard_normal(n)
+    spec = {"level": level, "amplitude": amp, "sigma": sigma, "kind": kind,
+            "units": "m" if sensor == "displacement" else "m/s^2"}
+    if kind == "ar1":
+        phi = _u(rng, 0.6, 0.95)
+        w = lfilter([1.0], [1.0, -phi], w)
+        spec["phi"] = phi
+    elif kind == "lowpass":
+        fc = _u(rng, 40.0, 300.0)
+        b, a = butter(2, fc / (FS / 2))
+        w = lfilter(b, a, w)
+        spec["cutoff_hz"] = fc
+    w = w / w.std() * sigma
+    t = np.arange(n) / FS
+    D = _u(rng, 0.01, 0.05) * amp  # slow drift: a ramp and a slow sine, largest excursion D
+    P = _u(rng, 15.0, 60.0)
+    drift = _u(rng, -1, 1) * (2 * t / t[-1] - 1) + _u(rng, -1, 1) * np.sin(2 * np.pi * t / P + _u(rng, 0, 6.3))
+    drift = D * drift / max(np.abs(drift).max(), 1e-12)
+    spec["drift"] = {"max_m_or_m_per_s2": D, "sine_period_s": P}
+    x = clean + w + drift
+    n_spk = int(rng.integers(2, 7))
+    pos = np.sort(rng.choice(np.arange(10, n - 10), n_spk, replace=False))
+    spikes = []
+    for p_ in pos:
+        width = 1 if rng.uniform() < 0.7 else 2
+        s = float(rng.choice([-1.0, 1.0])) * 0.15 * amp
+        x[p_ : p_ + width] += s
+        spikes.append({"index": int(p_), "width": width, "size": s})
+    spec["spikes"] = spikes
+    if rng.uniform() < 0.3:
+        bits = int(rng.choice([10, 11, 12]))
+        lo, hi = x.min(), x.max()
+        span = (hi - lo) * 1.2
+        q = span / 2**bits
+        x = np.round(x / q) * q
+        spec["quantization"] = {"bits": bits, "step": q}
+    return x, spec
+
+
+def rec_id(seed):
+    return f"bc{seed:03d}"
+
+
+def write(out: Path, seed):
+    t0 = time.perf_counter()
+    sheet, truth, t, col, x = generate(seed)
+    rid = rec_id(seed)
+    truth["generation_s"] = time.perf_counter() - t0
+    with open(out / f"{rid}.csv", "w") as f:
+        f.write(f"time_s,{col}\n")
+        f.write("\n".join(f"{a:.7f},{b:.10e}" for a, b in zip(t, x)))
+        f.write("\n")
+    (out / f"{rid}.json").write_text(json.dumps(sheet, indent=1) + "\n")
+    (out / "truth" / f"{rid}.json").write_text(json.dumps(truth, indent=1) + "\n")
+    return rid, truth["label"], truth["noise"]["level"], truth["generation_s"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, help="folder for <id>.csv, <id>.json and truth/<id>.json")
+    ap.add_argument("--half", choices=["tune", "holdout", "all"], default="all")
+    ap.add_argument("--subset", type=int, default=None, help="only the first N recordings of the half")
+    ap.add_argument("--jobs", type=int, default=1)
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    (out / "truth").mkdir(parents=True, exist_ok=True)
+    todo = list(seeds(a.half))[: a.subset]
+    t0 = time.perf_counter()
+    if a.jobs > 1:
+        from multiprocessing import Pool
+        from functools import partial
+        with Pool(a.jobs) as pool:
+            rows = pool.map(partial(write, out), todo, chunksize=1)
+    else:
+        rows = []
+        for s in todo:
+            rows.append(write(out, s))
+            print(f"{rows[-1][0]}: {rows[-1][3]:.1f} s", file=sys.stderr, flush=True)
+    print(f"wrote {len(rows)} recordings to {out} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
