@@ -162,6 +162,14 @@ def _stats(res, t_rec0, n_rec):
             "median_impact_speed_m_per_s": float(np.median([i[2] for i in imp])) if imp else None}
 
 
+def clean_signals(res, n):
+    """Noise-free displacement X(t_i) and the acceleration averaged over each sample interval
+    [t_i - dt/2, t_i + dt/2], (V(t_i + dt/2) - V(t_i - dt/2)) / dt: an impact is a pulse of area = its velocity jump."""
+    X = res.y[0][1 : 2 * n + 1 : 2]
+    V = res.y[1]
+    return X, (V[2 : 2 * n + 2 : 2] - V[0 : 2 * n : 2]) * FS
+
+
 def _queries(t_pre, n):
     # k = 2i: the sample t_i; k = 2i +- 1: half a sample either side (velocities for the accelerometer)
     return t_pre + np.arange(-1, 2 * n + 1) / (2 * FS)
@@ -223,10 +231,7 @@ def generate(seed):
         raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")
     sensor = "acceleration" if rng.uniform() < 1 / 3 else "displacement"
     t = np.arange(n) / FS
-    X = on.y[0][1 : 2 * n + 1 : 2]
-    # acceleration averaged over each sample interval [t_i - dt/2, t_i + dt/2]: (V(t_i + dt/2) - V(t_i - dt/2)) / dt
-    V = on.y[1]
-    acc = (V[2 : 2 * n + 2 : 2] - V[0 : 2 * n : 2]) * FS
+    X, acc = clean_signals(on, n)
     clean = X if sensor == "displacement" else acc
     amp_x = st_on["amplitude_m"]
     amp = amp_x if sensor == "displacement" else amp_x * sys_on.omega**2

@@ -1,0 +1,174 @@
+"""Score `impactdamper diagnose` on a blind catalogue (tests/blind_catalogue.py).
+
+    python tests/blind_evaluate.py DIR --out REPORT.md [--json OUT] [--timeout 300] [--subset N]
+
+Runs `python -m impactdamper diagnose DIR/<id>.csv --rig DIR/<id>.json --json=<tmp>` on every recording (the
+same Python as this script), reads the verdict and compares it with DIR/truth/<id>.json. Writes, per noise level,
+a confusion matrix (truth label x verdict), the fraction named right, the false alarms (an effect named on a clean
+recording, a wrong effect named, or `unexplained` on a clean one) and, for each miss, the detection limit the
+output reports (`detection_limits`, else "not reported"). A crash or a timeout is counted and shown, never
+dropped.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+CRASH, TIMEOUT = "(crash)", "(timeout)"
+
+
+def run_one(csv, rig, timeout):
+    """(verdict, full output or None, note, seconds)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "d.json"
+        cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), "--rig", str(rig), f"--json={out}"]
+        t0 = time.perf_counter()
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return TIMEOUT, None, f"no verdict in {timeout} s", time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        if p.returncode != 0 or not out.exists():
+            tail = (p.stderr.strip().splitlines() or ["(no stderr)"])[-1][:200]
+            return CRASH, None, f"exit {p.returncode}: {tail}", dt
+        try:
+            d = json.loads(out.read_text())
+        except json.JSONDecodeError as exc:
+            return CRASH, None, f"unreadable JSON: {exc}", dt
+    return verdict_of(d), d, "", dt
+
+
+def verdict_of(d):
+    v = d.get("verdict")
+    if isinstance(v, dict):
+        v = v.get("effect")
+    return str(v) if v is not None else CRASH
+
+
+def detection_limit(d, label):
+    """What the output says about the smallest detectable strength of the true effect."""
+    if d is None:
+        return "not reported"
+    lim = d.get("detection_limits")
+    if lim is None and isinstance(d.get("verdict"), dict):
+        lim = d["verdict"].get("detection_limits")
+    if lim is None:
+        return "not reported"
+    if isinstance(lim, dict):
+        return json.dumps(lim.get(label, lim), default=str)[:160]
+    if isinstance(lim, list):
+        hits = [x for x in lim if isinstance(x, dict) and label in (x.get("effect"), x.get("candidate"))]
+        return json.dumps(hits[0] if hits else lim, default=str)[:160]
+    return str(lim)[:160]
+
+
+def classify(label, verdict):
+    if verdict == label:
+        return "right"
+    if verdict in (CRASH, TIMEOUT):
+        return "failed"
+    if label == "none":
+        return "false_alarm"  # an effect or `unexplained` on a clean recording
+    if verdict not in ("none", "unexplained"):
+        return "false_alarm"  # a wrong effect named
+    return "miss"
+
+
+def evaluate(folder: Path, timeout, subset=None, log=print):
+    rows = []
+    ids = sorted(p.stem for p in (folder / "truth").glob("*.json"))[:subset]
+    for i, rid in enumerate(ids):
+        truth = json.loads((folder / "truth" / f"{rid}.json").read_text())
+        verdict, d, note, dt = run_one(folder / f"{rid}.csv", folder / f"{rid}.json", timeout)
+        row = {"id": rid, "label": truth["label"], "level": truth["noise"]["level"], "sensor": truth["sensor"],
+               "rig": truth["rig"], "strength": truth["strength"], "verdict": verdict, "note": note,
+               "seconds": round(dt, 2)}
+        row["outcome"] = classify(row["label"], verdict)
+        if row["outcome"] == "miss":
+            row["detection_limit"] = detection_limit(d, row["label"])
+        rows.append(row)
+        log(f"[{i + 1}/{len(ids)}] {rid}: {row['label']} -> {verdict} ({row['outcome']}, {dt:.1f} s)")
+    return rows
+
+
+def summarize(rows):
+    by_level = defaultdict(list)
+    for r in rows:
+        by_level[r["level"]].append(r)
+    out = {}
+    for lev, rs in sorted(by_level.items()):
+        c = Counter(r["outcome"] for r in rs)
+        out[f"{lev * 100:g} %"] = {"n": len(rs), "right": c["right"], "fraction_right": c["right"] / len(rs),
+                                   "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"]}
+    c = Counter(r["outcome"] for r in rows)
+    out["all"] = {"n": len(rows), "right": c["right"], "fraction_right": c["right"] / max(len(rows), 1),
+                  "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"]}
+    return out
+
+
+def report_md(rows, folder, cmd):
+    labels = sorted({r["label"] for r in rows}, key=lambda s: (s != "none", s))
+    verdicts = sorted({r["verdict"] for r in rows} | set(labels), key=lambda s: (s != "none", s == "unexplained", s))
+    summ = summarize(rows)
+    L = ["# Blind catalogue: diagnose scored", "",
+         f"Made by `{cmd}` on `{folder}` ({len(rows)} recordings). Design: docs/blind_catalogue_design.md.",
+         "A false alarm is an effect named on a clean recording, a wrong effect named, or `unexplained` on a "
+         "clean one; a crash or timeout is counted as failed.", "",
+         "| noise | n | named right | fraction | false alarms | misses | failed |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for k, s in summ.items():
+        L.append(f"| {k} | {s['n']} | {s['right']} | {s['fraction_right'] * 100:.0f} % | {s['false_alarms']} | "
+                 f"{s['misses']} | {s['failed']} |")
+    for lev in sorted({r["level"] for r in rows}):
+        rs = [r for r in rows if r["level"] == lev]
+        L += ["", f"## Noise {lev * 100:g} % of the amplitude: truth (rows) x verdict (columns)", "",
+              "| truth \\ verdict | " + " | ".join(verdicts) + " |", "| --- |" + " --- |" * len(verdicts)]
+        for lab in labels:
+            cnt = Counter(r["verdict"] for r in rs if r["label"] == lab)
+            if sum(cnt.values()):
+                L.append(f"| {lab} | " + " | ".join(str(cnt.get(v, "")) for v in verdicts) + " |")
+    bad = [r for r in rows if r["outcome"] != "right"]
+    if bad:
+        L += ["", "## Not named right", "", "| id | noise | sensor | rig | truth | strength | verdict | outcome | "
+              "detection limit / note |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in bad:
+            L.append(f"| {r['id']} | {r['level'] * 100:g} % | {r['sensor']} | {r['rig']} | {r['label']} | "
+                     f"{r['strength']:.3g} | {r['verdict']} | {r['outcome']} | "
+                     f"{(r.get('detection_limit') or r['note'] or '').replace('|', '/')} |")
+    secs = [r["seconds"] for r in rows]
+    if secs:
+        L += ["", f"diagnose wall time per recording: median {sorted(secs)[len(secs) // 2]:.1f} s, "
+                  f"max {max(secs):.1f} s (shared machine: noisy)."]
+    return "\n".join(L) + "\n"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", help="a catalogue folder (with truth/)")
+    ap.add_argument("--out", required=True, help="report, Markdown")
+    ap.add_argument("--json", help="rows and summary as JSON")
+    ap.add_argument("--timeout", type=float, default=300.0, help="seconds per recording")
+    ap.add_argument("--subset", type=int, help="only the first N recordings")
+    a = ap.parse_args(argv)
+    folder = Path(a.folder)
+    if not (folder / "truth").is_dir():
+        print(f"error: {folder}: no truth/ folder (make one with tests/blind_catalogue.py)", file=sys.stderr)
+        return 2
+    rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True))
+    cmd = "python tests/blind_evaluate.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(report_md(rows, folder, cmd))
+    if a.json:
+        Path(a.json).write_text(json.dumps({"summary": summarize(rows), "rows": rows}, indent=1) + "\n")
+    print(json.dumps(summarize(rows)["all"]), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

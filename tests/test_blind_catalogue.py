@@ -1,0 +1,117 @@
+"""The blind catalogue's simulator (tests/blind_sim.py) checked against independent physics, and its generator
+(tests/blind_catalogue.py) checked for determinism and for keeping the truth off the rig sheet."""
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import blind_catalogue as bc  # noqa: E402
+from blind_sim import system_from_nondim, simulate  # noqa: E402
+
+PAPER = dict(M=0.56, k=763.0, x0=0.010)
+
+
+def _damper_run(t_end=3.0, **kw):
+    s = system_from_nondim(**PAPER, v_belt=6.0, alpha=-0.04, beta=-0.0099, gamma=0.0088, rm=0.12, d0=1.1,
+                           chi=0.7, **kw)
+    y0 = [s.x0 * 3.2, 0.0, 0.3 * s.d, 0.0]
+    return s, simulate(s, y0, t_end, np.linspace(0, t_end, 2001), raise_on_stick=True)
+
+
+def test_impacts_conserve_momentum_and_lose_the_energy_restitution_says():
+    s, r = _damper_run()
+    assert len(r.impacts) > 20
+    mu = s.M * s.m / (s.M + s.m)
+    for (t, side, vr, e, Vb, Va, Wb, Wa) in r.impacts:
+        p_before = s.M * Vb + s.m * (Vb + Wb)
+        p_after = s.M * Va + s.m * (Va + Wa)
+        assert p_after == pytest.approx(p_before, rel=1e-12, abs=1e-15)
+        ke_b = 0.5 * s.M * Vb**2 + 0.5 * s.m * (Vb + Wb) ** 2
+        ke_a = 0.5 * s.M * Va**2 + 0.5 * s.m * (Va + Wa) ** 2
+        assert ke_a <= ke_b
+        # the loss of a two-body impact: mu (1 - e^2) w^2 / 2 with the reduced mass mu
+        assert ke_b - ke_a == pytest.approx(0.5 * mu * (1 - e * e) * Wb * Wb, rel=1e-9)
+        assert side * Wb > 0  # moving into the wall it hits
+
+
+def test_walls_never_crossed_and_short_spans_converge_with_the_step():
+    s, r = _damper_run(t_end=1.0)
+    assert np.all(np.abs(r.y[2]) <= s.d / 2 * (1 + 1e-9))
+    T = 2 * math.pi / s.omega
+    fine = simulate(s, [s.x0 * 3.2, 0.0, 0.3 * s.d, 0.0], 1.0, r.t, raise_on_stick=True, max_step=T / 600)
+    assert len(fine.impacts) == len([i for i in r.impacts if i[0] <= 1.0])
+    assert np.max(np.abs(fine.y[0] - r.y[0])) < 1e-7 * s.x0
+
+
+def test_no_damper_no_effect_amplitude_is_the_averaged_limit_cycle():
+    # eq. (11): A1 = sqrt(-4 alpha / (3 gamma)), valid for small alpha, gamma
+    alpha, gamma = -0.02, 0.006
+    A1 = math.sqrt(-4 * alpha / (3 * gamma))
+    s = system_from_nondim(**PAPER, v_belt=3 * A1, alpha=alpha, beta=-0.005, gamma=gamma)
+    t = np.linspace(25, 30, 5001)
+    r = simulate(s, [s.x0 * (1 + A1), 0, 0, 0], 30.0, t, raise_on_stick=True)
+    amp = (r.y[0].max() - r.y[0].min()) / 2 / s.x0
+    assert amp == pytest.approx(A1, rel=0.02)
+    assert np.mean(r.y[0]) / s.x0 == pytest.approx(1.0, abs=0.05)  # oscillates about x0 = F(V0)/k
+
+
+def test_stick_phases_move_with_the_belt_and_end_at_the_static_limit():
+    s = system_from_nondim(**PAPER, v_belt=1.2, alpha=-0.04, beta=-0.0099, gamma=0.0088, static={"s": 0.3})
+    t = np.linspace(0, 4, 8001)
+    r = simulate(s, [s.x0 * 3.0, 0.0, 0, 0], 4.0, t)
+    assert len(r.sticks) >= 3
+    Fs = 1.3 * s.kinetic(0.0)
+    for a, b in r.sticks[:-1]:
+        inside = (t > a + 1e-4) & (t < b - 1e-4)
+        if inside.sum() < 3:
+            continue
+        assert np.allclose(r.y[1][inside], s.V0, rtol=1e-12)
+        # displacement grows at the belt speed (finite differences of X, not the velocity state)
+        assert np.allclose(np.diff(r.y[0][inside]) / np.diff(t[inside]), s.V0, rtol=1e-6)
+        # released when the spring force k X reaches the static friction limit
+        x_end = np.interp(b, t, r.y[0])
+        assert s.k * x_end == pytest.approx(Fs, rel=2e-3)
+
+
+def test_accelerometer_signal_integrates_to_the_displacement():
+    s, _ = _damper_run()
+    n = 2000
+    q = bc._queries(0.5, n)
+    res = simulate(s, [s.x0 * 3.2, 0.0, 0.3 * s.d, 0.0], q[-1] + 1e-6, q, raise_on_stick=True)
+    X, acc = bc.clean_signals(res, n)
+    dt = 1 / bc.FS
+    v_half = res.y[1][0] + dt * np.cumsum(acc)  # V(t_i + dt/2), from the first half-sample velocity only
+    X_rec = X[0] + dt * np.concatenate([[0.0], np.cumsum(v_half[:-1])])
+    amp = (X.max() - X.min()) / 2
+    assert np.max(np.abs(X_rec - X)) < 0.01 * amp
+    # impacts show up as pulses whose area is the primary's velocity jump
+    big = np.abs(acc) > 5 * np.median(np.abs(acc))
+    assert big.any()
+
+
+def test_generator_is_deterministic_and_keeps_the_truth_off_the_sheet():
+    a = bc.generate(2)
+    b = bc.generate(2)
+    assert a[0] == b[0] and a[3] == b[3]
+    np.testing.assert_array_equal(a[4], b[4])
+    sheet, truth = a[0], a[1]
+    assert "label" not in sheet and truth["label"] not in str(sheet)
+    for key in ("alpha", "beta", "gamma"):
+        ratio = sheet["friction"][key] / truth["nondim"][key]
+        assert 0.9 <= ratio <= 1.1
+    assert truth["half"] == "tune"
+    level, label = bc.plan(2)
+    assert truth["noise"]["level"] == level and truth["label"] == label
+
+
+def test_schedule_balances_labels_and_noise_per_half():
+    for half in ("tune", "holdout"):
+        plans = [bc.plan(s) for s in bc.seeds(half)]
+        assert len(plans) >= 48
+        for lev in bc.NOISE_LEVELS:
+            labs = [lab for lv, lab in plans if lv == lev]
+            assert labs.count("none") == len(labs) // 3
+            assert {lab for lab in labs} == {"none", *bc.EFFECTS}
