@@ -32,3 +32,9 @@ derive: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
+
+# the blind catalogue's held-out half (tests/blind_catalogue.py), scored by tests/blind_evaluate.py
+.PHONY: catalogue
+catalogue: $(STAMP)
+	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout --half holdout
+	$(BIN)/python tests/blind_evaluate.py catalogue/holdout --out docs/blind_catalogue.md --json catalogue/holdout-scores.json

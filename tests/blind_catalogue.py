@@ -355,14 +355,37 @@ def write(out: Path, seed):
     return rid, truth["label"], truth["noise"]["level"], truth["generation_s"]
 
 
+def summary(out: Path):
+    """Counts over the truth files of a catalogue folder (what was drawn), as text."""
+    from collections import Counter
+    tr = [json.loads(p.read_text()) for p in sorted((out / "truth").glob("*.json"))]
+    lines = [f"{len(tr)} recordings in {out}"]
+    for key, f in (("label", lambda t: t["label"]), ("noise level", lambda t: t["noise"]["level"]),
+                   ("noise kind", lambda t: t["noise"]["kind"]), ("sensor", lambda t: t["sensor"]),
+                   ("rig", lambda t: t["rig"]), ("damper", lambda t: t["true"]["m"] > 0),
+                   ("quantized", lambda t: "quantization" in t["noise"]), ("attempts", lambda t: t["attempts"])):
+        lines.append(f"{key}: " + ", ".join(f"{k}: {v}" for k, v in sorted(Counter(map(f, tr)).items(), key=str)))
+    gen = [t.get("generation_s", 0) for t in tr]
+    lines.append(f"generation: {sum(gen):.0f} s in all, median {sorted(gen)[len(gen) // 2]:.1f} s")
+    for lab in EFFECTS:
+        st = sorted(t["strength"] for t in tr if t["label"] == lab)
+        if st:
+            lines.append(f"  {lab}: strengths " + ", ".join(f"{v:.3g}" for v in st))
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="folder for <id>.csv, <id>.json and truth/<id>.json")
     ap.add_argument("--half", choices=["tune", "holdout", "all"], default="all")
     ap.add_argument("--subset", type=int, default=None, help="only the first N recordings of the half")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--summary", action="store_true", help="only print what the truth files in --out hold")
     a = ap.parse_args(argv)
     out = Path(a.out)
+    if a.summary:
+        print(summary(out))
+        return 0
     (out / "truth").mkdir(parents=True, exist_ok=True)
     todo = list(seeds(a.half))[: a.subset]
     t0 = time.perf_counter()

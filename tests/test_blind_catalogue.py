@@ -115,3 +115,22 @@ def test_schedule_balances_labels_and_noise_per_half():
             labs = [lab for lv, lab in plans if lv == lev]
             assert labs.count("none") == len(labs) // 3
             assert {lab for lab in labs} == {"none", *bc.EFFECTS}
+
+
+def test_evaluator_scores_outcomes_and_counts_a_crash(tmp_path):
+    import blind_evaluate as be
+
+    assert be.classify("none", "none") == "right"
+    assert be.classify("none", "unexplained") == "false_alarm"
+    assert be.classify("none", "stick_slip") == "false_alarm"
+    assert be.classify("stick_slip", "spring_nonlinearity") == "false_alarm"
+    assert be.classify("stick_slip", "none") == "miss"
+    assert be.classify("stick_slip", "unexplained") == "miss"
+    assert be.classify("stick_slip", be.TIMEOUT) == "failed"
+    assert be.verdict_of({"verdict": {"effect": "none"}}) == "none"
+    assert be.verdict_of({"verdict": "stick_slip"}) == "stick_slip"
+    # a recording diagnose cannot read is counted as a crash, with its error line
+    (tmp_path / "bad.csv").write_text("time_s,displacement_m\n0,1\n")
+    (tmp_path / "bad.json").write_text('{"primary_mass_kg": 0.56, "spring_stiffness_N_per_m": 763.0}')
+    verdict, d, note, _ = be.run_one(tmp_path / "bad.csv", tmp_path / "bad.json", timeout=120)
+    assert verdict == be.CRASH and d is None and "exit 2" in note
