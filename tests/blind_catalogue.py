@@ -130,9 +130,9 @@ def draw_effect(rng, label, base, sys_off, v_imp, amp, scale):
     if label == "secondary_friction":
         m, om = sys_off.m, sys_off.omega
         if rng.uniform() < 0.5:
-            kap = _u(rng, 0.1, 0.6) * scale
+            kap = _u(rng, 0.05, 0.4) * scale
             return {"drag": {"c": kap * m * om, "mu": 0.0, "w": 1.0}}, kap, "c / (m omega), viscous"
-        mu, kap = _u(rng, 0.05, 0.35) * scale, _u(rng, 0.0, 0.2)
+        mu, kap = _u(rng, 0.03, 0.25) * scale, _u(rng, 0.0, 0.15)
         return ({"drag": {"c": kap * m * om, "mu": mu, "w": 0.01 * x0 * om}}, mu,
                 "mu of Coulomb (tanh) + viscous drag, with c / (m omega) = %.3g" % kap)
     if label == "contact_compliance":
@@ -188,8 +188,8 @@ def generate(seed):
     n = int(round(DURATION * FS))
     last_err = None
     rejected = []
+    scale = 1.0  # widened by 35 % after each draw that was not visible (not after a rejected one)
     for attempt in range(MAX_ATTEMPTS):
-        scale = 1.0 + 0.35 * attempt
         base = draw_base(rng, label)
         sys_off = build(base)
         x0, om = base["x0"], sys_off.omega
@@ -225,6 +225,7 @@ def generate(seed):
             continue
         if label == "none" or vis["visible"]:
             break
+        scale += 0.35
         last_err = f"attempt {attempt}: not visible " + json.dumps({k: round(float(v), 4) for k, v in vis.items() if k not in ("thresholds", "visible")})
         rejected.append(last_err)
     else:
