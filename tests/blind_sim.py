@@ -131,6 +131,11 @@ class System:
     def static_limit(self):
         return (1 + self.static["s"]) * self.kinetic(0.0)
 
+    def _contact_damping(self):
+        if "lam_v" not in self._extra_cache:
+            self._extra_cache["lam_v"] = contact_damping_for(self.e)
+        return self._extra_cache["lam_v"]
+
     def restitution_at(self, vr):
         r = self.restitution
         if r is None:
@@ -151,16 +156,36 @@ class System:
             f -= dr["c"] * W
             if dr["mu"] > 0:
                 f -= dr["mu"] * self.m * G * math.tanh(W / dr["w"])
-        if side != 0:  # compliant contact, Hertz with Lankarani-Nikravesh damping
-            c = self.contact
+        if side != 0:  # compliant contact: Hertz K delta^1.5 (1 + lam delta'), lam v_in set so an isolated
+            c = self.contact  # collision rebounds with the restitution e (Hunt-Crossley type damping)
             delta = side * Z - self.d / 2
             if delta > 0:
                 ddelta = side * W
-                lam = 3 * (1 - self.e**2) / (4 * max(v_in, 1e-6))
+                lam = self._contact_damping() / max(v_in, 1e-6)
                 fc = c["K"] * delta**1.5 * (1 + lam * ddelta)
                 if fc > 0:
                     f -= side * fc
         return f
+
+
+def _hertz_rebound(c):
+    """Rebound speed / approach speed of an isolated collision delta'' = -delta^1.5 (1 + c delta'), delta'(0) = 1
+    (K / m_eff = 1 and v_in = 1 lose no generality: the ratio depends on lam v_in = c only)."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, y):
+        return [y[1], -max(y[0], 0.0) ** 1.5 * max(1 + c * y[1], 0.0)]
+
+    def out(t, y):
+        return y[0]
+    out.terminal, out.direction = True, -1
+    sol = solve_ivp(f, (0, 50), [0.0, 1.0], events=out, rtol=1e-10, atol=1e-12, first_step=1e-3)
+    return -sol.y_events[0][0][1]
+
+
+def contact_damping_for(e):
+    """The c = lam v_in of Hunt-Crossley damping whose isolated collision has restitution e."""
+    return brentq(lambda c: _hertz_rebound(c) - e, 1e-6, 50.0, xtol=1e-10)
 
 
 @dataclass
@@ -178,7 +203,7 @@ class Result:
     y: np.ndarray  # states at the query times (4, n)
     impacts: list  # (t, wall side, approach speed, restitution, V before, V after, W before, W after)
     sticks: list  # (t_start, t_end)
-    contacts: list  # (t_start, t_end, side, v_in)
+    contacts: list  # (t_start, t_end, side, approach speed, separation speed)
     carried_time: float
     n_steps: int
 
@@ -347,7 +372,7 @@ def simulate(sys_: System, y0, t_end, query_t, stick_allowed_check=True, max_ste
                     sticks.append((stick_start, t))
                     stick_start = None
         elif name == "contact_end":
-            contacts.append((contact_start, t, mode.side, mode.v_in))
+            contacts.append((contact_start, t, mode.side, mode.v_in, abs(y[3])))
             y[2] = mode.side * sys_.d / 2
             mode.sec, mode.side = "free", 0
         elif name == "carried_release":
