@@ -134,3 +134,25 @@ def test_evaluator_scores_outcomes_and_counts_a_crash(tmp_path):
     (tmp_path / "bad.json").write_text('{"primary_mass_kg": 0.56, "spring_stiffness_N_per_m": 763.0}')
     verdict, d, note, _ = be.run_one(tmp_path / "bad.csv", tmp_path / "bad.json", timeout=120)
     assert verdict == be.CRASH and d is None and "exit 2" in note
+
+
+def test_compliant_contact_lasts_the_hertz_time_and_rebounds_with_the_restitution():
+    from blind_sim import _hertz_rebound, contact_damping_for
+
+    # the undamped Hertz collision is elastic (independent of the damping calibration)
+    assert _hertz_rebound(0.0) == pytest.approx(1.0, abs=1e-8)
+    Tc, v_ref, chi = 2e-3, 0.5, 0.7
+    M, m = 0.56, 0.056
+    meff = M * m / (M + m)
+    # Hertz: T = 2.943 (5 meff / (4 K))^(2/5) v^(-1/5), solved for K at (Tc, v_ref)
+    K = 1.25 * meff * (2.943 / (Tc * v_ref**0.2)) ** 2.5
+    s = system_from_nondim(**PAPER, v_belt=6.0, alpha=-0.04, beta=-0.0099, gamma=0.0088, rm=0.1, d0=1.1, chi=chi,
+                           contact={"K": K, "Tc": Tc, "v_ref": v_ref})
+    r = simulate(s, [s.x0 * 3.2, 0.0, 0.3 * s.d, 0.0], 1.0, np.linspace(0, 1, 101), raise_on_stick=True)
+    assert len(r.contacts) > 8 and not r.impacts
+    assert contact_damping_for(chi) > 0
+    # the damped contact is a little longer than the elastic one; over 2 ms other forces change little
+    dur = np.array([(b - a) * (v / v_ref) ** 0.2 for a, b, side, v, w in r.contacts])
+    assert np.all((dur > Tc) & (dur < 1.2 * Tc))
+    reb = np.median([w / v for a, b, side, v, w in r.contacts])
+    assert reb == pytest.approx(chi, abs=0.03)
