@@ -177,8 +177,7 @@ def _queries(t_pre, n):
 
 def _run(sys_, y0, t_pre, n, no_stick):
     q = _queries(t_pre, n)
-    res = simulate(sys_, y0, q[-1] + 1e-6, q, raise_on_stick=no_stick)
-    return res, q  # res.y[:, k + 1] is the state at query k
+    return simulate(sys_, y0, q[-1] + 1e-6, q, raise_on_stick=no_stick)  # res.y[:, k + 1]: the state at query k
 
 
 def generate(seed):
@@ -200,7 +199,7 @@ def generate(seed):
         t_pre = _u(rng, 3.0, 5.0)
         no_stick = label != "stick_slip"
         try:
-            off, q = _run(sys_off, y0, t_pre, n, no_stick=no_stick)
+            off = _run(sys_off, y0, t_pre, n, no_stick=no_stick)
             st_off = _stats(off, t_pre, n)
             if base.get("rm") and (st_off["impacts_per_s"] < MIN_IMPACT_RATE
                                    or st_off["amplitude_m"] < MIN_AMPLITUDE_D0 * base["d0"] * x0):
@@ -213,7 +212,7 @@ def generate(seed):
             if label == "none":
                 on, st_on = off, st_off
             else:
-                on, _ = _run(sys_on, y0, t_pre, n, no_stick=no_stick)
+                on = _run(sys_on, y0, t_pre, n, no_stick=no_stick)
                 st_on = _stats(on, t_pre, n)
                 if sys_on.m > 0 and (st_on["impacts_per_s"] < MIN_IMPACT_RATE
                                      or st_on["amplitude_m"] < MIN_AMPLITUDE_D0 * base["d0"] * x0):

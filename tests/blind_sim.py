@@ -275,7 +275,7 @@ def _first_crossing(ev, ts, ys):
     return best
 
 
-def simulate(sys_: System, y0, t_end, query_t, stick_allowed_check=True, max_step=None, W_min=None,
+def simulate(sys_: System, y0, t_end, query_t, max_step=None, W_min=None,
              raise_on_stick=False):
     """Integrate from t = 0 to t_end; return the states at the sorted times `query_t`.
 
