@@ -113,18 +113,31 @@ def summarize(rows):
     return out
 
 
-def report_md(rows, folder, cmd):
+def code_version():
+    try:
+        p = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO, timeout=10)
+        return p.stdout.strip() or "an unknown commit"
+    except (OSError, subprocess.TimeoutExpired):
+        return "an unknown commit"
+
+
+def report_md(rows, folder, cmd, detail=False):
     labels = sorted({r["label"] for r in rows}, key=lambda s: (s != "none", s))
     verdicts = sorted({r["verdict"] for r in rows} | set(labels), key=lambda s: (s != "none", s == "unexplained", s))
     summ = summarize(rows)
     L = ["# Blind catalogue: diagnose scored", "",
-         f"Made by `{cmd}` on `{folder}` ({len(rows)} recordings). Design: docs/blind_catalogue_design.md.",
+         f"Made by `{cmd}` on `{folder}` ({len(rows)} recordings), diagnose of the checkout at {code_version()}. "
+         "Design: docs/blind_catalogue_design.md.",
          "A false alarm is an effect named on a clean recording, a wrong effect named, or `unexplained` on a "
          "clean one; a crash or timeout is counted as failed.", "",
          "| noise | n | named right | fraction | false alarms | misses | failed |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for k, s in summ.items():
         L.append(f"| {k} | {s['n']} | {s['right']} | {s['fraction_right'] * 100:.0f} % | {s['false_alarms']} | "
                  f"{s['misses']} | {s['failed']} |")
+    L += ["", "| sensor | n | named right | false alarms | misses | failed |", "| --- | --- | --- | --- | --- | --- |"]
+    for sensor in sorted({r["sensor"] for r in rows}):
+        c = Counter(r["outcome"] for r in rows if r["sensor"] == sensor)
+        L.append(f"| {sensor} | {sum(c.values())} | {c['right']} | {c['false_alarm']} | {c['miss']} | {c['failed']} |")
     for lev in sorted({r["level"] for r in rows}):
         rs = [r for r in rows if r["level"] == lev]
         L += ["", f"## Noise {lev * 100:g} % of the amplitude: truth (rows) x verdict (columns)", "",
@@ -133,14 +146,19 @@ def report_md(rows, folder, cmd):
             cnt = Counter(r["verdict"] for r in rs if r["label"] == lab)
             if sum(cnt.values()):
                 L.append(f"| {lab} | " + " | ".join(str(cnt.get(v, "")) for v in verdicts) + " |")
-    bad = [r for r in rows if r["outcome"] != "right"]
+    bad = sorted((r for r in rows if r["outcome"] != "right"), key=lambda r: (r["level"], r["label"], r["verdict"]))
     if bad:
-        L += ["", "## Not named right", "", "| id | noise | sensor | rig | truth | strength | verdict | outcome | "
-              "detection limit / note |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        # without --detail no ids or strengths: the held-out half's truth stays out of the committed report
+        head = ["id", "strength"] if detail else []
+        L += ["", "## Not named right", "",
+              "| " + " | ".join(head + ["noise", "sensor", "truth", "verdict", "outcome",
+                                        "detection limit reported / note"]) + " |",
+              "|" + " --- |" * (len(head) + 6)]
         for r in bad:
-            L.append(f"| {r['id']} | {r['level'] * 100:g} % | {r['sensor']} | {r['rig']} | {r['label']} | "
-                     f"{r['strength']:.3g} | {r['verdict']} | {r['outcome']} | "
-                     f"{(r.get('detection_limit') or r['note'] or '').replace('|', '/')} |")
+            cells = ([r["id"], f"{r['strength']:.3g}"] if detail else []) + [
+                f"{r['level'] * 100:g} %", r["sensor"], r["label"], r["verdict"], r["outcome"],
+                (r.get("detection_limit") or r["note"] or "").replace("|", "/")]
+            L.append("| " + " | ".join(cells) + " |")
     secs = [r["seconds"] for r in rows]
     if secs:
         L += ["", f"diagnose wall time per recording: median {sorted(secs)[len(secs) // 2]:.1f} s, "
@@ -155,6 +173,8 @@ def main(argv=None):
     ap.add_argument("--json", help="rows and summary as JSON")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per recording")
     ap.add_argument("--subset", type=int, help="only the first N recordings")
+    ap.add_argument("--detail", action="store_true",
+                    help="name the recordings and their true strengths in the report (not for a held-out half)")
     a = ap.parse_args(argv)
     folder = Path(a.folder)
     if not (folder / "truth").is_dir():
@@ -163,8 +183,8 @@ def main(argv=None):
     rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True))
     cmd = "python tests/blind_evaluate.py " + " ".join(argv if argv is not None else sys.argv[1:])
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(report_md(rows, folder, cmd))
-    if a.json:
+    Path(a.out).write_text(report_md(rows, folder, cmd, a.detail))
+    if a.json:  # every row, ids and strengths included
         Path(a.json).write_text(json.dumps({"summary": summarize(rows), "rows": rows}, indent=1) + "\n")
     print(json.dumps(summarize(rows)["all"]), file=sys.stderr)
     return 0
