@@ -9,8 +9,9 @@ reaction). The kinetic friction F(s) of slip s = V0 - X' is a cubic about V0 (th
 an effect asks, a term beyond the cubic.
 
 Integration: scipy's DOP853 stepped by hand at rtol 1e-10, max step T/60. Events (walls, zero slip, release
-from sticking or from a wall, end of a compliant contact) are looked for at the step's end AND at 8 interior
-points of the dense output, so a crossing and re-crossing inside one step (a grazing impact) is not missed;
+from sticking or from a wall, end of a compliant contact) are looked for at the step's end and at 8 interior
+points of the dense output; for the walls, a turning point of the relative motion between two such points is
+located and its gap checked, so a crossing and re-crossing inside one step (a grazing impact) is not missed;
 each root is refined by brentq on the dense output and the solver restarts from the event.
 """
 from __future__ import annotations
@@ -254,8 +255,10 @@ def _events(sys_: System, mode: Mode, allow_stick_slip_check: bool):
 VECTOR_EVENTS = ("slip_zero", "wall_right", "wall_left", "contact_end")
 
 
-def _first_crossing(ev, ts, ys):
-    """Earliest (name, bracket) of a sign change among the checked points."""
+def _first_crossing(ev, ts, ys, dense):
+    """Earliest (name, bracket, g) of a sign change among the checked points. For the walls, a turning point
+    of Z between two checked points (W changes sign) is located and its gap checked too, so a grazing
+    excursion past a wall, however shallow, is found."""
     best = None
     for name, g, direction in ev:
         if name in VECTOR_EVENTS:
@@ -265,12 +268,21 @@ def _first_crossing(ev, ts, ys):
         # a zero at the step's start (we restarted exactly on this surface) takes the sign of what follows
         if vals[0] == 0.0:
             vals[0] = vals[1]
+        wall = {"wall_right": 1, "wall_left": -1}.get(name, 0)
         for i in range(1, len(ts)):
             a, b = vals[i - 1], vals[i]
             hit = (a > 0 > b) if direction < 0 else (a < 0 < b) if direction > 0 else (a * b < 0)
             if hit:
-                if best is None or ts[i] < best[1][1]:
-                    best = (name, (ts[i - 1], ts[i]), g)
+                bracket = (ts[i - 1], ts[i])
+            elif wall and a > 0 and b > 0 and wall * ys[3, i - 1] > 0 > wall * ys[3, i]:
+                # Z turns round between the two points: is the gap negative at the turning point?
+                tt = brentq(lambda t: dense(t)[3], ts[i - 1], ts[i], xtol=1e-14)
+                if g(tt, dense(tt)) >= 0:
+                    continue
+                hit, bracket = True, (ts[i - 1], tt)
+            if hit:
+                if best is None or bracket[1] < best[1][1]:
+                    best = (name, bracket, g)
                 break
     return best
 
@@ -312,7 +324,7 @@ def simulate(sys_: System, y0, t_end, query_t, max_step=None, W_min=None,
             t_old, t_new = solver.t_old, solver.t
             ts = np.linspace(t_old, t_new, N_INTERIOR + 2)
             ys = dense(ts)
-            hit = _first_crossing(ev, ts, ys) if ev else None
+            hit = _first_crossing(ev, ts, ys, dense) if ev else None
             if hit is not None:
                 name, (a, b), g = hit
                 te = brentq(lambda tt: g(tt, dense(tt)), a, b, xtol=1e-13, rtol=1e-14)

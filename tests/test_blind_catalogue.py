@@ -156,3 +156,22 @@ def test_compliant_contact_lasts_the_hertz_time_and_rebounds_with_the_restitutio
     assert np.all((dur > Tc) & (dur < 1.2 * Tc))
     reb = np.median([w / v for a, b, side, v, w in r.contacts])
     assert reb == pytest.approx(chi, abs=0.03)
+
+
+def test_a_grazing_impact_inside_one_step_is_not_missed():
+    # the secondary's flight without walls (clearance huge), then walls placed just inside its first turning
+    # point: it crosses for ~1e-4 s, far less than a step (T/60 ~ 3 ms), and must still hit
+    kw = dict(**PAPER, v_belt=6.0, alpha=-0.04, beta=-0.0099, gamma=0.0088, rm=0.1, chi=0.7)
+    free = system_from_nondim(**kw, d0=50.0)
+    t = np.arange(0, 0.3, 1e-6)
+    y0 = [free.x0 * 2.0, 0.0, 0.0, 0.2]
+    Z = simulate(free, y0, 0.3, t, raise_on_stick=True).y[2]
+    i = int(np.argmax(Z[: len(t) // 2 * 2]))
+    assert 0 < i < len(t) - 1 and Z[i] > 0
+    d0 = (Z[i] - 1e-8) / free.x0  # half clearance = d0 x0 just under the peak
+    graze = system_from_nondim(**kw, d0=d0)
+    r = simulate(graze, y0, 0.3, np.linspace(0, 0.3, 31), raise_on_stick=True)
+    assert r.impacts, "the grazing crossing was missed"
+    t_cross = t[np.argmax(Z > graze.d / 2)]
+    assert r.impacts[0][0] == pytest.approx(t_cross, abs=2e-6)
+    assert r.impacts[0][2] < 1e-3  # a grazing approach speed
