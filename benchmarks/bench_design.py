@@ -59,7 +59,7 @@ def main(argv=None):
         "| measure | value |", "| --- | --- |",
         f"| simulations | {n} |", f"| wall time | {wall:.1f} s |", f"| simulations per second | {n / wall:.0f} |",
         f"| recommended | {rec['material']}, rm = {rec['rm']:.4g}, d0 = {rec['d0']:.4g} |",
-        f"| its 95 % quantile of A_c/A_u (fresh samples, 95 % CI) | {rec['amplitude_quantile_over_A1']:.3f} "
+        f"| its 95 % quantile of A_c/A_u (fresh samples, 95 % CI) | {rec['amplitude_quantile_over_Au']:.3f} "
         f"[{rec['ci95'][0]:.3f}, {rec['ci95'][1]:.3f}] |", ""])
     Path(a.out).write_text(text)
     print(text)

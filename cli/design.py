@@ -51,7 +51,8 @@ def add_parser(sub, number, count, add_json):
     g.add_argument("--rm", metavar="LO:HI", default="0.05:0.2", help="mass ratio range m/M (default 0.05:0.2)")
     g2 = p.add_mutually_exclusive_group()
     g2.add_argument("--clearance", metavar="M_LO:M_HI", help="clearance d range, m")
-    g2.add_argument("--d0", metavar="LO:HI", default="0.2:2.4", help="d0 = d/(2 x0) range (default 0.2:2.4)")
+    g2.add_argument("--d0", metavar="LO:HI", help="d0 = d/(2 x0) range (default: 0.08 to 1 times the simulated "
+                                                 "uncontrolled amplitude, 0.2:2.46 on the paper's rig)")
     p.add_argument("--material", action="append", metavar="NAME=MEAN:SD",
                    help="contact material and its restitution distribution (repeatable; default steel-steel=0.7:0.05 "
                         "and aluminium-aluminium=0.6:0.05)")
@@ -108,7 +109,7 @@ def cmd_design(args):
     rm_range = (tuple(v / rig.M for v in _range(args.secondary_mass, "--secondary-mass")) if args.secondary_mass
                 else _range(args.rm, "--rm"))
     d0_range = (tuple(v / (2 * rig.x0) for v in _range(args.clearance, "--clearance")) if args.clearance
-                else _range(args.d0, "--d0"))
+                else _range(args.d0, "--d0") if args.d0 else None)
     try:
         n_rm, n_d0 = (int(v) for v in args.grid.lower().split("x"))
     except ValueError:
@@ -120,6 +121,8 @@ def cmd_design(args):
               quantile=args.quantile, periods=args.periods, rig=rig,
               max_impact_speed=args.max_impact_speed / (rig.x0 * rig.omega) if args.max_impact_speed else None,
               max_impacts_per_tau=args.max_impacts_per_s / rig.omega if args.max_impacts_per_s else None)
+    if d0_range is None:
+        kw["d0_range"] = Problem(friction=friction, **{**kw, "d0_range": (1.0, 1.0)}).default_d0_range()
     problem = Problem(friction=friction, **kw)
     if not args.quiet:
         print(rig_setup.describe(), file=sys.stderr)

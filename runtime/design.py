@@ -4,7 +4,8 @@ A design is (rm, d0, material). It is judged by the event-driven simulator (the 
 samples of what the designer cannot control: the restitution of the material (a distribution), the
 friction law (each coefficient off by up to +-`friction_rel`), and the start (from rest, or the
 damper engaged on the running limit cycle). The objective is a high quantile (default 95 %) of
-the steady amplitude relative to the uncontrolled amplitude A1 of the nominal friction, so a design
+the steady amplitude relative to the uncontrolled amplitude A_u (simulated, nominal friction: the
+paper's A_c/A_u), so a design
 that works from one start or at one chi only does not win.
 
 Common random numbers: every design sees the same samples (the same standard-normal draw of chi,
@@ -20,12 +21,13 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from .analytic import limit_cycle, solve_all
+from .analytic import solve_all
 from .params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Params, Rig
-from .simulate import start_state
+from .simulate import simulate, start_state
 from .sweep import sweep
 
 STARTS = ("rest", "limit-cycle")
@@ -79,10 +81,18 @@ class Problem:
             raise InputError(f"--starts must be a list of {', '.join(STARTS)}, got {','.join(self.starts)}")
         Params(**self.friction)  # alpha < 0 < gamma
 
-    @property
-    def A1(self):
-        """Uncontrolled amplitude of the nominal friction (eq. (11)): the amplitude scale."""
-        return limit_cycle(Params(**self.friction))["A1"]
+    @cached_property
+    def A_u(self):
+        """The amplitude scale: the uncontrolled steady amplitude of the nominal friction, simulated (eq. (11)'s
+        A1 is close for the paper's friction but not for strongly nonlinear identified laws)."""
+        r = simulate(Params(rm=0.0, **self.friction), start="limit-cycle", periods=self.periods)
+        if r.status != "ok" or not math.isfinite(r.amplitude):
+            raise InputError(f"the uncontrolled oscillator does not settle with this friction ({r.status})")
+        return r.amplitude
+
+    def default_d0_range(self):
+        """Half clearances from 0.08 to 1 uncontrolled amplitude (the paper's 0.2-2.4 on its rig)."""
+        return (round(0.08 * self.A_u, 6), round(self.A_u, 6))
 
 
 @dataclass(frozen=True)
@@ -144,7 +154,7 @@ class Evaluation:
     """One design over all samples: per-sample measures and the quantile summaries."""
 
     design: Design
-    amplitude: np.ndarray  # steady amplitude / A1 (nominal), per sample; nan where the run failed
+    amplitude: np.ndarray  # steady amplitude / A_u, per sample; nan where the run failed
     impact_speed: np.ndarray  # largest closing speed at impact (x0 omega), per sample
     impacts_per_tau: np.ndarray
     chi: np.ndarray
@@ -177,12 +187,12 @@ def _evaluate_now(designs, problem: Problem, samples: Samples, progress, backend
     cases = [c for d in designs for c in cases_of(d, problem, samples)]
     rows = sweep(cases, "numeric", friction=problem.friction, periods=problem.periods, backend=backend,
                  scheduler=scheduler, progress=progress)
-    A1 = problem.A1
+    A_u = problem.A_u
     out = []
     for i, d in enumerate(designs):
         rs = rows[i * n:(i + 1) * n]
         ok = [r["status"] == "ok" and r["amplitude"] != "" for r in rs]
-        amp = np.array([float(r["amplitude"]) / A1 if g else np.nan for r, g in zip(rs, ok)])
+        amp = np.array([float(r["amplitude"]) / A_u if g else np.nan for r, g in zip(rs, ok)])
         spd = np.array([float(r["impact_speed_max"]) if g and r["impact_speed_max"] != "" else (0.0 if g else np.nan)
                         for r, g in zip(rs, ok)])
         ipc = np.array([float(r["impacts_per_cycle"]) * float(r["Omega"]) / (2 * math.pi) if g else np.nan
