@@ -102,6 +102,11 @@ def _subcommand(sub, name, func, help, description, damper=False):
     return p
 
 
+def _add_integrator(p):
+    p.add_argument("--integrator", choices=("dop853", "dp5"), default="dop853",
+                   help="event-driven scheme: DOP853 (default, faster at equal accuracy) or Dormand-Prince 5(4)")
+
+
 def _friction(args):
     return {"alpha": args.alpha, "beta": args.beta, "gamma": args.gamma}
 
@@ -182,7 +187,7 @@ def cmd_simulate(args):
         emit(args, {"attractors": groups, "params": p.as_dict()}, "\n".join(lines))
         return 0
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
-                 keep_series=args.series)
+                 keep_series=args.series, integrator=args.integrator)
     rig = PAPER_RIG
     d = r.as_dict(series=args.series)
     d["rig_units"] = {"peak_to_peak_mm": rig.metres(2 * r.amplitude) * 1e3, "mean_mm": rig.metres(r.mean) * 1e3,
@@ -293,7 +298,7 @@ def cmd_sweep(args):
         raise InputError("--backend dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
     rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                  scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
-                 threads=args.threads)
+                 threads=args.threads, integrator=args.integrator)
     write_csv(args.out, rows)
     from collections import Counter
 
@@ -413,6 +418,7 @@ def build_parser():
     p.add_argument("--measure", type=_number("measure", 0, 1, lo_open=True), default=0.25,
                    help="fraction of the run, at its end, that is measured (default 0.25)")
     p.add_argument("--series", action="store_true", help="include time series and power spectrum in --json")
+    _add_integrator(p)
     p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")
@@ -447,6 +453,7 @@ def build_parser():
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")
+    _add_integrator(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = sub.add_parser("diagnose", help="find the physics the model leaves out, from a recording",

@@ -11,11 +11,23 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from . import dop853
 from . import integrator as ig
 from .analytic import limit_cycle
 from .params import InputError, Params
 
 SAMPLES_PER_PERIOD = 64  # of the natural period 2 pi: resolves the harmonics that matter
+# integrate(...) of each scheme and the largest step it is given (DP5's 0.1 is its long-standing
+# setting; DOP853's steps are set by the tolerance, the cap only keeps >= 12 steps per period)
+INTEGRATORS = {"dop853": (dop853.integrate, dop853.MAX_STEP), "dp5": (ig.integrate, 0.1)}
+DEFAULT_INTEGRATOR = "dop853"  # faster at equal accuracy: benchmarks/RESULTS.md
+
+
+def integrator_for(name):
+    """(integrate, max_step) for 'dop853' or 'dp5'."""
+    if name not in INTEGRATORS:
+        raise InputError(f"--integrator must be one of {', '.join(INTEGRATORS)}, got {name!r}")
+    return INTEGRATORS[name]
 
 
 @dataclass
@@ -190,14 +202,17 @@ def measure(case: Case, x, ev_t, ev_w, nev, status, steps, keep_series=False) ->
 
 
 def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
-             max_events=None, keep_series=False, chatter_speed=1e-6) -> SimResult:
+             max_events=None, keep_series=False, chatter_speed=1e-6, integrator=DEFAULT_INTEGRATOR) -> SimResult:
     """Integrate `periods` natural periods (2 pi each) and measure the last `measure_fraction`.
+
+    integrator: 'dop853' (default) or 'dp5' (Dormand-Prince 5(4), the earlier scheme).
 
     chatter_speed: relative speed after an impact below which the secondary is taken to ride on
     the wall (units x0 omega; well above the integrator's velocity noise of about rtol)."""
+    run, max_step = integrator_for(integrator)
     c = prepare(params, start, periods, measure_fraction, max_events)
-    samples, ev_t, ev_w, ev_v, nev, y, mode_end, t_end, status, steps = ig.integrate(
-        c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(params.kernel_args, float), rtol, atol, 0.1, c.max_events,
+    samples, ev_t, ev_w, ev_v, nev, y, mode_end, t_end, status, steps = run(
+        c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(params.kernel_args, float), rtol, atol, max_step, c.max_events,
         10**8, chatter_speed)
     n_impacts = int(np.count_nonzero(np.abs(ev_w) == 1))
     return measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)

@@ -11,6 +11,7 @@ Every case gives one row, failures included, with a `status` column.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import itertools
 import math
@@ -19,10 +20,11 @@ import time
 import numba
 import numpy as np
 
+from . import dop853
 from . import integrator as ig
 from .files import write_atomic
 from .params import InputError, Params
-from .simulate import measure, prepare
+from .simulate import DEFAULT_INTEGRATOR, INTEGRATORS, measure, prepare
 
 COLUMNS = ["method", "d0", "rm", "chi", "start", "periods", "status", "Ac_over_Au", "amplitude", "a1", "Omega",
            "mean", "impacts_per_cycle", "pattern", "tau1", "max_multiplier", "stable", "message"]
@@ -32,9 +34,14 @@ METHODS = ("analytic", "numeric", "orbit")
 
 @numba.njit(cache=True)
 def _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-              STATUS, STEPS):
-    """Integrate case i and store its measured window and the impacts in it (row i of the outputs)."""
-    out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
+              STATUS, STEPS, scheme):
+    """Integrate case i and store its measured window and the impacts in it (row i of the outputs).
+    scheme 0: DOP853 (runtime/dop853.py), 1: DP5 (runtime/integrator.py)."""
+    if scheme == 0:
+        out = dop853.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, dop853.MAX_STEP, max_events,
+                               10**8, chatter_speed)
+    else:
+        out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
     X[i, :] = out[0][:, 0]
     ev_t, ev_w = out[1], out[2]
     k = 0
@@ -60,25 +67,25 @@ def _outputs(N, n):
 
 
 @numba.njit(parallel=True, cache=True)
-def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
+def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, scheme=0):
     """Integrate N cases side by side (prange). Returns x1 samples (N x n), the impacts of the
     measured window (times, walls; N x KEEP_EVENTS, padded), their counts, the total number of
     impacts, the status and the step count of every case."""
     X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
     for i in numba.prange(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  STATUS, STEPS)
+                  STATUS, STEPS, scheme)
     return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
 
 
 @numba.njit(cache=True)
-def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
+def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, scheme=0):
     """integrate_many on one thread, without the parallel runtime (a function of its own: numba's
     cache would otherwise hand one build to both)."""
     X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = _outputs(Y0.shape[0], n)
     for i in range(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  STATUS, STEPS)
+                  STATUS, STEPS, scheme)
     return X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS
 
 
@@ -96,7 +103,8 @@ def _row(method, case, periods, **kw):
     return row
 
 
-def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9, atol=1e-11):
+def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
+                      integrator=DEFAULT_INTEGRATOR):
     """Rows for a list of cases (one prange call). Same input, same output, whatever the threads."""
     cache, prepared, rows = {}, [], [None] * len(cases)
     for i, c in enumerate(cases):
@@ -112,7 +120,7 @@ def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9
         PAR = np.array([pc.params.kernel_args for _, pc in prepared], float)
         run = integrate_many_serial if numba.get_num_threads() == 1 else integrate_many
         X, EVT, EVW, NKEEP, NIMP, STATUS, STEPS = run(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
-                                                      rtol, atol, first.max_events, 1e-6)
+                                                      rtol, atol, first.max_events, 1e-6, SCHEMES[integrator])
         for j, (i, pc) in enumerate(prepared):
             k = NKEEP[j]
             r = measure(pc, X[j], EVT[j, :k], EVW[j, :k], NIMP[j], STATUS[j], STEPS[j])
@@ -160,6 +168,7 @@ def run_orbit_chunk(cases, friction, periods=None):
     return rows
 
 
+SCHEMES = {name: i for i, name in enumerate(INTEGRATORS)}  # the kernels' scheme switch
 CHUNK_FUNCS = {"numeric": run_numeric_chunk, "analytic": run_analytic_chunk, "orbit": run_orbit_chunk}
 
 
@@ -168,7 +177,7 @@ def _chunks(seq, size):
 
 
 def sweep(cases, method="numeric", friction=None, periods=400, backend="local", scheduler=None, chunk_size=None,
-          progress=None, threads=None):
+          progress=None, threads=None, integrator=None):
     """Rows (dicts with COLUMNS) for every case, in the order of `cases`.
 
     backend 'local': chunks run one after another here (numeric: prange inside a chunk);
@@ -178,6 +187,10 @@ def sweep(cases, method="numeric", friction=None, periods=400, backend="local", 
         raise InputError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
     friction = friction or {}
     fn = CHUNK_FUNCS[method]
+    if integrator is not None and method == "numeric":
+        if integrator not in SCHEMES:
+            raise InputError(f"--integrator must be one of {', '.join(SCHEMES)}, got {integrator!r}")
+        fn = functools.partial(fn, integrator=integrator)
     if chunk_size is None:
         chunk_size = 64 if method == "numeric" else 16
     chunks = _chunks(list(cases), chunk_size)
