@@ -24,7 +24,10 @@ test: $(STAMP)
 	$(BIN)/impactdamper derive --check
 	$(BIN)/python -m pytest
 
+# numbalsoda (the compiled peer) needs gfortran to build; without it the benchmark says the peer is missing
 bench: $(STAMP)
+	$(BIN)/python -c "import numbalsoda" 2>/dev/null || $(BIN)/python -m pip install --quiet "numbalsoda>=0.3.4" || \
+		echo "numbalsoda could not be installed (needs gfortran): benchmarking without it"
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
 
 derive: $(STAMP)

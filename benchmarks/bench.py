@@ -1,9 +1,20 @@
-"""`make bench`: the project's integrator and solver against what a user would pick instead.
+"""`make bench`: the project's integrators and solver against their best peers, measured in one run.
 
-Writes benchmarks/RESULTS.md. Everything is measured in this run on this machine; nothing is
-estimated. Cases are integrated from the same start for the same span at the same tolerances
-(rtol 1e-9, atol 1e-11), and each method's amplitude is compared with a tight-tolerance
-reference (the project's integrator at rtol 1e-12, atol 1e-14).
+Writes benchmarks/RESULTS.md (or --out). Everything is measured in this run on this machine:
+
+- per case: six cases (d0 in {0.6, 1.0, 1.6}, rm in {0.08, 0.15}, chi 0.8), 400 natural periods from
+  the grown limit cycle; every method timed the same way: interleaved rounds (each round runs every
+  method on every case once), the minimum over the rounds per case, compilation excluded (a warm-up
+  call first); the C program times its own integration loop per case;
+- accuracy 1, the full state at tau = 3 natural periods against a run at rtol 1e-14, max over the six
+  cases; each peer runs at the loosest tolerance of LADDER that is as accurate as the project at its
+  default (equal accuracy);
+- accuracy 2, long-run statistics (amplitude, frequency) of three periodic cases over 400 periods
+  against the project's DOP853 at rtol 1e-12;
+- thread scaling, rows identical whatever the thread count, the paper's grid, analytic solves per
+  second, CLI start-up cold and warm.
+
+--quick: two cases, 100 periods, two rounds, no LSODA and solve_ivp timing: a check that it runs.
 """
 from __future__ import annotations
 
@@ -11,7 +22,6 @@ import argparse
 import math
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -21,25 +31,25 @@ from pathlib import Path
 import numba
 import numpy as np
 import scipy
-import sympy as sp
-from scipy.integrate import quad, solve_ivp
-from scipy.optimize import fsolve
 
-from impactdamper.derivation import model, periodic
-from impactdamper.runtime import integrator as ig
-from impactdamper.runtime.analytic import solve
-from impactdamper.runtime.params import Params
-from impactdamper.runtime.simulate import prepare
-from impactdamper.runtime.sweep import grid, integrate_many, integrate_many_serial, sweep
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import peers  # noqa: E402
+
+from impactdamper.runtime import dop853  # noqa: E402
+from impactdamper.runtime import integrator as ig  # noqa: E402
+from impactdamper.runtime.params import Params  # noqa: E402
+from impactdamper.runtime.simulate import dominant_frequency, prepare  # noqa: E402
+from impactdamper.runtime.sweep import grid, integrate_many, integrate_many_serial, sweep  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-RTOL, ATOL = 1e-9, 1e-11
-# periodic attractors (so amplitudes are comparable between integrators) with impacts on both walls
-CASES = [(0.4, 0.15, 0.8), (0.8, 0.12, 0.8), (1.0, 0.08, 0.9), (1.0, 0.0, 0.8)]
-# competitors' tolerances tried, loosest first: each is timed at the loosest one that is at least as
-# accurate as the project at RTOL (equal accuracy), and also at RTOL itself
-COMPETITOR_RTOLS = (1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10)
-PERIODS = 60
+RTOL = 1e-9  # the project's default (simulate, sweep)
+ATOL_RATIO = 1e-2  # atol = rtol / 100 for every method (the project's default pair 1e-9, 1e-11)
+LADDER = (1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11, 1e-11, 3e-12, 1e-12)
+CASES = [(d0, rm, 0.8) for d0 in (0.6, 1.0, 1.6) for rm in (0.08, 0.15)]
+PERIODIC = [(0.4, 0.15, 0.8), (0.8, 0.12, 0.8), (1.0, 0.08, 0.9)]  # periodic attractors (RLLLRR, RLLR, RLLR)
+TUNE_CASE = (1.2, 0.10, 0.7)  # the numbalsoda loop's output-chunk length is chosen on this case only
+CHUNKS = (2, 4, 8, 16, 32, 64)
+EARLY = 3 * 2 * math.pi  # tau at which the full state is compared
 
 
 def machine():
@@ -51,365 +61,351 @@ def machine():
                 break
     except OSError:
         pass
-    return (f"{platform.platform()}; CPU: {cpu}; {os.cpu_count()} logical cores; Python {platform.python_version()}, "
-            f"numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}; "
-            f"numba threads {numba.get_num_threads()}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return dict(text=f"{platform.platform()}; CPU: {cpu}; nproc {os.cpu_count()}; Python {platform.python_version()}, "
+                     f"numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}",
+                load=load)
 
 
-def amplitude(x):
-    x = x[np.isfinite(x)]
-    return 0.5 * (x.max() - x.min())
+def params_of(c):
+    return np.array(c.params.kernel_args, float)
 
 
-def project_run(c, rtol=RTOL, atol=ATOL):
-    """The integration alone (the start state is prepared once, outside the timing)."""
-    return ig.integrate(c.y0, c.mode, c.T, c.t0, c.dt, c.n, np.array(c.params.kernel_args), rtol, atol, 0.1,
-                        c.max_events, 10**8, 1e-6)
+# --- the methods: run(case, rtol, T=None) -> (x1 samples, final state, impacts, ok) ---------------
+def _ours(integrate, max_step):
+    def run(c, rtol, T=None):
+        out = integrate(c.y0, c.mode, c.T if T is None else T, c.t0 if T is None else T, c.dt, c.n if T is None else 1,
+                        params_of(c), rtol, rtol * ATOL_RATIO, max_step, c.max_events, 10**8, 1e-6)
+        return out[0][:, 0], out[5], out[4], out[8] == ig.OK
+    return run
 
 
-# --- solve_ivp competitors: the loop a user writes, with terminal wall events -------------------
-def solve_ivp_case(c, method, rhs_kind, rtol=RTOL):
-    al, be, ga, d0, rm, chi = c.params.kernel_args
-    if rhs_kind == "python":
-        def f(t, y):
-            v = y[1]
-            return [v, -y[0] - (al * v - be * v * v + ga * v**3), y[3], 0.0]
-    else:
-        f = _numba_rhs(al, be, ga)
-
-    def right(t, y):
-        return d0 - (y[2] - y[0])
-
-    def left(t, y):
-        return d0 - (y[0] - y[2])
-
-    right.terminal = left.terminal = True
-    right.direction = left.direction = -1
-    ts = c.t0 + c.dt * np.arange(c.n)
-    xs = np.full(c.n, np.nan)
-    t, y = 0.0, c.y0.copy()
-    n_imp = 0
-    while t < c.T - 1e-12:
-        sol = solve_ivp(f, (t, c.T), y, method=method, events=[right, left] if rm > 0 else None, rtol=rtol,
-                        atol=rtol * ATOL / RTOL, dense_output=True)
-        sel = (ts >= sol.t[0]) & (ts <= sol.t[-1])
-        if sel.any():
-            xs[sel] = sol.sol(ts[sel])[0]
-        t, y = sol.t[-1], sol.y[:, -1].copy()
-        if sol.status == 1:
-            q, w = y[1], y[3]
-            y[1] = (q + rm * w - rm * chi * (q - w)) / (1 + rm)
-            y[3] = y[1] + chi * (q - w)
-            n_imp += 1
-            if abs(y[1] - y[3]) < 1e-6:
-                raise RuntimeError("chatter: the plain solve_ivp loop cannot continue")
-        elif sol.status < 0:
-            raise RuntimeError(sol.message)
-    return xs, n_imp
+OURS = _ours(dop853.integrate, dop853.MAX_STEP)
+DP5 = _ours(ig.integrate, 0.1)
 
 
-_NUMBA_RHS = {}
+def nbl(solver, chunk):
+    return lambda c, rtol, T=None: peers.run_numbalsoda(c, solver, rtol, rtol * ATOL_RATIO, chunk, T)
 
 
-def _numba_rhs(al, be, ga):
-    @numba.njit
-    def core(y, al, be, ga):
-        v = y[1]
-        return np.array([v, -y[0] - (al * v - be * v * v + ga * v**3), y[3], 0.0])
-
-    return lambda t, y: core(y, al, be, ga)
+def ivp(c, rtol, T=None):
+    return peers.run_solve_ivp(c, rtol, rtol * ATOL_RATIO, T)
 
 
-def time_it(fn, repeat=1):
-    best = math.inf
-    out = None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+def c_runner(exe):
+    def run(c, rtol, T=None):
+        amp, y, nimp, ok, secs = peers.run_c(exe, [c], rtol, rtol * ATOL_RATIO, T)[0]
+        return None, y, nimp, ok
+    return run
 
 
-# --- C reference ---------------------------------------------------------------------------
-def _c(expr):
-    """C code with small integer powers of a variable as products (as the numba printer writes them):
-    pow() would make the reference slower than the compiled limit it stands for."""
-    import re
-
-    code = sp.ccode(sp.sympify(expr))
-    return re.sub(r"pow\((\w+), ([2-5])\)", lambda m: "(" + "*".join([m.group(1)] * int(m.group(2))) + ")", code)
-
-
-def emit_model_header(path):
-    """model.h from derivation/model.py with SymPy's C printer: the same physics, in C."""
-    unpack = ("    " + " ".join(f"const double {s} = y[{i}];" for i, s in enumerate(model.STATE)) + "\n    "
-              + " ".join(f"const double {s} = par[{i}];" for i, s in enumerate(model.PARAMS))
-              + "\n    (void)x1; (void)y1; (void)x2; (void)y2; (void)alpha; (void)beta; (void)gamma; (void)d0; "
-                "(void)rm; (void)chi;")
-    def body(exprs):
-        return unpack + "\n" + "\n".join(f"    out[{i}] = {_c(e)};" for i, e in enumerate(exprs))
-
-    pre_p, pre_s = sp.symbols("pre_p pre_s")
-    imp = [e.subs({pre_p: sp.Symbol("pp"), pre_s: sp.Symbol("ps")}) for e in model.impact_map(pre_p, pre_s)]
-    src = ["/* generated by benchmarks/bench.py from derivation/model.py; do not edit */", "#include <math.h>",
-           "static void free_flight_rhs(const double *y, const double *par, double *out) {",
-           body(model.free_flight_rhs()), "}",
-           "static void carried_rhs(const double *y, const double *par, double *out) {",
-           body(model.carried_rhs()), "}",
-           "static void wall_gaps(const double *y, const double *par, double *out) {",
-           body(model.wall_gaps()), "}",
-           "static double carried_contact_force(const double *y, const double *par) {", unpack,
-           f"    return {_c(model.carried_contact_force())};", "}",
-           "static void impact_map(double pp, double ps, const double *par, double *out) {",
-           "    const double rm = par[4], chi = par[5];",
-           "\n".join(f"    out[{i}] = {_c(e)};" for i, e in enumerate(imp)), "}"]
-    path.write_text("\n".join(src) + "\n")
+def early_error(run, cases, refs, rtol):
+    err = 0.0
+    for c, ref in zip(cases, refs):
+        _, y, _, ok = run(c, rtol, EARLY)
+        if not ok:
+            return math.inf
+        err = max(err, float(np.max(np.abs(y - ref))))
+    return err
 
 
-def build_c(tmp):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        return None
-    emit_model_header(tmp / "model.h")
-    exe = tmp / "dp54_events"
-    subprocess.run([cc, "-O3", "-o", str(exe), str(HERE / "dp54_events.c"), f"-I{tmp}", "-lm"], check=True)
-    return exe
+def equal_accuracy_rtol(run, cases, refs, target):
+    """The loosest rtol of LADDER whose early error is <= target (else the tightest), and its error."""
+    for rt in LADDER:
+        e = early_error(run, cases, refs, rt)
+        if e <= target:
+            return rt, e, True
+    return LADDER[-1], e, False
 
 
-def run_c(exe, cases):
-    lines = []
-    for c in cases:
-        al, be, ga, d0, rm, chi = c.params.kernel_args
-        lines.append(" ".join(repr(float(v)) for v in [*c.y0]) + f" {c.mode} " +
-                     " ".join(repr(float(v)) for v in (al, be, ga, d0, rm, chi, c.T, c.t0, c.dt)) +
-                     f" {c.n} {RTOL!r} {ATOL!r} {c.max_events}")
-    out = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True)
-    rows = out.stdout.strip().splitlines()
-    return float(rows[-1]), [tuple(float(v) for v in r.split()) for r in rows[:-1]]
+def timed(fn):
+    t = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t, out
 
 
-# --- analytic: the project's solver against fsolve on the 11 equations with quadrature -------
-def full_system_with_quadrature():
-    eqs = periodic.full_system()
-    wall = [eqs[k] for k in (16, 17, 18, 19, 20, 21, 22, 23)]
-    f_wall = sp.lambdify(list(periodic.UNKNOWNS) + list(periodic.PARAMS), wall, "math")
+# --- benchmark sections --------------------------------------------------------------------------
+def bench_cases(rep, quick, exe):
+    periods = 100 if quick else 400
+    triples = CASES[::3] if quick else CASES
+    cache = {}
+    cases = [prepare(Params(d0=d0, rm=rm, chi=chi), "limit-cycle", periods, start_cache=cache) for d0, rm, chi in triples]
+    refs = [OURS(c, 1e-14, EARLY)[1] for c in cases]
+    refs_dp5 = [DP5(c, 1e-14, EARLY)[1] for c in cases]
+    rep["ref_spread"] = max(float(np.max(np.abs(a - b))) for a, b in zip(refs, refs_dp5))
+    err_ours = early_error(OURS, cases, refs, RTOL)
+    methods = [dict(name="impactdamper DOP853 (default; 1 thread)", run=OURS, rtol=RTOL, err=err_ours, key="ours")]
+    rt, e, ok = equal_accuracy_rtol(DP5, cases, refs, err_ours)
+    methods.append(dict(name="impactdamper DP5(4) (previous default scheme)", run=DP5, rtol=RTOL,
+                        err=early_error(DP5, cases, refs, RTOL), key="dp5"))
+    methods.append(dict(name="impactdamper DP5(4) at equal accuracy", run=DP5, rtol=rt, err=e, key="dp5eq", reached=ok))
+    if exe:
+        crun = c_runner(exe)
+        rt, e, ok = equal_accuracy_rtol(crun, cases, refs, err_ours)
+        methods.append(dict(name="the DP5(4) scheme in C, gcc -O3", run=crun, rtol=rt, err=e, key="c", reached=ok))
+    if peers.numbalsoda is not None:
+        # the loop's chunk length: the fastest on TUNE_CASE (not one of the reported cases)
+        tc = prepare(Params(d0=TUNE_CASE[0], rm=TUNE_CASE[1], chi=TUNE_CASE[2]), "limit-cycle", periods, start_cache=cache)
+        nbl(0, 8)(tc, RTOL)
+        tune = {ch: min(timed(lambda: nbl(0, ch)(tc, RTOL))[0] for _ in range(2)) for ch in CHUNKS}
+        chunk = min(tune, key=tune.get)
+        rep["chunk"] = chunk
+        rt, e, ok = equal_accuracy_rtol(nbl(0, chunk), cases, refs, err_ours)
+        methods.append(dict(name=f"numbalsoda DOP853 + numba event loop (chunk {chunk})", run=nbl(0, chunk), rtol=rt,
+                            err=e, key="nbl", reached=ok))
+        if not quick:
+            rt, e, ok = equal_accuracy_rtol(nbl(1, chunk), cases, refs, err_ours)
+            methods.append(dict(name=f"numbalsoda LSODA + numba event loop (chunk {chunk})", run=nbl(1, chunk), rtol=rt,
+                                err=e, key="lsoda", reached=ok))
+    if not quick:
+        rt, e, ok = equal_accuracy_rtol(ivp, cases[:2], refs[:2], err_ours)
+        methods.append(dict(name="solve_ivp DOP853 + terminal events (Python loop)", run=ivp, rtol=rt, err=e,
+                            key="ivp", reached=ok, note="accuracy on the first two cases"))
+    for m in methods:
+        print(f"  {m['name']}: rtol {m['rtol']:g}, early error {m['err']:.1e}", file=sys.stderr)
+        if m["key"] != "c":
+            m["run"](cases[0], m["rtol"])  # compile outside the timing
+    rounds = 2 if quick else 3
+    best = {m["key"]: [math.inf] * len(cases) for m in methods}
+    for r in range(rounds):
+        for m in methods:
+            if m["key"] == "c":
+                rows = peers.run_c(exe, cases, m["rtol"], m["rtol"] * ATOL_RATIO)
+                for i, row in enumerate(rows):
+                    best["c"][i] = min(best["c"][i], row[4])
+                continue
+            for i, c in enumerate(cases):
+                t, _ = timed(lambda: m["run"](c, m["rtol"]))
+                best[m["key"]][i] = min(best[m["key"]][i], t)
+        print(f"  round {r + 1}/{rounds} done", file=sys.stderr)
+    for m in methods:
+        m["ms"] = 1e3 * float(np.mean(best[m["key"]]))
+        m["ratio"] = float(np.exp(np.mean(np.log(np.array(best[m["key"]]) / np.array(best["ours"])))))
+        m.pop("run")
+    rep["cases"] = dict(triples=triples, periods=periods, rounds=rounds, methods=methods)
+    return cases
 
-    def h(v, al, be, ga):
-        return al * v - be * v * v + ga * v**3
 
-    def F(z, par):
-        c1, d1, c2, d2, r1, r2, v1, v2, Om, t1, a = z
-        al, be, ga = par[:3]
-        T = 2 * math.pi / Om
-        vstar = lambda s: -a * Om * math.sin(Om * s)  # noqa: E731
-        rho = []
-        for lo, hi in ((0.0, t1), (t1, T)):
-            num = quad(lambda s: h(vstar(s), al, be, ga) * vstar(s), lo, hi)[0]
-            den = 2 * quad(lambda s: vstar(s) ** 2, lo, hi)[0]
-            rho.append(num / den)
+def bench_statistics(rep, quick, exe):
+    periods = 100 if quick else 400
+    cache = {}
+    cases = [prepare(Params(d0=d0, rm=rm, chi=chi), "limit-cycle", periods, start_cache=cache) for d0, rm, chi in PERIODIC]
+    chosen = {m["key"]: m["rtol"] for m in rep["cases"]["methods"]}
+    chunk = rep.get("chunk", 8)
+    runs = [("impactdamper DOP853", OURS, chosen["ours"]), ("impactdamper DP5(4)", DP5, chosen["dp5"])]
+    if "c" in chosen:
+        runs.append(("C DP5(4)", c_runner(exe), chosen["c"]))
+    if "nbl" in chosen:
+        runs.append(("numbalsoda DOP853 + loop", nbl(0, chunk), chosen["nbl"]))
+    if "ivp" in chosen:
+        runs.append(("solve_ivp DOP853 + events", ivp, chosen["ivp"]))
 
-        def x1(s):
-            c, d, r = (c1, d1, r1) if s < t1 else (c2, d2, r2)
-            w = math.sqrt(max(1 - r * r, 0.0))
-            return math.exp(-r * s) * (c * math.cos(w * s) + d * math.sin(w * s))
+    def stats(x, c):
+        tt = c.t0 + c.dt * np.arange(c.n)
+        ok = np.isfinite(x)
+        return 0.5 * (np.max(x[ok]) - np.min(x[ok])), dominant_frequency(tt[ok], x[ok])
 
-        re = quad(lambda s: x1(s) * math.cos(Om * s), 0, t1)[0] + quad(lambda s: x1(s) * math.cos(Om * s), t1, T)[0]
-        im = quad(lambda s: x1(s) * math.sin(Om * s), 0, t1)[0] + quad(lambda s: x1(s) * math.sin(Om * s), t1, T)[0]
-        res = list(f_wall(*z, *par))
-        return res + [r1 - rho[0], r2 - rho[1], a - Om / math.pi * math.hypot(re, im)]
+    refs = [stats(OURS(c, 1e-12)[0], c) for c in cases]
+    out = []
+    for name, run, rt in runs:
+        da = dom = 0.0
+        for c, (a_ref, om_ref) in zip(cases, refs):
+            if name.startswith("C "):
+                amp = peers.run_c(exe, [c], rt, rt * ATOL_RATIO)[0][0]
+                da = max(da, abs(amp - a_ref))
+                dom = float("nan")
+                continue
+            a, om = stats(run(c, rt)[0], c)
+            da, dom = max(da, abs(a - a_ref)), max(dom, abs(om - om_ref))
+        out.append((name, rt, da, dom))
+    rep["statistics"] = dict(periods=periods, rows=out)
 
-    return F
+
+def bench_threads(rep, quick):
+    cache = {}
+    base = [prepare(Params(d0=d0, rm=rm, chi=chi), "limit-cycle", 400, start_cache=cache) for d0, rm, chi in CASES]
+    many = (base * 11)[:66]
+    Y0 = np.array([c.y0 for c in many])
+    modes = np.array([c.mode for c in many], dtype=np.int64)
+    PAR = np.array([c.params.kernel_args for c in many])
+    c0 = many[0]
+    batch = (Y0, modes, PAR, c0.T, c0.t0, c0.dt, c0.n, RTOL, RTOL * ATOL_RATIO, c0.max_events, 1e-6)
+    nmax = numba.config.NUMBA_NUM_THREADS
+    integrate_many_serial(*batch)
+    integrate_many(*batch)
+    reps = 2 if quick else 5
+    res = {}
+    with numba.parallel_chunksize(1):
+        t_serial, x_serial = min((timed(lambda: integrate_many_serial(*batch)) for _ in range(reps)), key=lambda p: p[0])
+        identical = True
+        for k in range(1, nmax + 1):
+            numba.set_num_threads(k)
+            t, x = min((timed(lambda: integrate_many(*batch)) for _ in range(reps)), key=lambda p: p[0])
+            res[k] = t
+            identical &= all(np.array_equal(a, b, equal_nan=True) for a, b in zip(x, x_serial))
+        numba.set_num_threads(nmax)
+    rep["threads"] = dict(n=len(many), serial=t_serial, parallel=res, identical=identical)
 
 
-def bench_analytic(report):
-    d0s = np.round(np.arange(1.0, 2.0, 0.01), 4)
-    sols = [solve(params=Params(d0=float(d0s[0]), rm=0.08, chi=0.8))]
+def bench_grid(rep, quick):
+    g = grid(list(np.round(np.arange(0.2, 2.4001, 0.05), 4)), [0.08, 0.10, 0.12, 0.15], [0.5, 0.6, 0.7, 0.8])
+    sweep(g[:4], "numeric", periods=400)
+    sweep(g[:4], "numeric", periods=400, integrator="dp5")
+    reps = 1 if quick else 3
+    t, rows = min((timed(lambda: sweep(g, "numeric", periods=400)) for _ in range(reps)), key=lambda p: p[0])
+    t_dp5, _ = timed(lambda: sweep(g, "numeric", periods=400, integrator="dp5"))
+    rep["grid"] = dict(n=len(g), t=t, t_dp5=t_dp5, ok=sum(r["status"] == "ok" for r in rows),
+                       threads=numba.get_num_threads())
 
-    def project():
-        g = (sols[0].a, sols[0].Omega, sols[0].tau1)
+
+def bench_analytic(rep, quick):
+    from impactdamper.runtime import analytic
+
+    d0s = np.round(np.arange(1.0, 2.0, 0.001 if not quick else 0.01), 6)
+    p0 = Params(d0=float(d0s[0]), rm=0.08, chi=0.8)
+    s0 = analytic.solve(params=p0)
+
+    def with_solve():
+        g = (s0.a, s0.Omega, s0.tau1)
         out = []
         for d0 in d0s:
-            s = solve(params=Params(d0=float(d0), rm=0.08, chi=0.8), guess=g)
+            s = analytic.solve(params=Params(d0=float(d0), rm=0.08, chi=0.8), guess=g)
             g = (s.a, s.Omega, s.tau1)
             out.append(s)
         return out
 
-    project()  # warm
-    t_proj, res = time_it(project, repeat=3)
-    ok = sum(s.ok for s in res)
-    F = full_system_with_quadrature()
-    s0 = sols[0]
-    z0 = np.array([s0.c1, s0.d1, s0.c2, s0.d2, s0.rho1, s0.rho2, s0.v1, s0.v2, s0.Omega, s0.tau1, s0.a])
-
-    def competitor():
-        z = z0.copy()
-        out = []
-        for d0 in d0s:
-            par = Params(d0=float(d0), rm=0.08, chi=0.8).kernel_args
-            z, info, ier, msg = fsolve(F, z, args=(par,), full_output=True, xtol=1e-12)
-            out.append((z.copy(), ier))
-        return out
-
-    t_fs, res_fs = time_it(competitor)
-    diff = max(abs(r[0][10] - s.a) for r, s in zip(res_fs, res) if s.ok)
-    report["analytic"] = dict(n=len(d0s), t_proj=t_proj, t_fs=t_fs, ok=ok, fs_ok=sum(r[1] == 1 for r in res_fs),
-                              max_da=diff)
+    with_solve()
+    t_solve, sols = min((timed(with_solve) for _ in range(3)), key=lambda p: p[0])
+    res = dict(n=len(d0s), t_solve=t_solve, ok_solve=sum(s.ok for s in sols))
+    if hasattr(analytic, "solve_continuation"):
+        par = np.array([p0.with_(d0=float(d)).kernel_args for d in d0s])
+        y0 = np.array([s0.a, s0.Omega, s0.tau1])
+        analytic.solve_continuation(par, y0)
+        t_c, (Y, ok) = min((timed(lambda: analytic.solve_continuation(par, y0)) for _ in range(5)), key=lambda p: p[0])
+        res.update(t_cont=t_c, ok_cont=int(np.sum(ok)),
+                   max_da=max(abs(Y[i, 0] - s.a) for i, s in enumerate(sols) if s.ok and ok[i]))
+    rep["analytic"] = res
 
 
-def bench_startup(report):
-    code = ("from impactdamper.runtime.params import Params; from impactdamper.runtime.simulate import simulate; "
-            "simulate(Params(d0=1.6, rm=0.08, chi=0.8), periods=50)")
-    env = dict(os.environ)
+def bench_startup(rep, quick):
+    exe = str(Path(sys.executable).parent / "impactdamper")
+    cmds = {"solve": [exe, "solve", "--d0", "1.0", "--rm", "0.08", "--chi", "0.8", "--json"],
+            "simulate": [exe, "simulate", "--d0", "1.0", "--rm", "0.08", "--chi", "0.8", "--periods", "50", "--json"]}
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        env["NUMBA_CACHE_DIR"] = tmp
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], env=env, check=True)
-        cold = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], env=env, check=True)
-        warm = time.perf_counter() - t0
-    report["startup"] = dict(cold=cold, warm=warm)
+        env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
+        for name, cmd in cmds.items():
+            cold, _ = timed(lambda: subprocess.run(cmd, env=env, check=True, capture_output=True))
+            warm = min(timed(lambda: subprocess.run(cmd, env=env, check=True, capture_output=True))[0]
+                       for _ in range(2 if quick else 5))
+            out[name] = (cold, warm)
+    base = min(timed(lambda: subprocess.run([sys.executable, "-c", "import numba"], check=True))[0] for _ in range(3))
+    rep["startup"] = dict(cmds=out, numba_import=base)
+
+
+# --- report ----------------------------------------------------------------------------------------
+def render(rep, quick):
+    m0 = rep["machine"]
+    cs = rep["cases"]
+    L = ["# Benchmark results", "",
+         f"Generated by `make bench` (benchmarks/bench.py{' --quick' if quick else ''}) on "
+         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.", "",
+         f"Machine: {m0['text']}. Load average (1 min) {m0['load']:.1f} at the start, {rep['load_end']:.1f} at the end: "
+         "other jobs shared the cores, so absolute times are from a loaded machine; ratios come from one run, "
+         "interleaved, minimum of equal repeats.", "",
+         f"## Per case: {len(cs['triples'])} cases (d0, rm, chi) = " + ", ".join(str(t) for t in cs["triples"])
+         + f", {cs['periods']} natural periods, same start, 1 thread", "",
+         f"Time: mean over the cases of the minimum over {cs['rounds']} interleaved rounds; compile excluded. "
+         f"'time / ours' is the geometric mean over the cases of the per-case ratio. Accuracy: max over the cases of "
+         f"max |state - reference| (all four components) at tau = 3 natural periods; reference: the project's DOP853 "
+         f"at rtol 1e-14 (it differs from DP5(4) at rtol 1e-14 by {rep['ref_spread']:.1e}). Each peer runs at the "
+         "loosest rtol of " + ", ".join(f"{v:g}" for v in LADDER) + " that is as accurate as the project's default "
+         f"(atol = rtol / {1 / ATOL_RATIO:g} throughout).", "",
+         "| method | rtol | error at tau = 6 pi | ms per case | time / ours |", "| --- | --- | --- | --- | --- |"]
+    for m in cs["methods"]:
+        flag = "" if m.get("reached", True) else " (not as accurate at any rtol tried)"
+        note = f" ({m['note']})" if m.get("note") else ""
+        ratio = "1" if m["key"] == "ours" else f"**{m['ratio']:.2f}**"
+        L.append(f"| {m['name']}{note} | {m['rtol']:g}{flag} | {m['err']:.1e} | {m['ms']:.2f} | {ratio} |")
+    st = rep["statistics"]
+    L += ["", f"## Long-run statistics: periodic cases {', '.join(str(p) for p in PERIODIC)}, {st['periods']} periods", "",
+          "Each method at its rtol from the table above; max over the cases of the difference from the project's "
+          "DOP853 at rtol 1e-12 in the amplitude (half peak-to-peak of x1 over the last quarter) and the frequency "
+          "(interpolated spectral peak). The C program reports the amplitude only.", "",
+          "| method | rtol | max amplitude diff | max Omega diff |", "| --- | --- | --- | --- |"]
+    for name, rt, da, dom in st["rows"]:
+        L.append(f"| {name} | {rt:g} | {da:.1e} | {dom:.1e} |")
+    th = rep["threads"]
+    L += ["", f"## Threads ({th['n']} cases: the six above, 11 times; 400 periods; DOP853)", "",
+          "| threads | total | per case | speed-up over the serial build |", "| --- | --- | --- | --- |",
+          f"| serial build | {th['serial']:.3f} s | {th['serial'] / th['n'] * 1e3:.2f} ms | 1 |"]
+    for k, t in th["parallel"].items():
+        L.append(f"| {k} (prange) | {t:.3f} s | {t / th['n'] * 1e3:.2f} ms | {th['serial'] / t:.2f} |")
+    L += ["", f"Rows identical (bit for bit, all samples and events) whatever the thread count: "
+              f"**{'yes' if th['identical'] else 'NO'}**."]
+    g = rep["grid"]
+    L += ["", f"## The paper's grid (4 chi x 4 rm x 45 d0 = {g['n']} cases, 400 periods, `sweep`, {g['threads']} threads)", "",
+          f"DOP853: **{g['t']:.2f} s** (min of {1 if quick else 3}); DP5(4): {g['t_dp5']:.2f} s (one run). {g['ok']} of "
+          f"{g['n']} cases ended with status ok (the rest hit the impact-count safety limit and say so)."]
+    a = rep["analytic"]
+    L += ["", f"## Analytic solves ({a['n']} values of d0 along 1.0-2.0, rm 0.08, chi 0.8, each from the previous solution)", "",
+          "| | time | solves per second | valid |", "| --- | --- | --- | --- |",
+          f"| `solve(..., guess=...)` (Python: Solution, validity checks) | {a['t_solve'] * 1e3:.1f} ms | "
+          f"{a['n'] / a['t_solve']:.0f} | {a['ok_solve']}/{a['n']} |"]
+    if "t_cont" in a:
+        L += [f"| `solve_continuation` (compiled Newton and checks, one call) | {a['t_cont'] * 1e3:.2f} ms | "
+              f"**{a['n'] / a['t_cont']:.0f}** | {a['ok_cont']}/{a['n']} |", "",
+              f"Both agree: max |a difference| = {a['max_da']:.1e}."]
+    s = rep["startup"]
+    L += ["", "## CLI start-up (a fresh process; cold: empty numba cache; warm: min of repeats)", "",
+          "| command | cold | warm |", "| --- | --- | --- |"]
+    for name, (cold, warm) in s["cmds"].items():
+        L.append(f"| `impactdamper {name} --d0 1.0 --rm 0.08 --chi 0.8{' --periods 50' if name == 'simulate' else ''} "
+                 f"--json` | {cold:.2f} s | {warm:.2f} s |")
+    L += ["", f"For scale: `python -c 'import numba'` alone takes {s['numba_import']:.2f} s here.", ""]
+    if peers.numbalsoda is None:
+        L += ["numbalsoda is not installed here (`pip install numbalsoda`; it builds with gfortran): its rows are missing.", ""]
+    ms = {m["key"]: m for m in cs["methods"]}
+    tg = []
+    if "nbl" in ms:
+        tg.append((">= 3x faster per case than numbalsoda DOP853 + events at equal accuracy, 1 thread",
+                   ms["nbl"]["ratio"] >= 3, f"{ms['nbl']['ratio']:.2f}x"))
+    if "c" in ms:
+        tg.append(("faster than the C build of the DP5(4) scheme", ms["c"]["ratio"] > 1, f"{ms['c']['ratio']:.2f}x"))
+    tg.append(("paper's grid < 1.5 s", g["t"] < 1.5, f"{g['t']:.2f} s"))
+    if "t_cont" in a:
+        tg.append((">= 50,000 warm analytic solves per second", a["n"] / a["t_cont"] >= 5e4, f"{a['n'] / a['t_cont']:.0f}/s"))
+    tg.append(("warm `impactdamper solve --json` < 0.5 s", s["cmds"]["solve"][1] < 0.5, f"{s['cmds']['solve'][1]:.2f} s"))
+    tg.append(("rows identical whatever the thread count", th["identical"], ""))
+    L += ["## Targets", ""] + [f"- {'met' if ok else 'NOT met'}: {name} ({val})" for name, ok, val in tg] + [""]
+    return "\n".join(L)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    ap.add_argument("--quick", action="store_true", help="a short check that everything runs (numbers not for the README)")
     args = ap.parse_args()
-    report = {}
-    print("machine:", machine(), file=sys.stderr)
-    params = [Params(d0=d0, rm=rm, chi=chi) for d0, rm, chi in CASES]
-    # reference and the project's own (warm: compile first)
-    cache = {}
-    cases = [prepare(p, "limit-cycle", PERIODS, start_cache=cache) for p in params]
-    project_run(cases[0])
-    rows = []
-    for p, c in zip(params, cases):
-        a_ref = amplitude(project_run(c, 1e-12, 1e-14)[0][:, 0])
-        t_p, out = time_it(lambda: project_run(c), repeat=5)
-        rows.append(dict(case=(p.d0, p.rm, p.chi), a_ref=a_ref, proj=(t_p, amplitude(out[0][:, 0]))))
-        print(f"case {p.d0, p.rm, p.chi}: project {t_p * 1e3:.2f} ms", file=sys.stderr)
-    for r, c in zip(rows, cases):
-        err_proj = max(abs(r["proj"][1] - r["a_ref"]), 1e-12)
-        for method in ("RK45", "DOP853"):
-            # equal accuracy: the loosest tolerance whose amplitude error is no larger than the project's
-            for rt in COMPETITOR_RTOLS:
-                xs, _ = solve_ivp_case(c, method, "python", rt)
-                if abs(amplitude(xs) - r["a_ref"]) <= err_proj:
-                    break
-            r[f"{method}/rtol"] = rt
-            for kind in ("python", "numba"):
-                if kind == "numba":
-                    solve_ivp_case(c, method, kind)  # compile outside the timing
-                t, (xs, _) = time_it(lambda: solve_ivp_case(c, method, kind, rt))
-                r[f"{method}/{kind}"] = (t, amplitude(xs))
-                print(f"  {method}/{kind} at rtol {rt:g}: {t:.2f} s", file=sys.stderr)
-            t, (xs, _) = time_it(lambda: solve_ivp_case(c, method, "python"))
-            r[f"{method}/python@{RTOL:g}"] = (t, amplitude(xs))
-    # threads: many copies of the cases, one thread vs all
-    many = cases * 16
-    Y0 = np.array([c.y0 for c in many])
-    modes = np.array([c.mode for c in many], dtype=np.int64)
-    PAR = np.array([c.params.kernel_args for c in many])
-    c0 = many[0]
-    batch = (Y0, modes, PAR, c0.T, c0.t0, c0.dt, c0.n, RTOL, ATOL, c0.max_events, 1e-6)
-    serial, parallel = (lambda: integrate_many_serial(*batch)), (lambda: integrate_many(*batch))
-    serial()
-    parallel()
-    nthreads = numba.get_num_threads()
-    with numba.parallel_chunksize(1):
-        t1, _ = time_it(serial, repeat=7)  # one thread: what sweep runs with --threads 1
-        tn, _ = time_it(parallel, repeat=7)
-    report["threads"] = dict(n=len(many), t1=t1, tn=tn, nthreads=nthreads)
-    # C reference on the same cases
+    rep = {"machine": machine()}
+    print("machine:", rep["machine"]["text"], file=sys.stderr)
     with tempfile.TemporaryDirectory() as tmp:
-        exe = build_c(Path(tmp))
-        if exe:
-            tc_total = min(run_c(exe, many)[0] for _ in range(7))
-            _, c_rows = run_c(exe, cases)
-            report["c"] = dict(t=tc_total, amps=[r[0] for r in c_rows])
-    # the paper's grid, warm, all threads
-    g = grid(list(np.round(np.arange(0.2, 2.4001, 0.05), 4)), [0.08, 0.10, 0.12, 0.15], [0.5, 0.6, 0.7, 0.8])
-    sweep(g[:4], "numeric", periods=400)
-    t_grid, grid_rows = time_it(lambda: sweep(g, "numeric", periods=400))
-    report["grid"] = dict(n=len(g), t=t_grid, ok=sum(r["status"] == "ok" for r in grid_rows))
-    bench_analytic(report)
-    bench_startup(report)
-    text = render(rows, report)
+        exe = peers.build_c(Path(tmp))
+        print("per case ...", file=sys.stderr)
+        bench_cases(rep, args.quick, exe)
+        print("statistics ...", file=sys.stderr)
+        bench_statistics(rep, args.quick, exe)
+    print("threads ...", file=sys.stderr)
+    bench_threads(rep, args.quick)
+    print("grid ...", file=sys.stderr)
+    bench_grid(rep, args.quick)
+    print("analytic ...", file=sys.stderr)
+    bench_analytic(rep, args.quick)
+    print("start-up ...", file=sys.stderr)
+    bench_startup(rep, args.quick)
+    rep["load_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    text = render(rep, args.quick)
     Path(args.out).write_text(text)
     print(text)
-
-
-def render(rows, rep):
-    L = ["# Benchmark results", "", f"Generated by `make bench` (benchmarks/bench.py) on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.", "",
-         f"Machine: {machine()}", "",
-         f"## Integration: {PERIODS} natural periods per case from the limit-cycle start, rtol {RTOL:g}, atol {ATOL:g}", "",
-         "Amplitude difference: against the project's integrator at rtol 1e-12, atol 1e-14 (the tight reference), "
-         "in units of x0. Equal accuracy: each solve_ivp method runs at the loosest rtol (of "
-         + ", ".join(f"{v:g}" for v in COMPETITOR_RTOLS) + ") whose amplitude error is no larger than the "
-         "project's; the rows marked 'same rtol' run at the project's rtol instead. The solve_ivp loop is the "
-         "one a user writes: terminal events at the walls, the impact law applied, restart.", "",
-         "| case (d0, rm, chi) | method | rtol | time per case | amplitude diff | project faster by |",
-         "| --- | --- | --- | --- | --- | --- |"]
-    ratios = {}
-    for r in rows:
-        tp = r["proj"][0]
-        keys = ("proj", "RK45/python", "DOP853/python", "RK45/numba", "DOP853/numba",
-                f"RK45/python@{RTOL:g}", f"DOP853/python@{RTOL:g}")
-        for key in keys:
-            t, a = r[key]
-            if key == "proj":
-                name, rt = "impactdamper (1 thread)", RTOL
-            elif "@" in key:
-                name, rt = f"solve_ivp {key.split('/')[0]}, python rhs, same rtol", RTOL
-            else:
-                name, rt = f"solve_ivp {key.replace('/', ', ')} rhs", r[key.split('/')[0] + "/rtol"]
-            ratio = t / tp
-            ratios.setdefault(key, []).append(ratio)
-            L.append(f"| {r['case']} | {name} | {rt:g} | {t * 1e3:.1f} ms | {abs(a - r['a_ref']):.2e} | "
-                     f"{'-' if key == 'proj' else f'{ratio:.0f}x'} |")
-    L += ["", "Geometric-mean speed-up of the project over each: " + ", ".join(
-        f"{k}: {math.exp(np.mean(np.log(v))):.0f}x" for k, v in ratios.items() if k != "proj"), ""]
-    th = rep["threads"]
-    L += [f"## Threads and the C reference ({th['n']} cases: the four above, 16 times)", "",
-          "| | total | per case |", "| --- | --- | --- |",
-          f"| impactdamper, 1 thread | {th['t1']:.3f} s | {th['t1'] / th['n'] * 1e3:.2f} ms |",
-          f"| impactdamper, {th['nthreads']} threads | {th['tn']:.3f} s | {th['tn'] / th['n'] * 1e3:.2f} ms |"]
-    if "c" in rep:
-        c = rep["c"]
-        L.append(f"| C reference (cc -O3, same scheme, 1 thread) | {c['t']:.3f} s | {c['t'] / th['n'] * 1e3:.2f} ms |")
-        L += ["", f"numba 1 thread / C: **{th['t1'] / c['t']:.2f}x** (target <= 1.5x). Thread speed-up: "
-                  f"{th['t1'] / th['tn']:.2f}x on {th['nthreads']} threads.",
-              "C amplitudes minus the project's: " + ", ".join(f"{ca - r['proj'][1]:.1e}" for ca, r in zip(c["amps"], rows))]
-    g = rep["grid"]
-    L += ["", f"## The paper's full grid (4 chi x 4 rm x 45 d0 = {g['n']} cases, 400 periods each, warm, all threads)", "",
-          f"**{g['t']:.2f} s** (target < 10 s); {g['ok']} of {g['n']} cases ended with status ok (the rest hit the "
-          f"impact-count safety limit and are reported as such)."]
-    a = rep["analytic"]
-    L += ["", f"## Analytic solves ({a['n']} values of d0 along 1.0-2.0, rm 0.08, chi 0.8, each warm-started from the previous)", "",
-          "| | time | solves per second |", "| --- | --- | --- |",
-          f"| impactdamper `solve` (3 equations, generated Jacobian, validity checks) | {a['t_proj'] * 1e3:.1f} ms | **{a['n'] / a['t_proj']:.0f}** |",
-          f"| scipy `fsolve` on the 11 equations, rho and a by `quad` | {a['t_fs'] * 1e3:.0f} ms | {a['n'] / a['t_fs']:.0f} |",
-          "", f"Ratio {a['t_fs'] / a['t_proj']:.0f}x; target >= 10,000 solves/s. Both agree: max |a difference| = {a['max_da']:.1e}; "
-          f"valid: {a['ok']}/{a['n']} (project), fsolve converged {a['fs_ok']}/{a['n']}."]
-    s = rep["startup"]
-    L += ["", "## Start-up (a fresh process that simulates 50 periods)", "",
-          f"- cold (empty numba cache: every kernel compiled): {s['cold']:.1f} s",
-          f"- warm (kernels loaded from numba's on-disk cache): {s['warm']:.1f} s", ""]
-    targets = [("numeric per case >= 200x faster than solve_ivp (Python rhs), one thread",
-                min(math.exp(np.mean(np.log(ratios[k]))) for k in ("RK45/python", "DOP853/python")) >= 200),
-               ("within 1.5x of the C reference", "c" in rep and th["t1"] / rep["c"]["t"] <= 1.5),
-               (">= 10,000 warm analytic solves per second", a["n"] / a["t_proj"] >= 10000),
-               ("paper's grid < 10 s warm on all cores", g["t"] < 10)]
-    L += ["## Targets", ""] + [f"- {'met' if ok else 'NOT met'}: {name}" for name, ok in targets] + [""]
-    gm = {k: math.exp(np.mean(np.log(v))) for k, v in ratios.items() if k != "proj"}
-    ratio_c = th["t1"] / rep["c"]["t"] if "c" in rep else float("nan")
-    L += ["Reading the solve_ivp comparison: RK45 is the same Dormand-Prince 5(4) scheme as the project's, so its "
-          f"ratio ({gm['RK45/python']:.0f}x with a Python rhs, {gm['RK45/numba']:.0f}x with a numba rhs, at equal "
-          "accuracy) is the cost of solve_ivp's per-step Python machinery. DOP853 is an 8th-order method that takes "
-          f"several times fewer steps at this tolerance, hence {gm['DOP853/python']:.0f}x. Against the C reference "
-          f"the project takes {ratio_c:.2f}x as long on one thread: the plain step loop runs at C speed (no impacts: "
-          "about 120 ns per step in both), the impact search and event handling cost more in numba than in C.", ""]
-    return "\n".join(L)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@
  * functions come from model.h, which the benchmark emits from derivation/model.py with SymPy's C
  * printer (no physics is typed here). Reads cases on stdin, one per line:
  *   x1 y1 x2 y2 mode alpha beta gamma d0 rm chi T t0 dt n rtol atol max_events
- * and prints, per case: amplitude (half peak-to-peak of the sampled x1), impacts, steps, status;
+ * and prints, per case: amplitude (half peak-to-peak of the sampled x1), impacts, steps, status,
+ * the case's integration time in seconds (clock_gettime around integrate only), the final state;
  * then the total integration time in seconds on the last line. */
 #include <math.h>
 #include <stdio.h>
@@ -218,10 +219,12 @@ int main(void) {
         int status = integrate(y, mode, T, t0, dt, n, par, rtol, atol, 0.1, max_events, 100000000L, 1e-6, x1s, &nimp,
                                &steps);
         clock_gettime(CLOCK_MONOTONIC, &b);
-        total += (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
+        double secs = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
+        total += secs;
         double mx = -INFINITY, mn = INFINITY;
         for (long i = 0; i < n; i++) if (!isnan(x1s[i])) { mx = fmax(mx, x1s[i]); mn = fmin(mn, x1s[i]); }
-        printf("%.15g %ld %ld %d\n", 0.5 * (mx - mn), nimp, steps, status);
+        printf("%.15g %ld %ld %d %.9e %.17g %.17g %.17g %.17g\n", 0.5 * (mx - mn), nimp, steps, status, secs, y[0], y[1],
+               y[2], y[3]);
         free(x1s);
     }
     printf("%.9f\n", total);
