@@ -260,6 +260,7 @@ def bench_grid(rep, quick):
 
 def bench_analytic(rep, quick):
     from impactdamper.runtime import analytic
+    from impactdamper.runtime.analytic_batch import solve_continuation
 
     d0s = np.round(np.arange(1.0, 2.0, 0.001 if not quick else 0.01), 6)
     p0 = Params(d0=float(d0s[0]), rm=0.08, chi=0.8)
@@ -277,13 +278,12 @@ def bench_analytic(rep, quick):
     with_solve()
     t_solve, sols = min((timed(with_solve) for _ in range(3)), key=lambda p: p[0])
     res = dict(n=len(d0s), t_solve=t_solve, ok_solve=sum(s.ok for s in sols))
-    if hasattr(analytic, "solve_continuation"):
-        par = np.array([p0.with_(d0=float(d)).kernel_args for d in d0s])
-        y0 = np.array([s0.a, s0.Omega, s0.tau1])
-        analytic.solve_continuation(par, y0)
-        t_c, (Y, ok) = min((timed(lambda: analytic.solve_continuation(par, y0)) for _ in range(5)), key=lambda p: p[0])
-        res.update(t_cont=t_c, ok_cont=int(np.sum(ok)),
-                   max_da=max(abs(Y[i, 0] - s.a) for i, s in enumerate(sols) if s.ok and ok[i]))
+    par = np.array([p0.with_(d0=float(d)).kernel_args for d in d0s])
+    y0 = np.array([s0.a, s0.Omega, s0.tau1])
+    solve_continuation(par, y0)
+    t_c, (Y, ok) = min((timed(lambda: solve_continuation(par, y0)) for _ in range(5)), key=lambda p: p[0])
+    res.update(t_cont=t_c, ok_cont=int(np.sum(ok)),
+               max_da=max(abs(Y[i, 0] - s.a) for i, s in enumerate(sols) if s.ok and ok[i]))
     rep["analytic"] = res
 
 
@@ -352,10 +352,9 @@ def render(rep, quick):
           "| | time | solves per second | valid |", "| --- | --- | --- | --- |",
           f"| `solve(..., guess=...)` (Python: Solution, validity checks) | {a['t_solve'] * 1e3:.1f} ms | "
           f"{a['n'] / a['t_solve']:.0f} | {a['ok_solve']}/{a['n']} |"]
-    if "t_cont" in a:
-        L += [f"| `solve_continuation` (compiled Newton and checks, one call) | {a['t_cont'] * 1e3:.2f} ms | "
-              f"**{a['n'] / a['t_cont']:.0f}** | {a['ok_cont']}/{a['n']} |", "",
-              f"Both agree: max |a difference| = {a['max_da']:.1e}."]
+    L += [f"| `analytic_batch.solve_continuation` (compiled Newton and checks, one call) | {a['t_cont'] * 1e3:.2f} ms | "
+          f"**{a['n'] / a['t_cont']:.0f}** | {a['ok_cont']}/{a['n']} |", "",
+          f"Both agree: max |a difference| = {a['max_da']:.1e}."]
     s = rep["startup"]
     L += ["", "## CLI start-up (a fresh process; cold: empty numba cache; warm: min of repeats)", "",
           "| command | cold | warm |", "| --- | --- | --- |"]
@@ -373,8 +372,7 @@ def render(rep, quick):
     if "c" in ms:
         tg.append(("faster than the C build of the DP5(4) scheme", ms["c"]["ratio"] > 1, f"{ms['c']['ratio']:.2f}x"))
     tg.append(("paper's grid < 1.5 s", g["t"] < 1.5, f"{g['t']:.2f} s"))
-    if "t_cont" in a:
-        tg.append((">= 50,000 warm analytic solves per second", a["n"] / a["t_cont"] >= 5e4, f"{a['n'] / a['t_cont']:.0f}/s"))
+    tg.append((">= 50,000 warm analytic solves per second", a["n"] / a["t_cont"] >= 5e4, f"{a['n'] / a['t_cont']:.0f}/s"))
     tg.append(("warm `impactdamper solve --json` < 0.5 s", s["cmds"]["solve"][1] < 0.5, f"{s['cmds']['solve'][1]:.2f} s"))
     tg.append(("rows identical whatever the thread count", th["identical"], ""))
     L += ["## Targets", ""] + [f"- {'met' if ok else 'NOT met'}: {name} ({val})" for name, ok, val in tg] + [""]
