@@ -208,4 +208,4 @@ def reduced_program() -> Program:
     return prog
 
 
-RECOVERED = ("c1", "d1", "c2", "d2", "rho1", "rho2", "v1", "v2", "x_tau1", "q_tau1", "p_tau1", "p_0", "q_T", "x_T")
+from .names import RECOVERED  # noqa: E402,F401  (defined without SymPy: the run time imports it)

@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: ee6236d26ce57190. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 24c23998f1242056. Do not edit: change derivation/ and regenerate.
 """Averaged limit cycle of the uncontrolled oscillator (section 2.2).
 
 Source: derivation/averaging.py.

@@ -12,9 +12,8 @@ from dataclasses import asdict, dataclass, field
 
 import numba
 import numpy as np
-from scipy.optimize import root
 
-from ..derivation.periodic import RECOVERED
+from ..derivation.names import RECOVERED
 from ..generated import averaging as gen_avg
 from ..generated import periodic as gen_per
 from .params import Params
@@ -144,6 +143,8 @@ def _make_solution(y, params, converged, rnorm, extra_problems=()):
 
 
 def _root(y0, params):
+    from scipy.optimize import root  # here, not at the top: importing scipy.optimize costs ~0.3 s at start-up
+
     with np.errstate(all="ignore"):
         sol = root(lambda y: residual(y, params), np.asarray(y0, float), jac=lambda y: jacobian(y, params),
                    method="hybr", options={"xtol": 1e-12})
