@@ -247,6 +247,43 @@ def bench_threads(rep, quick):
     rep["threads"] = dict(n=len(many), serial=t_serial, parallel=res, identical=identical)
 
 
+def bench_lanes(rep, quick):
+    """The structure-of-arrays prototype (lanes.py; no events: rm = 0) against runtime/dop853.py's
+    scalar loop on the same 48 cases, ns per case-step; and whether every lane ends bit for bit where
+    the scalar run ends."""
+    import lanes
+
+    N = 48
+    rng = np.random.default_rng(20261212)
+    X0, V0 = rng.uniform(0.5, 3.0, N), rng.uniform(-1.0, 1.0, N)
+    par = np.array([Params(d0=1.0, rm=0.0, chi=0.8, alpha=-0.04 * (1 + 0.2 * rng.uniform())).kernel_args
+                    for _ in range(N)])
+    T = (100 if quick else 400) * 2 * math.pi
+
+    def scalar():
+        return [dop853.integrate(np.array([X0[i], V0[i], 0.0, 0.0]), dop853.NO_DAMPER, T, T, 1.0, 1, par[i], RTOL,
+                                 RTOL * ATOL_RATIO, dop853.MAX_STEP, 1, 10**8, 1e-6) for i in range(N)]
+
+    def by_lanes(L):
+        out = [lanes.integrate_lanes(X0[k:k + L], V0[k:k + L], par[k:k + L], T, RTOL, RTOL * ATOL_RATIO,
+                                     dop853.MAX_STEP) for k in range(0, N, L)]
+        return np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out])
+
+    widths = (1, 4, 8, 16)
+    ref = scalar()
+    steps = sum(o[9] for o in ref)
+    identical = True
+    for L in widths:
+        x, v = by_lanes(L)
+        identical &= all(o[5][0] == x[i] and o[5][1] == v[i] for i, o in enumerate(ref))
+    best = {k: math.inf for k in ("scalar",) + widths}
+    for _ in range(2 if quick else 5):  # interleaved rounds
+        best["scalar"] = min(best["scalar"], timed(scalar)[0])
+        for L in widths:
+            best[L] = min(best[L], timed(lambda: by_lanes(L))[0])
+    rep["lanes"] = dict(n=N, steps=steps, ns={k: t / steps * 1e9 for k, t in best.items()}, identical=identical)
+
+
 def bench_grid(rep, quick):
     g = grid(list(np.round(np.arange(0.2, 2.4001, 0.05), 4)), [0.08, 0.10, 0.12, 0.15], [0.5, 0.6, 0.7, 0.8])
     sweep(g[:4], "numeric", periods=400)
@@ -343,6 +380,17 @@ def render(rep, quick):
         L.append(f"| {k} (prange) | {t:.3f} s | {t / th['n'] * 1e3:.2f} ms | {th['serial'] / t:.2f} |")
     L += ["", f"Rows identical (bit for bit, all samples and events) whatever the thread count: "
               f"**{'yes' if th['identical'] else 'NO'}**."]
+    ln = rep["lanes"]
+    L += ["", f"## Lanes of cases: a structure-of-arrays prototype ({ln['n']} cases without a damper, 400 periods)", "",
+          "benchmarks/lanes.py advances L cases together, each stage a loop over the lanes, per-lane step sizes and "
+          "masks; it has no event handling, so it measures the step loop alone (the part lanes could speed up) "
+          "against the scalar DOP853 loop on the same cases. Every lane ends bit for bit where the scalar run ends: "
+          f"**{'yes' if ln['identical'] else 'NO'}**.", "",
+          "| | ns per case-step | speed-up |", "| --- | --- | --- |",
+          f"| scalar (runtime/dop853.py) | {ln['ns']['scalar']:.0f} | 1 |"]
+    for k, v in ln["ns"].items():
+        if k != "scalar":
+            L.append(f"| {k} lanes | {v:.0f} | {ln['ns']['scalar'] / v:.2f} |")
     g = rep["grid"]
     L += ["", f"## The paper's grid (4 chi x 4 rm x 45 d0 = {g['n']} cases, 400 periods, `sweep`, {g['threads']} threads)", "",
           f"DOP853: **{g['t']:.2f} s** (min of {1 if quick else 3}); DP5(4): {g['t_dp5']:.2f} s (one run). {g['ok']} of "
@@ -394,6 +442,8 @@ def main():
         bench_statistics(rep, args.quick, exe)
     print("threads ...", file=sys.stderr)
     bench_threads(rep, args.quick)
+    print("lanes ...", file=sys.stderr)
+    bench_lanes(rep, args.quick)
     print("grid ...", file=sys.stderr)
     bench_grid(rep, args.quick)
     print("analytic ...", file=sys.stderr)
