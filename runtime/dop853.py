@@ -31,6 +31,7 @@ from .integrator import CARRIED_LEFT, CARRIED_RIGHT, EVENT_TOL, FREE, MAX_EVENTS
 
 SAMPLES_PER_STEP = 8  # value-and-slope checks of a gap polynomial that the bound does not clear
 NEWTON_MAX = 50
+DIP_EVALS = 256  # at most this many halvings per sample interval in the search for a shallow dip
 MAX_STEP = 0.5  # in tau: >= 12 steps per natural period whatever the tolerance
 
 
@@ -177,6 +178,35 @@ def _newton_bracketed(q, lo, hi, h, slope):
 
 
 @numba.njit(cache=True)
+def _dip(q, a, b, ga, gb, curv, h):
+    """The leftmost point found where q < 0 inside (a, b), both ends >= 0, or -1: halving, left half
+    first, each piece dropped once q >= min(ends) - curv width^2 / 8 > 0 proves it clear (dips shallower
+    than 1e-15, pieces shorter than EVENT_TOL in tau, and more than DIP_EVALS halvings are not looked
+    for: a gap that stays within ~1e-12 of zero for a whole step is chatter's business)."""
+    stack = np.empty((64, 4))
+    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3] = a, b, ga, gb
+    n = 1
+    evals = 0
+    while n > 0 and evals < DIP_EVALS:
+        n -= 1
+        a, b, ga, gb = stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3]
+        depth = curv * (b - a) ** 2 / 8
+        if min(ga, gb) - depth > 0.0 or depth < 1e-15 or (b - a) * h < EVENT_TOL:
+            continue
+        m = 0.5 * (a + b)
+        gm = _poly(q, m)[0]
+        evals += 1
+        if gm < 0.0:
+            return m
+        if n + 2 > stack.shape[0]:
+            continue
+        stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3] = m, b, gm, gb  # right half below the left
+        stack[n + 1, 0], stack[n + 1, 1], stack[n + 1, 2], stack[n + 1, 3] = a, m, ga, gm
+        n += 2
+    return -1.0
+
+
+@numba.njit(cache=True)
 def _gap_root(q, h):
     """Smallest theta in (0, 1] where the gap polynomial q becomes negative, or -1."""
     bound = q[0]
@@ -185,6 +215,9 @@ def _gap_root(q, h):
     if bound > 0.0:
         return -1.0
     ns = SAMPLES_PER_STEP
+    curv = 0.0  # bound on |q''| over [0, 1]
+    for k in range(2, 8):
+        curv += k * (k - 1) * abs(q[k])
     th_prev = 0.0
     g_prev, r_prev = _poly(q, 0.0)
     for j in range(1, ns + 1):
@@ -197,6 +230,12 @@ def _gap_root(q, h):
             # a minimum of the gap inside (th_prev, th): locate it from the slope, test its value
             m = _newton_bracketed(q, th_prev, th, h, True)
             if _poly(q, m)[0] < 0.0:
+                lo, hi = th_prev, m
+        elif min(g_prev, g) < curv * (th - th_prev) ** 2 / 8:
+            # the curvature bound cannot rule out a dip between the samples (two slope changes
+            # inside one interval, a near-tangent approach): look for a negative value by halving
+            m = _dip(q, th_prev, th, g_prev, g, curv, h)
+            if m > 0.0:
                 lo, hi = th_prev, m
         if hi > 0.0:
             return _newton_bracketed(q, lo, hi, h, False)

@@ -129,3 +129,41 @@ def test_unknown_scheme_is_an_input_error():
 
     with pytest.raises(InputError):
         simulate(Params(d0=1.0, rm=0.1, chi=0.8), periods=5, integrator="rk4")
+
+
+def _velocity_peak():
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    f = lambda t, y: [y[1], -y[0] - (AL * y[1] - BE * y[1] ** 2 + GA * y[1] ** 3)]  # noqa: E731
+    s = solve_ivp(f, (0, 4.5), [2.4, 0.0], rtol=1e-13, atol=1e-14, dense_output=True)
+    # the primary's velocity is largest where its acceleration vanishes (near tau = 3 pi / 2 ... first: pi/2)
+    tp = brentq(lambda t: f(t, s.sol(t))[1], 1.0, 2.2, xtol=1e-14)
+    return s, tp
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_near_tangent_dip_between_two_slope_changes_is_found(scheme):
+    # the secondary moves at just under the primary's peak speed |v|max: the left gap (d0 - x1 + x2)
+    # falls, rises for ~0.03 tau around the peak, falls again. Placed so that its brief minimum is
+    # 1e-6 below zero while the maximum after it is above: the first impact is at that dip, well
+    # before the later crossing; both slope changes fit inside one sample interval of a long step.
+    s, tp = _velocity_peak()
+    vmax = s.sol(tp)[1]  # negative: the primary moves left at pi/2
+    a2 = abs(vmax)  # v'' = -v - h'(v) v' = -v at the peak: the curvature of the velocity there
+    delta = 0.03
+    eps = a2 * delta**2 / 8
+    ys = vmax + eps  # slightly slower than the primary (both moving left)
+    t_min = tp - delta / 2
+    d0, depth = 3.0, 1e-6
+    x1m = s.sol(t_min)[0]
+    # left gap d0 - x1 + x2 at t_min equal to -depth, with x2 = c + ys t
+    c = x1m - d0 - depth - ys * t_min
+    par = (AL, BE, GA, d0, 0.1, 0.8)
+    y0 = (2.4, 0.0, c, ys)
+    # up to the velocity peak only: the slow impact at the dip starts a chatter sequence after it
+    ref_imp, _ = reference_run(y0, tp, *par, max_step=0.001)
+    assert ref_imp and ref_imp[0][1] == -1  # the reference sees the dip
+    _, ev_t, ev_w, *_ = _run(scheme, y0, tp, par, rtol=1e-9, atol=1e-11)
+    assert len(ev_t) >= 1 and ev_w[0] == -1
+    assert ev_t[0] == pytest.approx(ref_imp[0][0], abs=1e-5)
