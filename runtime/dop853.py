@@ -180,29 +180,36 @@ def _newton_bracketed(q, lo, hi, h, slope):
 @numba.njit(cache=True)
 def _dip(q, a, b, ga, gb, curv, h):
     """The leftmost point found where q < 0 inside (a, b), both ends >= 0, or -1: halving, left half
-    first, each piece dropped once q >= min(ends) - curv width^2 / 8 > 0 proves it clear (dips shallower
-    than 1e-15, pieces shorter than EVENT_TOL in tau, and more than DIP_EVALS halvings are not looked
-    for: a gap that stays within ~1e-12 of zero for a whole step is chatter's business)."""
-    stack = np.empty((64, 4))
-    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3] = a, b, ga, gb
+    first. A piece is dropped once a bound proves q > 0 on it: min(ends) - curv w^2 / 8 > 0, or a
+    slope at an end that leads away from zero faster than the curvature can turn it (q'(a) > curv w / 2
+    or q'(b) < -curv w / 2; w the width). Dips shallower than 1e-15, pieces shorter than EVENT_TOL in
+    tau, and more than DIP_EVALS halvings are not looked for (a gap within ~1e-12 of zero for a whole
+    step is chatter's business)."""
+    stack = np.empty((64, 6))
+    sa = _poly(q, a)[1]
+    sb = _poly(q, b)[1]
+    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3], stack[0, 4], stack[0, 5] = a, b, ga, gb, sa, sb
     n = 1
     evals = 0
     while n > 0 and evals < DIP_EVALS:
         n -= 1
-        a, b, ga, gb = stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3]
-        depth = curv * (b - a) ** 2 / 8
-        if min(ga, gb) - depth > 0.0 or depth < 1e-15 or (b - a) * h < EVENT_TOL:
+        a, b, ga, gb, sa, sb = stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3], stack[n, 4], stack[n, 5]
+        w = b - a
+        depth = curv * w * w / 8
+        if (min(ga, gb) - depth > 0.0 or sa > 0.5 * curv * w or sb < -0.5 * curv * w or depth < 1e-15
+                or w * h < EVENT_TOL):
             continue
         m = 0.5 * (a + b)
-        gm = _poly(q, m)[0]
+        gm, sm = _poly(q, m)
         evals += 1
         if gm < 0.0:
             return m
         if n + 2 > stack.shape[0]:
             continue
-        stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3] = m, b, gm, gb  # right half below the left
-        stack[n + 1, 0], stack[n + 1, 1], stack[n + 1, 2], stack[n + 1, 3] = a, m, ga, gm
-        n += 2
+        stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3], stack[n, 4], stack[n, 5] = m, b, gm, gb, sm, sb
+        n += 1
+        stack[n, 0], stack[n, 1], stack[n, 2], stack[n, 3], stack[n, 4], stack[n, 5] = a, m, ga, gm, sa, sm
+        n += 1
     return -1.0
 
 
