@@ -167,3 +167,28 @@ def test_near_tangent_dip_between_two_slope_changes_is_found(scheme):
     _, ev_t, ev_w, *_ = _run(scheme, y0, tp, par, rtol=1e-9, atol=1e-11)
     assert len(ev_t) >= 1 and ev_w[0] == -1
     assert ev_t[0] == pytest.approx(ref_imp[0][0], abs=1e-5)
+
+
+@pytest.mark.parametrize("width", [1, 3, 8])
+def test_lanes_prototype_ends_bit_for_bit_where_the_scalar_loop_ends(width):
+    # benchmarks/lanes.py (structure of arrays, no events): whatever the lane width, each case's
+    # final state is the scalar integrator's, to the last bit
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import lanes
+
+    rng = np.random.default_rng(7)
+    N = 8
+    X0, V0 = rng.uniform(0.5, 3.0, N), rng.uniform(-1.0, 1.0, N)
+    par = np.array([Params(d0=1.0, rm=0.0, chi=0.8, alpha=-0.04 * (1 + 0.2 * rng.uniform())).kernel_args
+                    for _ in range(N)])
+    T = 20 * 2 * np.pi
+    for k in range(0, N, width):
+        x, v, _ = lanes.integrate_lanes(X0[k:k + width], V0[k:k + width], par[k:k + width], T, 1e-9, 1e-11,
+                                        dop853.MAX_STEP)
+        for j in range(len(x)):
+            o = dop853.integrate(np.array([X0[k + j], V0[k + j], 0.0, 0.0]), dop853.NO_DAMPER, T, T, 1.0, 1,
+                                 par[k + j], 1e-9, 1e-11, dop853.MAX_STEP, 1, 10**8, 1e-6)
+            assert (o[5][0], o[5][1]) == (x[j], v[j])
