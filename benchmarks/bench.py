@@ -47,7 +47,7 @@ ATOL_RATIO = 1e-2  # atol = rtol / 100 for every method (the project's default p
 LADDER = (1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10, 3e-11, 1e-11, 3e-12, 1e-12)
 CASES = [(d0, rm, 0.8) for d0 in (0.6, 1.0, 1.6) for rm in (0.08, 0.15)]
 PERIODIC = [(0.4, 0.15, 0.8), (0.8, 0.12, 0.8), (1.0, 0.08, 0.9)]  # periodic attractors (RLLLRR, RLLR, RLLR)
-TUNE_CASE = (1.2, 0.10, 0.7)  # the numbalsoda loop's output-chunk length is chosen on this case only
+TUNE_CASE = (0.8, 0.12, 0.8)  # the numbalsoda loop's output-chunk length is chosen on this case (not timed below)
 CHUNKS = (2, 4, 8, 16, 32, 64)
 EARLY = 3 * 2 * math.pi  # tau at which the full state is compared
 
@@ -165,7 +165,7 @@ def bench_cases(rep, quick, exe):
         print(f"  {m['name']}: rtol {m['rtol']:g}, early error {m['err']:.1e}", file=sys.stderr)
         if m["key"] != "c":
             m["run"](cases[0], m["rtol"])  # compile outside the timing
-    rounds = 2 if quick else 3
+    rounds = 2 if quick else 5
     best = {m["key"]: [math.inf] * len(cases) for m in methods}
     for r in range(rounds):
         for m in methods:
@@ -390,7 +390,7 @@ def render(rep, quick):
           f"| scalar (runtime/dop853.py) | {ln['ns']['scalar']:.0f} | 1 |"]
     for k, v in ln["ns"].items():
         if k != "scalar":
-            L.append(f"| {k} lanes | {v:.0f} | {ln['ns']['scalar'] / v:.2f} |")
+            L.append(f"| lane width {k} | {v:.0f} | {ln['ns']['scalar'] / v:.2f} |")
     g = rep["grid"]
     L += ["", f"## The paper's grid (4 chi x 4 rm x 45 d0 = {g['n']} cases, 400 periods, `sweep`, {g['threads']} threads)", "",
           f"DOP853: **{g['t']:.2f} s** (min of {1 if quick else 3}); DP5(4): {g['t_dp5']:.2f} s (one run). {g['ok']} of "
@@ -422,7 +422,7 @@ def render(rep, quick):
     tg.append(("paper's grid < 1.5 s", g["t"] < 1.5, f"{g['t']:.2f} s"))
     tg.append((">= 50,000 warm analytic solves per second", a["n"] / a["t_cont"] >= 5e4, f"{a['n'] / a['t_cont']:.0f}/s"))
     tg.append(("warm `impactdamper solve --json` < 0.5 s", s["cmds"]["solve"][1] < 0.5, f"{s['cmds']['solve'][1]:.2f} s"))
-    tg.append(("rows identical whatever the thread count", th["identical"], ""))
+    tg.append(("rows identical whatever the thread count", th["identical"], "bit for bit"))
     L += ["## Targets", ""] + [f"- {'met' if ok else 'NOT met'}: {name} ({val})" for name, ok, val in tg] + [""]
     return "\n".join(L)
 
