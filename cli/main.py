@@ -135,6 +135,11 @@ def _progress(label):
     return Progress(label)
 
 
+def _add_integrator(p):
+    p.add_argument("--integrator", choices=("dop853", "dp5"), default="dop853",
+                   help="event-driven scheme: DOP853 (default, faster at equal accuracy) or Dormand-Prince 5(4)")
+
+
 def _friction(args):
     return {"alpha": args.alpha, "beta": args.beta, "gamma": args.gamma}
 
@@ -241,7 +246,7 @@ def cmd_simulate(args):
     from ..runtime.rigsetup import si_simulation
 
     r = simulate(p, start=args.start, periods=args.periods, measure_fraction=args.measure,
-                 keep_series=args.series)
+                 keep_series=args.series, integrator=args.integrator)
     d = r.as_dict(series=args.series)
     if args.lyapunov_periods > 0 and r.final is not None and r.status == "ok":
         from ..runtime.lyapunov import motion_from
@@ -424,7 +429,8 @@ def cmd_sweep(args):
         rows = sweep(cases, args.method, _friction(args), periods=args.periods, backend=args.backend,
                      scheduler=args.scheduler, progress=None if args.quiet else Progress(f"{args.method} sweep"),
                      threads=args.threads, chunk_size=args.chunk, out=args.out, resume=args.resume,
-                     rig=args.setup.rig if args.rig else None)  # SI columns only for a rig sheet
+                     rig=args.setup.rig if args.rig else None,  # SI columns only for a rig sheet
+                     integrator=args.integrator)
     except SweepInterrupted as exc:
         print(f"\ninterrupted: {exc}", file=sys.stderr)
         return 130
@@ -584,6 +590,7 @@ def build_parser():
     p.add_argument("--lyapunov-periods", type=_number("lyapunov-periods", 0), default=1000.0, metavar="N",
                    help="classify the motion after the run (periodic / quasi-periodic / chaotic, largest Lyapunov "
                         "exponent with its 95 %% CI) over N further natural periods (default 1000; 0: skip)")
+    _add_integrator(p)
     p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")
@@ -639,6 +646,7 @@ def build_parser():
     p.add_argument("--backend", choices=["local", "dask"], default="local")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")
+    _add_integrator(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = sub.add_parser("diagnose", help="find the physics the model leaves out, from a recording",

@@ -13,6 +13,7 @@ and OUT is written when the last case is done; a killed or interrupted sweep res
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import itertools
 import math
@@ -26,10 +27,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from . import dop853
 from . import integrator as ig
 from .files import write_atomic
 from .params import InputError, Params
-from .simulate import measure, prepare
+from .simulate import DEFAULT_INTEGRATOR, INTEGRATORS, measure, prepare
 
 COLUMNS = ["case", "method", "d0", "rm", "chi", "alpha", "beta", "gamma", "start", "periods", "status", "Ac_over_Au",
            "amplitude", "a1", "Omega", "mean", "impacts_per_cycle", "impact_speed_max", "pattern", "tau1",
@@ -48,11 +50,15 @@ METHODS = ("analytic", "numeric", "orbit")
 
 @numba.njit(cache=True)
 def _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-              NWIN, STATUS, STEPS, VMAX):
+              NWIN, STATUS, STEPS, VMAX, scheme):
     """Integrate case i and store its measured window (row i of the outputs): the samples, the last
     KEEP_EVENTS events, the number of all impacts in the window (counted, not capped) and their
-    largest closing speed."""
-    out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
+    largest closing speed. scheme 0: DOP853 (runtime/dop853.py), 1: DP5 (runtime/integrator.py)."""
+    if scheme == 0:
+        out = dop853.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, dop853.MAX_STEP, max_events,
+                               10**8, chatter_speed)
+    else:
+        out = ig.integrate(Y0[i], modes[i], T, t0, dt, n, PAR[i], rtol, atol, 0.1, max_events, 10**8, chatter_speed)
     X[i, :] = out[0][:, 0]
     ev_t, ev_w, ev_v = out[1], out[2], out[3]
     nev = ev_t.shape[0]
@@ -89,7 +95,7 @@ def _outputs(N, n):
 
 
 @numba.njit(parallel=True, cache=True)
-def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
+def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, scheme=0):
     """Integrate N cases side by side (prange). Returns x1 samples (N x n), the last impacts of the
     measured window (times, walls; N x KEEP_EVENTS, padded), their counts, the total number of
     impacts, the number of impacts in the measured window, the status, the step count and the largest
@@ -97,18 +103,18 @@ def integrate_many(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter
     X, EVT, EVW, NKEEP, NIMP, NWIN, STATUS, STEPS, VMAX = _outputs(Y0.shape[0], n)
     for i in numba.prange(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  NWIN, STATUS, STEPS, VMAX)
+                  NWIN, STATUS, STEPS, VMAX, scheme)
     return X, EVT, EVW, NKEEP, NIMP, NWIN, STATUS, STEPS, VMAX
 
 
 @numba.njit(cache=True)
-def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed):
+def integrate_many_serial(Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, scheme=0):
     """integrate_many on one thread, without the parallel runtime (a function of its own: numba's
     cache would otherwise hand one build to both)."""
     X, EVT, EVW, NKEEP, NIMP, NWIN, STATUS, STEPS, VMAX = _outputs(Y0.shape[0], n)
     for i in range(Y0.shape[0]):
         _run_case(i, Y0, modes, PAR, T, t0, dt, n, rtol, atol, max_events, chatter_speed, X, EVT, EVW, NKEEP, NIMP,
-                  NWIN, STATUS, STEPS, VMAX)
+                  NWIN, STATUS, STEPS, VMAX, scheme)
     return X, EVT, EVW, NKEEP, NIMP, NWIN, STATUS, STEPS, VMAX
 
 
@@ -127,7 +133,8 @@ def _row(method, case, periods, **kw):
     return row
 
 
-def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9, atol=1e-11):
+def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9, atol=1e-11,
+                      integrator=DEFAULT_INTEGRATOR):
     """Rows for a list of cases (one prange call). Same input, same output, whatever the threads.
     A case may carry its own alpha, beta, gamma (they override `friction`)."""
     cache, prepared, rows = {}, [], [None] * len(cases)
@@ -145,7 +152,8 @@ def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9
         PAR = np.array([pc.params.kernel_args for _, pc in prepared], float)
         run = integrate_many_serial if numba.get_num_threads() == 1 else integrate_many
         X, EVT, EVW, NKEEP, NIMP, NWIN, STATUS, STEPS, VMAX = run(Y0, modes, PAR, first.T, first.t0, first.dt, first.n,
-                                                            rtol, atol, first.max_events, 1e-6)
+                                                            rtol, atol, first.max_events, 1e-6,
+                                                            SCHEMES[integrator])
         for j, (i, pc) in enumerate(prepared):
             k = NKEEP[j]
             r = measure(pc, X[j], EVT[j, :k], EVW[j, :k], NIMP[j], STATUS[j], STEPS[j], n_window_impacts=NWIN[j])
@@ -194,6 +202,7 @@ def run_orbit_chunk(cases, friction, periods=None):
     return rows
 
 
+SCHEMES = {name: i for i, name in enumerate(INTEGRATORS)}  # the kernels' scheme switch
 CHUNK_FUNCS = {"numeric": run_numeric_chunk, "analytic": run_analytic_chunk, "orbit": run_orbit_chunk}
 
 
@@ -232,7 +241,7 @@ def partial_path(out):
 
 
 def sweep(cases, method="numeric", friction=None, periods=400, backend="local", scheduler=None, chunk_size=None,
-          progress=None, threads=None, out=None, resume=False, rig=None):
+          progress=None, threads=None, out=None, resume=False, rig=None, integrator=None):
     """Rows (dicts with COLUMNS) for every case, in the order of `cases` (column `case` is the index).
 
     backend 'local': chunks run one after another here (numeric: prange inside a chunk);
@@ -256,6 +265,10 @@ def sweep(cases, method="numeric", friction=None, periods=400, backend="local", 
         raise InputError(f"--backend must be 'local' or 'dask', got {backend!r}")
     if backend == "dask" and not scheduler:
         raise InputError("--backend dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
+    if integrator is not None and method == "numeric":
+        if integrator not in SCHEMES:
+            raise InputError(f"--integrator must be one of {', '.join(SCHEMES)}, got {integrator!r}")
+        fn = functools.partial(fn, integrator=integrator)
     if chunk_size is None:
         chunk_size = 64 if method == "numeric" else 16
     sink = _Sink(out, cases, method, periods, rig, resume) if out is not None else None
