@@ -79,7 +79,7 @@ def to_json(result) -> dict:
     return dict(
         quantile=q, samples=len(result["samples"]), verification_samples=len(result["fresh"]),
         simulations=result["simulations"], rig=dict(M_kg=p.rig.M, k_N_per_m=p.rig.k, x0_m=p.rig.x0),
-        A_u_nondim=p.A_u, friction=p.friction, friction_uncertainty=p.friction_rel, starts=list(p.starts),
+        A_u_nondim=p.A_u, A_u_mm=p.A_u * p.rig.x0 * 1e3, friction=p.friction, friction_uncertainty=p.friction_rel, starts=list(p.starts),
         materials=[dict(name=m.name, chi_mean=m.chi_mean, chi_sd=m.chi_sd) for m in p.materials],
         recommended=win, paper_pick=paper,
         best_per_material={k: dict(rm=s["rm"], d0=s["d0"], **_si(p, s["rm"], s["d0"]), amplitude_q=s["amplitude_q"])

@@ -47,6 +47,10 @@ MANY_IMPACTS_SWEEP = ("cli", "sweep", "--d0", "0.01", "--rm", "0.1", "--chi", "0
 MANY_IMPACTS_SIM = ("cli", "simulate", "--d0", "0.01", "--rm", "0.1", "--chi", "0.95")
 REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
 REPRODUCE_FULL = ("cli", "reproduce", "--out", "{tmp}/reproduction_full")
+DESIGN_PAPER = ("cli", "design", "--out", "{tmp}/design_paper", "--quiet")
+DESIGN_REAL = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/real", "&&",
+               "identify", "{tmp}/real/k168Nm_v4300.csv", "--write-rig", "{tmp}/real/rig.json", "&&",
+               "design", "--rig", "{tmp}/real/rig.json", "--out", "{tmp}/design_real", "--quiet")
 
 REGISTRY = {
     "machine": Entry(("machine",), ("text",)),
@@ -60,8 +64,33 @@ REGISTRY = {
     "many_impacts_sweep_ipc": Entry(MANY_IMPACTS_SWEEP, ("csv", "impacts_per_cycle"), "{:.2f}"),
     "reproduce_quick_s": Entry(REPRODUCE_QUICK, ("wall_s",), "{:.0f}"),
     "reproduce_full_s": Entry(REPRODUCE_FULL, ("wall_s",), "{:.0f}"),
+    "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
+    "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
+    "design_rec_material": Entry(DESIGN_PAPER, ("recommended", "material")),
+    "design_rec_rm": Entry(DESIGN_PAPER, ("recommended", "rm"), "{:.4g}"),
+    "design_rec_d0": Entry(DESIGN_PAPER, ("recommended", "d0"), "{:.4g}"),
+    "design_rec_mass_g": Entry(DESIGN_PAPER, ("recommended", "secondary_mass_kg"), "{:.1f}"),
+    "design_rec_clearance_mm": Entry(DESIGN_PAPER, ("recommended", "clearance_mm"), "{:.1f}"),
+    "design_rec_q": Entry(DESIGN_PAPER, ("recommended", "amplitude_quantile_over_Au"), "{:.3f}"),
+    "design_rec_ci_lo": Entry(DESIGN_PAPER, ("recommended", "ci95", 0), "{:.3f}"),
+    "design_rec_ci_hi": Entry(DESIGN_PAPER, ("recommended", "ci95", 1), "{:.3f}"),
+    "design_rec_rest": Entry(DESIGN_PAPER, ("recommended", "why", "quantile_by_start", "rest"), "{:.3f}"),
+    "design_rec_lc": Entry(DESIGN_PAPER, ("recommended", "why", "quantile_by_start", "limit-cycle"), "{:.3f}"),
+    "design_paper_rm": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "rm"), "{:.4g}"),
+    "design_paper_d0": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "d0"), "{:.4g}"),
+    "design_paper_analytic": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "analytic_Ac_over_Au"), "{:.3f}"),
+    "design_paper_q": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "verified", "amplitude_quantile_over_Au"),
+                            "{:.3f}"),
+    "design_paper_lc": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "verified", "why", "quantile_by_start",
+                                            "limit-cycle"), "{:.3f}"),
+    "design_paper_ratio": Entry(DESIGN_PAPER, ("paper_pick", "steel-steel", "quantile_ratio"), "{:.1f}"),
+    "design_real_q": Entry(DESIGN_REAL, ("recommended", "amplitude_quantile_over_Au"), "{:.3f}"),
+    "design_real_rm": Entry(DESIGN_REAL, ("recommended", "rm"), "{:.4g}"),
+    "design_real_d0": Entry(DESIGN_REAL, ("recommended", "d0"), "{:.4g}"),
+    "design_real_clearance_mm": Entry(DESIGN_REAL, ("recommended", "clearance_mm"), "{:.2f}"),
+    "design_real_Au_mm": Entry(DESIGN_REAL, ("A_u_mm",), "{:.4f}"),
 }
-SCALE = {"tests_minutes": 1 / 60}  # seconds -> minutes
+SCALE = {"tests_minutes": 1 / 60, "design_rec_mass_g": 1000}  # seconds -> minutes, kg -> g
 
 
 def machine():
@@ -78,7 +107,15 @@ def machine():
 
 
 def run_cli(argv, tmp):
+    """Run one command with --json (or a chain `A ... && B ...`: the earlier ones prepare files, the
+    last one's JSON and wall time are returned)."""
     argv = [a.replace("{tmp}", tmp) for a in argv]
+    while "&&" in argv:
+        k = argv.index("&&")
+        pre, argv = argv[:k], argv[k + 1:]
+        p = subprocess.run([sys.executable, "-m", "impactdamper", *pre], capture_output=True, text=True)
+        if p.returncode != 0:
+            raise SystemExit(f"error: impactdamper {' '.join(pre)} failed ({p.returncode}): {p.stderr.strip()[-400:]}")
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "impactdamper", *argv, "--json"], capture_output=True, text=True)
     wall = time.perf_counter() - t0
