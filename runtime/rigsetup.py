@@ -135,9 +135,12 @@ def si_solution(rig: Rig, sol: dict, rm: float) -> dict:
 def si_simulation(rig: Rig, r: dict) -> dict:
     s = si_scales(rig)
     f = r["Omega"] * s["Hz"]
-    return {"amplitude_mm": r["amplitude"] * s["mm"], "peak_to_peak_mm": 2 * r["amplitude"] * s["mm"],
-            "a1_mm": r["a1"] * s["mm"], "mean_mm": r["mean"] * s["mm"], "frequency_Hz": f,
-            "impacts_per_s": r["impacts_per_cycle"] * f, "spring_force_amplitude_N": r["amplitude"] * s["N"]}
+    out = {"amplitude_mm": r["amplitude"] * s["mm"], "peak_to_peak_mm": 2 * r["amplitude"] * s["mm"],
+           "a1_mm": r["a1"] * s["mm"], "mean_mm": r["mean"] * s["mm"], "frequency_Hz": f,
+           "impacts_per_s": r["impacts_per_cycle"] * f, "spring_force_amplitude_N": r["amplitude"] * s["N"]}
+    if r.get("impact_speed_max") is not None:  # relative speed of the secondary at its hardest impact
+        out["impact_speed_max_m_per_s"] = r["impact_speed_max"] * s["m_per_s"]
+    return out
 
 
 def si_orbit(rig: Rig, o: dict) -> dict:

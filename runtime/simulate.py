@@ -52,6 +52,7 @@ class SimResult:
     impact_times: np.ndarray | None = field(default=None, repr=False)
     impact_walls: np.ndarray | None = field(default=None, repr=False)
     final: tuple | None = field(default=None, repr=False)  # (state, mode) at the end of the run
+    impact_speed_max: float | None = None  # largest closing speed at an impact in the measured window (x0 omega)
 
     def as_dict(self, series=False):
         d = {k: v for k, v in asdict(self).items()
@@ -224,6 +225,8 @@ def simulate(params: Params, start="limit-cycle", periods=400, measure_fraction=
     n_impacts = int(np.count_nonzero(np.abs(ev_w) == 1))
     r = measure(c, samples[:, 0], ev_t, ev_w, n_impacts, status, steps, keep_series)
     r.final = (y.copy(), int(mode_end))
+    win = (ev_t >= c.t0) & (np.abs(ev_w) == 1)
+    r.impact_speed_max = float(np.max(np.abs(ev_v[win]))) if win.any() else None
     return r
 
 

@@ -175,3 +175,20 @@ def test_attractors_and_continuation_in_si(tmp_path, capsys):
     for o in d["orbits"]:
         if o["converged"]:
             assert o["si"]["frequency_Hz"] == pytest.approx(o["Omega"] * F_PAPER, rel=1e-12)
+
+
+def test_simulate_reports_the_hardest_impact_in_si(capsys):
+    """The closing speed of the hardest impact in the measured window, in m/s = (x0 omega units) x x0 omega;
+    of the order of the primary's speed amplitude; without a damper there is none."""
+    code, out, err = run(["simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--periods", "120",
+                          "--lyapunov-periods", "0", "--json"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    v = d["impact_speed_max"]
+    assert d["si"]["impact_speed_max_m_per_s"] == pytest.approx(v * 0.010 * math.sqrt(763 / 0.56), rel=1e-12)
+    # a sanity bound, not a law: the primary's speed amplitude is about amplitude x Omega (Omega near 1), and
+    # the secondary, thrown by the walls, moves at speeds of that order
+    assert 0.3 * d["amplitude"] < v < 3 * d["amplitude"]
+    code, out, err = run(["simulate", "--d0", "1.6", "--rm", "0", "--chi", "0.8", "--periods", "60",
+                          "--lyapunov-periods", "0", "--json"], capsys)
+    assert "impact_speed_max_m_per_s" not in json.loads(out)["si"]
