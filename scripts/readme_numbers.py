@@ -47,6 +47,8 @@ MANY_IMPACTS_SWEEP = ("cli", "sweep", "--d0", "0.01", "--rm", "0.1", "--chi", "0
 MANY_IMPACTS_SIM = ("cli", "simulate", "--d0", "0.01", "--rm", "0.1", "--chi", "0.95")
 REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
 REPRODUCE_FULL = ("cli", "reproduce", "--out", "{tmp}/reproduction_full")
+SIM_16 = ("cli", "simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
+STARTS_04 = ("cli", "simulate", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--starts", "4")
 DESIGN_PAPER = ("cli", "design", "--out", "{tmp}/design_paper", "--quiet")
 DESIGN_REAL = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/real", "&&",
                "identify", "{tmp}/real/k168Nm_v4300.csv", "--write-rig", "{tmp}/real/rig.json", "&&",
@@ -64,6 +66,11 @@ REGISTRY = {
     "many_impacts_sweep_ipc": Entry(MANY_IMPACTS_SWEEP, ("csv", "impacts_per_cycle"), "{:.2f}"),
     "reproduce_quick_s": Entry(REPRODUCE_QUICK, ("wall_s",), "{:.0f}"),
     "reproduce_full_s": Entry(REPRODUCE_FULL, ("wall_s",), "{:.0f}"),
+    "sim16_lyap": Entry(SIM_16, ("motion", "lyapunov"), "{:+.4f}"),
+    "sim16_lo": Entry(SIM_16, ("motion", "ci", 0), "{:+.4f}"),
+    "sim16_hi": Entry(SIM_16, ("motion", "ci", 1), "{:+.4f}"),
+    "starts04_rest_lyap": Entry(STARTS_04, ("attractors", 1, "lyapunov"), "{:+.4f}"),
+    "starts04_random_lyap": Entry(STARTS_04, ("attractors", 2, "lyapunov"), "{:+.4f}"),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
     "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
     "design_rec_material": Entry(DESIGN_PAPER, ("recommended", "material")),
