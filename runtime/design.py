@@ -239,7 +239,7 @@ def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=
     evals = {}
 
     def run(ds, label):
-        ds = [d for d in ds if _key(d) not in evals]
+        ds = list({_key(d): d for d in ds if _key(d) not in evals}.values())  # neighbours shared by two designs once
         if not ds:
             return
         held = sum(store is not None and store.get(d) is not None for d in ds)
@@ -343,6 +343,8 @@ def study(problem: Problem, n_samples=64, n_verify=200, seed=0, n_rm=5, n_d0=9, 
 
     samples = draw_samples(problem, n_samples, seed)
     store = None if store_dir is None else Store(store_dir, problem, samples, "optimise")
+    if store is not None and store.other_settings:
+        log(f"{store.path}: {store.other_settings} designs evaluated with other settings are kept but not reused")
     opt = optimise(problem, samples, n_rm, n_d0, levels, keep, progress, backend, scheduler, log, store)
     best = opt["best"]
     winner = Design(best["rm"], best["d0"], best["material"])

@@ -9,22 +9,28 @@ from .plots import DOUBLE, SINGLE, plt, save, styled
 
 @styled
 def plot_pareto(path, result):
+    """Every feasible design (dots), each material's Pareto front (line: no lighter design of that material
+    has a lower quantile) and the recommended design (hollow star)."""
+    from .design import pareto_front
+
     p = result["problem"]
     q = int(round(100 * p.quantile))
-    fig, ax = plt.subplots(figsize=(SINGLE, 2.6))
+    g = p.rig.M * 1e3
+    fig, ax = plt.subplots(figsize=(SINGLE, 2.4))
+    summaries = result["optimisation"]["summaries"]
     for i, m in enumerate(p.materials):
-        pts = sorted((s["rm"], s["amplitude_q"]) for s in result["optimisation"]["summaries"]
-                     if s["material"] == m.name and s["feasible"])
-        if pts:
-            ax.plot([a * p.rig.M * 1e3 for a, _ in pts], [b for _, b in pts], ".", ms=3, color=f"C{i}", alpha=0.35)
-        front = [s for s in result["pareto"] if s["material"] == m.name]
-        if front:
-            ax.plot([s["rm"] * p.rig.M * 1e3 for s in front], [s["amplitude_q"] for s in front], "-o", ms=3,
-                    color=f"C{i}", label=rf"{m.name}, $\chi$ = {m.chi_mean:g} $\pm$ {m.chi_sd:g}")
+        mine = [s for s in summaries if s["material"] == m.name and s["feasible"]]
+        if not mine:
+            continue
+        ax.plot([s["rm"] * g for s in mine], [s["amplitude_q"] for s in mine], ".", ms=3, color=f"C{i}", alpha=0.35)
+        front = pareto_front(mine)
+        ax.plot([s["rm"] * g for s in front], [s["amplitude_q"] for s in front], "-o", ms=3, color=f"C{i}",
+                label=rf"{m.name}, $\chi$ = {m.chi_mean:g} $\pm$ {m.chi_sd:g}")
     w = result["winner"]
-    ax.plot([w.rm * p.rig.M * 1e3], [result["optimisation"]["best"]["amplitude_q"]], "k*", ms=9, label="recommended")
+    ax.plot([w.rm * g], [result["optimisation"]["best"]["amplitude_q"]], "*", ms=10, mfc="none", mec="k", mew=0.8,
+            zorder=5, label="recommended")
     ax.set(xlabel="secondary mass $m$ (g)", ylabel=rf"{q} % quantile of $A_c/A_u$")
-    fig.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=1, frameon=False)
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=1, borderaxespad=0)
     return save(fig, path) or path
 
 

@@ -129,9 +129,13 @@ def text(result) -> str:
                      f"[{_f(v['ci95'][0])}, {_f(v['ci95'][1])}], {pick['quantile_ratio']:.2f} x the recommended; "
                      "by start: " + ", ".join(f"{k} {_f(x)}" for k, x in v["why"]["quantile_by_start"].items())
                      + f"; above 0.5: {100 * v['why']['large_amplitude_fraction']:.0f} %" + _failed(v))
-    lines.append("best clearance per material: " + "; ".join(
-        f"{k}: rm {s['rm']:.4g}, d0 {s['d0']:.4g} ({s['clearance_mm']:.2f} mm), quantile {s['amplitude_q']:.3f}"
+    lines.append(f"best clearance per material (quantile on the {j['samples']} optimisation samples): " + "; ".join(
+        f"{k}: rm {s['rm']:.4g}, d0 {s['d0']:.4g} ({s['clearance_mm']:.2f} mm), quantile {_f(s['amplitude_q'])}"
         for k, s in j["best_per_material"].items()))
+    failed = [s for s in result["optimisation"]["summaries"] if s["failed"]]
+    if failed:
+        lines.append(f"{len(failed)} evaluated design(s) had failed runs (safety limits), counted as the worst "
+                     "amplitude: quantile inf in designs.csv when they reach the quantile")
     return "\n".join(lines)
 
 

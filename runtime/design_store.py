@@ -32,7 +32,9 @@ class Store:
     def __init__(self, folder, problem, samples, phase):
         self.path = Path(folder) / FILE
         self.fp = _fingerprint(problem, samples, phase)
+        self.phase = phase
         self.held = {}
+        self.other_settings = 0  # lines of studies with other settings (kept in the file, not reused)
         if self.path.exists():
             for line in self.path.read_text().splitlines():
                 try:
@@ -41,6 +43,8 @@ class Store:
                     continue
                 if d.get("fingerprint") == self.fp:
                     self.held[(d["material"], d["rm"], d["d0"])] = d
+                elif d.get("phase") == phase:
+                    self.other_settings += 1
 
     def _key(self, design):
         return (design.material, round(design.rm, 10), round(design.d0, 10))
@@ -56,7 +60,7 @@ class Store:
                           d["status"])
 
     def put(self, e):
-        rec = dict(fingerprint=self.fp, material=e.design.material, rm=round(e.design.rm, 10),
+        rec = dict(fingerprint=self.fp, phase=self.phase, material=e.design.material, rm=round(e.design.rm, 10),
                    d0=round(e.design.d0, 10), amplitude=[_num(v) for v in e.amplitude],
                    impact_speed=[_num(v) for v in e.impact_speed], impacts_per_tau=[_num(v) for v in e.impacts_per_tau],
                    chi=[float(v) for v in e.chi], start=list(e.start), status=list(e.status))
