@@ -1002,7 +1002,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     from . import simulation_check  # closing the loop: runtime/simulation_check.py
 
     out["simulation_check"] = simulation_check.for_diagnosis(
-        ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands))
+        ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands),
+        fmt=plots_format)
     if rec.rig.source is not None:
         out["source"] = rec.rig.source
     return out

@@ -220,65 +220,58 @@ def public(out) -> dict:
     return {k: v for k, v in out.items() if not k.startswith("_")}
 
 
-def figure(path, out, title=""):
-    """Recording and both simulations: time series (second half), spectra, phase portraits, return maps."""
-    import matplotlib
+def figure(path, out):
+    """Recording and simulations overlaid: time series, spectra (relative to the recording's peak), phase
+    portrait and return map of cycle maxima; one legend for all panels, outside the axes."""
+    from .plots import DOUBLE, plt, save, styled
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    @styled
+    def draw():
+        s = out["_series"]
+        t = s["time_s"]
+        dt = float(t[1] - t[0])
+        # the second half, at most its last 60 natural periods (a long run would bury the figure)
+        h = max(len(t) // 2, len(t) - int(60 * 2 * math.pi / out["_omega"] / dt))
+        styles = {"recording": ("k", "recording"), "baseline": ("tab:red", "baseline simulation"),
+                  "track_friction": ("tab:blue", "augmented: track_friction")}
+        fig, ax = plt.subplots(2, 2, figsize=(DOUBLE, 4.6))
+        peak = None
+        for key, (c, lab) in styles.items():
+            if key not in s:
+                continue
+            x = s[key]
+            ax[0, 0].plot(t[h:], x[h:] * 1e3, color=c, lw=0.6, label=lab)
+            ok = np.isfinite(x[h:])
+            if ok.sum() > 16:
+                f, p = power_spectrum(t[h:][ok], x[h:][ok])
+                peak = p.max() if key == "recording" else peak
+                ax[0, 1].semilogy(f / (2 * math.pi), p / (peak or p.max()), color=c, lw=0.7)
+                v = s["recording_v"][h:] if key == "recording" else np.gradient(x[h:], dt)
+                ax[1, 0].plot(x[h:] * 1e3, v * 1e3, color=c, lw=0.3)
+                n = max(4, int(round(2 * math.pi / out["_omega"] / dt)))
+                k = (len(x) - h) // n
+                mx = x[h:h + k * n].reshape(k, n).max(axis=1) * 1e3
+                ax[1, 1].plot(mx[:-1], mx[1:], "o", color=c, ms=2)
+        ax[0, 0].set(xlabel="$t$ (s)", ylabel="$X$ (mm)", title=f"{t[h]:.2f} s to {t[-1]:.2f} s of the recording")
+        ax[0, 1].set(xlabel="$f$ (Hz)", ylabel="power / recording's peak",
+                     xlim=(0, 4 * out["recording"].get("frequency_Hz", 20)), ylim=(1e-6, 3))
+        ax[1, 0].set(xlabel="$X$ (mm)", ylabel="$X'$ (mm/s)", title="phase portrait")
+        ax[1, 1].set(xlabel="cycle maximum $n$ (mm)", ylabel="cycle maximum $n+1$ (mm)", title="return map")
+        fig.tight_layout(pad=0.3)
+        fig.legend(*ax[0, 0].get_legend_handles_labels(), loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3)
+        save(fig, path)
 
-    import io
-
-    from .files import write_atomic
-
-    s = out["_series"]
-    t = s["time_s"]
-    dt = float(t[1] - t[0])
-    # the second half, at most its last 60 natural periods (a long run would bury the figure)
-    h = max(len(t) // 2, len(t) - int(60 * 2 * math.pi / out["_omega"] / dt))
-    styles = {"recording": ("k", 0.9, "recording"), "baseline": ("tab:red", 0.9, "baseline simulation"),
-              "track_friction": ("tab:blue", 0.9, "augmented: track_friction")}
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
-    for key, (c, lw, lab) in styles.items():
-        if key not in s:
-            continue
-        x = s[key]
-        ax[0, 0].plot(t[h:], x[h:] * 1e3, color=c, lw=lw * 0.7, label=lab)
-        ok = np.isfinite(x[h:])
-        if ok.sum() > 16:
-            f, p = power_spectrum(t[h:][ok], x[h:][ok])
-            ax[0, 1].semilogy(f / (2 * math.pi), p + 1e-30, color=c, lw=0.8, label=lab)
-            if key == "recording":
-                ax[0, 1].set_ylim(1e-6 * p.max(), 10 * p.max())
-            v = s["recording_v"][h:] if key == "recording" else np.gradient(x[h:], dt)
-            ax[1, 0].plot(x[h:] * 1e3, v * 1e3, color=c, lw=0.3, label=lab)
-            n = max(4, int(round(2 * math.pi / out["_omega"] / dt)))
-            k = (len(x) - h) // n
-            mx = x[h:h + k * n].reshape(k, n).max(axis=1) * 1e3
-            ax[1, 1].plot(mx[:-1], mx[1:], "o", color=c, ms=3, label=lab)
-    ax[0, 0].set(xlabel="time (s)", ylabel="X (mm)", title="end of the recording")
-    ax[0, 1].set(xlabel="frequency (Hz)", ylabel="power", xlim=(0, 4 * out["recording"].get("frequency_Hz", 20)))
-    ax[1, 0].set(xlabel="X (mm)", ylabel="X' (mm/s)", title="phase portrait")
-    ax[1, 1].set(xlabel="cycle maximum n (mm)", ylabel="cycle maximum n+1 (mm)", title="return map")
-    ax[0, 0].legend(fontsize=7, loc="upper right")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fmt = str(path).rsplit(".", 1)[-1].lower()
-    fig.savefig(buf, format=fmt, dpi=110 if fmt == "png" else None)
-    plt.close(fig)
-    write_atomic(path, buf.getvalue())
+    draw()
     return path
 
 
-def for_diagnosis(ctx, verdict, plots_dir=None, augment=True) -> dict:
+def for_diagnosis(ctx, verdict, plots_dir=None, augment=True, fmt="png") -> dict:
     """diagnose's closing of the loop: its calibrated baseline and the track_friction model simulated
     against the recording (with a damper: the baseline only, damper_check)."""
     rig = ctx.rec.rig
     # augment: track_friction was applicable (a sliding run); its simulation is the only augmented one so far
     if rig.has_damper:
-        return damper_check(ctx, plots_dir)
+        return damper_check(ctx, plots_dir, fmt)
     if not rig.belt_speed_m_per_s:
         return {"status": "not done", "note": "needs belt_speed_m_per_s on the rig sheet (track position V t - X)"}
     sig = heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, ctx.coef["omega"], float(rig.belt_speed_m_per_s))
@@ -290,9 +283,7 @@ def for_diagnosis(ctx, verdict, plots_dir=None, augment=True) -> dict:
     if plots_dir:
         from pathlib import Path
 
-        for ext_ in ("png", "pdf"):
-            figure(Path(plots_dir) / f"simulation_check.{ext_}", out, Path(str(ctx.rec.path)).stem)
-        res["figure"] = str(Path(plots_dir) / "simulation_check.png")
+        res["figure"] = str(figure(Path(plots_dir) / f"simulation_check.{fmt}", out))
     return res
 
 
@@ -306,7 +297,7 @@ def simulate_damper(u0, up0, n, dtau, alpha, beta, gamma, d0, rm, chi):
     return out[0][:, 0], out[1], out[2], ig.STATUS_TEXT[int(out[8])]
 
 
-def damper_check(ctx, plots_dir=None) -> dict:
+def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     """With a damper: the calibrated baseline (friction, omega, x0 fitted; rm and chi from the impact
     law where diagnose fitted them, else the sheet's; d0 from the sheet's clearance) simulated from the
     recording's first state, beside the recording, impacts per cycle included. The augmented model
@@ -354,9 +345,7 @@ def damper_check(ctx, plots_dir=None) -> dict:
     if plots_dir:
         from pathlib import Path
 
-        for ext_ in ("png", "pdf"):
-            figure(Path(plots_dir) / f"simulation_check.{ext_}", out, Path(str(ctx.rec.path)).stem)
-        res["figure"] = str(Path(plots_dir) / "simulation_check.png")
+        res["figure"] = str(figure(Path(plots_dir) / f"simulation_check.{fmt}", out))
     return res
 
 

@@ -135,7 +135,7 @@ def test_real_diagnose_names_track_friction_and_closes_the_loop(tmp_path):
     sc_ = d["simulation_check"]
     r, b, a = (sc_[k]["amplitude_m"] for k in ("recording", "baseline", "augmented"))
     assert abs(a - r) < abs(b - r)
-    assert "baseline simulation" in sc_["summary"] and (tmp_path / "plots" / "simulation_check.pdf").exists()
+    assert "baseline simulation" in sc_["summary"] and (tmp_path / "plots" / "simulation_check.png").exists()
 
 
 @real
