@@ -1,4 +1,4 @@
-"""The `impactdamper` command line. Every computing command takes --json [OUT]."""
+"""The `impactdamper` command line. Every computing command takes --json (stdout) or --json=OUT."""
 from __future__ import annotations
 
 import argparse
@@ -522,7 +522,10 @@ def _effective_mass_line(rec, fit):
 
     sig = heldout.signal(rec, omega=fit["omega_rad_per_s"])
     em = fit["effective_mass"] = heldout.effective_mass(sig, rec.rig.spring_stiffness_N_per_m, rec.rig.primary_mass_kg)
-    return mass_line(em)
+    whole = rec.rig.spring_stiffness_N_per_m / fit["omega_rad_per_s"] ** 2
+    # two estimates on purpose: the whole-recording omega (what --write-rig writes) and each half's (the spread)
+    return (mass_line(em) + f"; from the whole recording's omega: {whole * 1e3:.3g} g (what --write-rig writes as "
+            "primary_mass_kg)")
 
 
 def _identified_vs_measured(args, rec, fit):
@@ -575,8 +578,8 @@ def build_parser():
                 "found.", damper=True)
 
     p = _subcommand(sub, "simulate", cmd_simulate, "event-driven simulation of eq. (13) with impacts",
-                    "Integrate the oscillator with the impact damper (Dormand-Prince 5(4), impacts located on the "
-                    "dense output) and measure the steady state over the last part of the run. --rm 0 is the "
+                    "Integrate the oscillator with the impact damper (DOP853 by default, --integrator dp5 for "
+                    "Dormand-Prince 5(4); impacts located on the dense output) and measure the steady state over the last part of the run. --rm 0 is the "
                     "uncontrolled oscillator of section 2. Exit status 4 when a safety limit stopped the run.",
                     damper=True)
     p.add_argument("--start", default="limit-cycle",

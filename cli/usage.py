@@ -63,6 +63,9 @@ class Parser(argparse.ArgumentParser):
         hints = []
         words, options, prog = self._unknown_options()
         for word in words:
+            if word == "--debug":  # a global option given after the command
+                hints.append("--debug goes before the command: impactdamper --debug COMMAND ...")
+                continue
             near = difflib.get_close_matches(word, options, n=1, cutoff=0.5)
             hints.append(f"unknown option {word}" + (f" (did you mean {near[0]}?)" if near else ""))
         if "invalid choice" in message:

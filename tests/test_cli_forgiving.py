@@ -197,3 +197,11 @@ def test_semicolons_with_decimal_commas(tmp_path):
     np.testing.assert_allclose(rec.time, T, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(rec.displacement, X, rtol=1e-12)
     assert any("decimal commas read as points" in w for w in rec.warnings)
+
+
+def test_debug_after_the_command_is_explained(capsys):
+    from impactdamper.cli.main import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["solve", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--debug"])
+    assert e.value.code == 2 and "--debug goes before the command" in capsys.readouterr().err
