@@ -30,9 +30,9 @@ def main(argv=None):
     ap.add_argument("--out", default="benchmarks/RESULTS_design.md")
     ap.add_argument("--quick", action="store_true", help="a small study (a check, not the benchmark)")
     a = ap.parse_args(argv)
-    # the full study: 2 materials, grid 6 x 10, 2 refinement levels, 96 common samples, 200 fresh ones
+    # the full study: 2 materials, grid 6 x 10, 2 refinement levels, 120 common samples, 200 fresh ones (> 20,000 runs)
     args = (["--grid", "3x4", "--levels", "1", "--samples", "8", "--verify-samples", "16"] if a.quick else
-            ["--grid", "6x10", "--levels", "2", "--samples", "96", "--verify-samples", "200"])
+            ["--grid", "6x10", "--levels", "2", "--samples", "120", "--verify-samples", "200"])
     env = dict(os.environ)
     with tempfile.TemporaryDirectory() as tmp:
         # warm the kernels first (compile excluded from the timing)
