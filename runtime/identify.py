@@ -31,6 +31,7 @@ from scipy.signal import savgol_filter
 from . import integrator as ig
 from .params import InputError
 from .recording import Recording
+from .signal import WeakForm, despike, displacement_signal, odd
 
 PAPER_RATE_HZ = 256.0  # the paper's 4096 points over 16 s
 PAPER_SPAN_S = 16.0
@@ -50,86 +51,6 @@ class FrictionFit:
 
     def as_dict(self):
         return dict(self.__dict__)
-
-
-# --- cleaning ---------------------------------------------------------------------------
-def _odd(n, lo=5):
-    n = max(lo, int(n))
-    return n if n % 2 else n + 1
-
-
-def remove_spikes(x, window, threshold=6.0, passes=8):
-    """Replace isolated impulsive samples by interpolation between their neighbours.
-
-    Two tests, either flags a sample:
-    - its residual from a Savitzky-Golay cubic (which follows the motion's curvature, unlike a median
-      filter) is the largest within a window and stands alone (a spike pulls the fit at its
-      neighbours less than at itself; a kink, i.e. an impact, spreads its residual);
-    - its second difference is large and its neighbours' are of opposite sign and about half its size:
-      the signature of one displaced sample, even right next to an impact.
-    Returns (cleaned x, spike indices).
-    """
-    from scipy.ndimage import maximum_filter1d
-
-    x = np.array(x, float)
-    bad = np.zeros(len(x), bool)
-    for _ in range(passes):
-        smooth = savgol_filter(x, window, 3)
-        r = np.abs(x - smooth)
-        sigma = 1.4826 * np.median(r) + 1e-300
-        nb = np.maximum(np.roll(r, 1), np.roll(r, -1))
-        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & (r > 1.8 * nb)
-        d2 = np.zeros(len(x))
-        d2[1:-1] = x[1:-1] - 0.5 * (x[:-2] + x[2:])
-        s2 = 1.4826 * np.median(np.abs(d2)) + 1e-300
-        left, right = np.roll(d2, 1), np.roll(d2, -1)
-        ratio_l = -left / np.where(d2 == 0, 1, d2)
-        ratio_r = -right / np.where(d2 == 0, 1, d2)
-        lone = (np.abs(d2) > 2 * threshold * s2) & (ratio_l > 0.3) & (ratio_l < 0.7) & (ratio_r > 0.3) & (ratio_r < 0.7)
-        new = (new | lone) & ~bad
-        new[[0, -1]] = False
-        if not new.any():
-            break
-        bad |= new
-        good = ~bad
-        x[bad] = np.interp(np.flatnonzero(bad), np.flatnonzero(good), x[good])
-    return x, np.flatnonzero(bad)
-
-
-def despike(x, omega, dt):
-    """remove_spikes with the window every command uses: a sixth of a natural period (>= 7 samples)."""
-    return remove_spikes(x, _odd(2 * math.pi / omega / 6 / dt, lo=7))
-
-
-def uniform(time, x):
-    """Resample onto a uniform grid at the median step (recordings may jitter)."""
-    dt = float(np.median(np.diff(time)))
-    t = time[0] + dt * np.arange(int(math.floor((time[-1] - time[0]) / dt + 1e-9)) + 1)
-    return t, np.interp(t, time, x), dt
-
-
-def displacement_signal(rec: Recording, command: str):
-    """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's.
-
-    An acceleration is integrated twice; the integration constants and the slow random walk of
-    integrated noise are a drift the fits absorb in their wandering offset, but the static offset x0
-    itself is lost, so the rig sheet must give it."""
-    if rec.rig is None:
-        raise InputError(f"{rec.path}: {command} needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
-    if rec.displacement is not None:
-        return uniform(rec.time, rec.displacement)
-    if rec.rig.static_offset_m is None:
-        raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
-                         "give static_offset_m on the rig sheet, or record displacement_m")
-    from scipy.integrate import cumulative_trapezoid
-
-    t, a, dt = uniform(rec.time, rec.acceleration)
-    a, _ = despike(a, rec.rig.omega, dt)
-    v = cumulative_trapezoid(a, t, initial=0.0)
-    v -= np.polyval(np.polyfit(t, v, 1), t)
-    x = cumulative_trapezoid(v, t, initial=0.0)
-    x -= np.polyval(np.polyfit(t, x, 2), t)
-    return t, rec.rig.static_offset_m + x, dt
 
 
 # --- the two estimators --------------------------------------------------------------------
@@ -163,21 +84,6 @@ def paper_method(t, x, omega, x0_fixed=None):
     return alpha, beta, gamma, x0, np.full(len(t), theta[0]), len(X)
 
 
-def _test_functions(n, half):
-    """phi(s) = (1 - s^2)^4 on [-1, 1] and its first two derivatives w.r.t. s, sampled on 2 half + 1 points."""
-    s = np.linspace(-1, 1, 2 * half + 1)
-    q = 1 - s**2
-    return q**4, -8 * s * q**3, -8 * q**3 + 48 * s**2 * q**2
-
-
-def _hat_basis(t, knot_spacing):
-    """Piecewise-linear functions on knots `knot_spacing` apart (at least the two ends): a slow offset."""
-    n = max(2, int(round((t[-1] - t[0]) / knot_spacing)) + 1)
-    knots = np.linspace(t[0], t[-1], n)
-    eye = np.eye(n)
-    return np.array([np.interp(t, knots, eye[i]) for i in range(n)])
-
-
 def weak_form_method(t, x, omega, x0_fixed=None, fit_omega=True, drift_periods=6.0, support_periods=0.5,
                      outlier=5.0):
     """Returns (alpha, beta, gamma, x0, offset(t) array, n_equations, omega used).
@@ -189,27 +95,13 @@ def weak_form_method(t, x, omega, x0_fixed=None, fit_omega=True, drift_periods=6
     """
     dt = float(np.median(np.diff(t)))
     period = 2 * math.pi / omega
-    sg = _odd(period / 8 / dt)
-    v = savgol_filter(x, sg, 3, deriv=1, delta=dt)
-    half = max(4, int(round(support_periods * period / 2 / dt)))
-    phi, _, ddphi = _test_functions(len(t), half)
-    L = half * dt  # s -> t: d/dt = (1/L) d/ds
-    centres = np.arange(half, len(t) - half, max(1, half // 2))
-    if len(centres) < 12:
+    v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    try:
+        wf = WeakForm(t, x, v, omega, support_periods=support_periods, knots=drift_periods * period)
+    except InputError:
         raise InputError(f"the recording holds {len(t) * dt:.3g} s; the weak-form fit needs several natural periods "
-                         f"({period:.3g} s each)")
-    hats = _hat_basis(t, drift_periods * period)
-    nh = len(hats)
-    rows, rhs = [], []
-    for c in centres:
-        sl = slice(c - half, c + half + 1)
-        xs, vs = x[sl], v[sl]
-        feats = [np.sum(hats[i, sl] * phi) * dt for i in range(nh)]
-        xdd = np.sum(xs * ddphi) / L**2 * dt  # int X'' phi = int X phi''
-        feats += [-xdd, -np.sum(vs * phi) * dt, np.sum(vs**2 * phi) * dt, -np.sum(vs**3 * phi) * dt]
-        rows.append(feats)
-        rhs.append(np.sum(xs * phi) * dt)
-    A, b = np.array(rows), np.array(rhs)
+                         f"({period:.3g} s each)") from None
+    A, b, nh = wf.base, wf.b, wf.nh
     if not fit_omega:
         b = b - A[:, nh] / omega**2
         A = np.delete(A, nh, axis=1)
@@ -230,7 +122,7 @@ def weak_form_method(t, x, omega, x0_fixed=None, fit_omega=True, drift_periods=6
         raise InputError("the fitted X'' coefficient is not positive: the recording does not look like an oscillator")
     w = 1 / math.sqrt(c2)
     x0 = x0_fixed if x0_fixed is not None else float(np.mean(off))
-    return a1 * w, b1 * x0 * w**2, c1 * x0**2 * w**3, x0, off @ hats, int(keep.sum()), w
+    return a1 * w, b1 * x0 * w**2, c1 * x0**2 * w**3, x0, wf.offset(theta, t), int(keep.sum()), w
 
 
 # --- scoring ------------------------------------------------------------------------------
@@ -240,7 +132,7 @@ def one_period_predictions(t, x, offset, omega, alpha, beta, gamma, x0, max_wind
     dt = float(np.median(np.diff(t)))
     period = 2 * math.pi / omega
     n_per = int(round(period / dt))
-    v = savgol_filter(x, _odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     par = np.array([alpha, beta, gamma, 1.0, 0.0, 1.0])
     starts = np.arange(0, len(t) - n_per - 1, n_per)
     if len(starts) > max_windows:

@@ -1,0 +1,148 @@
+"""The paper's model calibrated to a recording: the residual groups every candidate is scored against.
+
+Residual groups, all in metres:
+  free_flight   eq. (6) integrated against test functions between impacts (force / k);
+  impact_shape  the local impact fits (displacement);
+  impact_law    momentum and restitution at each impact (velocity error / omega).
+Each group carries a noise model propagated from the measured noise, so a clean recording scores
+misfit near 1.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
+from .recording import Recording
+from .signal import WeakForm, despike, displacement_signal, noise_level, odd
+
+SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
+
+
+@dataclass
+class Group:
+    """A residual group: residuals (m), their noise sigma (m, per residual), an effective count."""
+
+    name: str
+    r: np.ndarray
+    sigma: np.ndarray
+    n_eff: float
+    block: np.ndarray  # time block (0/1) of each residual, for the two-fold cross-validation
+    where: dict = field(default_factory=dict)  # per residual: time, phase, u, u' ... for localization
+
+    @property
+    def z2(self):
+        """Squared residuals over noise, capped at Z_CAP^2: one leftover spike cannot decide a group."""
+        return np.minimum((self.r / self.sigma) ** 2, Z_CAP**2)
+
+    @property
+    def chi2(self):
+        return float(np.sum(self.z2) * self.n_eff / max(1, len(self.r)))
+
+    @property
+    def rms(self):
+        return float(np.sqrt(np.mean(self.r**2))) if len(self.r) else 0.0
+
+    @property
+    def misfit(self):
+        """RMS of residual / noise without the worst 2 % (an undetected grazing impact, a leftover spike):
+        missing physics shows in many residuals, not in a few."""
+        if not len(self.r):
+            return 0.0
+        z2 = np.sort(self.z2)
+        return float(np.sqrt(np.mean(z2[: max(1, int(np.ceil(0.98 * len(z2))))])))
+
+
+@dataclass
+class Ctx:
+    rec: Recording
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    dt: float
+    sigma_x: float
+    omega_rig: float
+    x0_fixed: float | None
+    wf: WeakForm
+    theta: np.ndarray
+    coef: dict
+    offset: np.ndarray
+    imp: Impacts | None
+    v2_samples: np.ndarray | None  # reconstructed secondary velocity at every sample (nan where unknown)
+    half_clearance: float | None
+    rm: float
+    groups: dict
+    spikes: int
+    il: tuple | None = None
+    detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
+
+    def flights(self, imp=None, **kw):
+        """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""
+        return secondary_flights(self.imp if imp is None else imp, self.half_clearance,
+                                 max_gap=3 * 2 * math.pi / self.omega_rig, t=self.t, x=self.x, **kw)
+
+
+def _phase(t, x, omega):
+    from scipy.signal import hilbert
+
+    xc = x - savgol_filter(x, odd(4 * 2 * math.pi / omega / (t[1] - t[0])), 1)
+    return np.angle(hilbert(xc))
+
+
+def _free_flight_group(ctx_wf, theta_res, sigma_x):
+    wf = ctx_wf
+    r = theta_res
+    sig = np.full(len(r), sigma_x * wf.w_lin)
+    n_eff = len(r) / 4.0  # windows overlap four-fold
+    return Group("free_flight", r, sig, n_eff, wf.block)
+
+
+def build_context(rec: Recording, log=lambda m: None) -> Ctx:
+    t, x, dt = displacement_signal(rec, "diagnose")
+    omega_rig = rec.rig.omega
+    period = 2 * math.pi / omega_rig
+    x, spikes = despike(x, omega_rig, dt)
+    sigma_x = max(noise_level(x), 1e-15)
+    v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
+    if rec.rig.has_damper:
+        half = rec.rig.clearance_m / 2
+        rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
+        peaks, walls, W = detected = detect_impacts(t, x, period, sigma_x)
+        log(f"{len(peaks)} impacts detected")
+        if len(peaks) >= 8:
+            imp = fit_impacts(t, x, peaks, walls, W, sigma_x=sigma_x)
+            # free-flight windows must not contain an impact, even a faint one (a lower threshold)
+            faint, _, _ = detect_impacts(t, x, period, sigma_x, threshold=4.0)
+            wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
+            near = np.zeros(len(t), bool)
+            for i in faint:
+                near[max(0, i - wf_half - W):i + wf_half + W] = True
+            keep = ~near
+            flights = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
+            v2, _, ok = flights
+            v2s = np.full(len(t), np.nan)
+            idx = np.searchsorted(t, imp.t)
+            for kk in range(len(v2)):
+                if ok[kk]:
+                    v2s[idx[kk]:idx[kk + 1]] = v2[kk]
+    wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=SUPPORT_DAMPER if imp is not None else 0.5)
+    theta, r, _ = wf.fit()
+    coef = wf.coefficients(theta, rec.rig.static_offset_m)
+    offset = wf.offset(theta, t)
+    groups = {"free_flight": _free_flight_group(wf, r, sigma_x)}
+    ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
+              rm, groups, int(len(spikes)), detected=detected)
+    if imp is not None:
+        groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
+                                       len(imp.shape_r) / 2.0, imp.shape_block)
+        il = impact_law_residuals(imp, flights, coef["omega"])
+        if il is not None:
+            ctx.il = il
+            groups["impact_law"] = Group("impact_law", il[0], il[1], len(il[0]), il[2])
+    return ctx
+

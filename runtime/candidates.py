@@ -1,0 +1,309 @@
+"""Candidate effects (derivation/extensions.py): each refits the residual group it acts on.
+
+Each fitter returns the refitted group(s), its parameter count k, fitted parameters with standard
+errors, and a two-fold blocked cross-validated gain (fitted on one half, scored on the other).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from ..derivation.extensions import EFFECT_IDS
+from ..generated import extensions as ext
+from .baseline import Ctx, Group
+from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
+from .signal import odd, velocity_noise
+
+
+def _ff_features(ctx: Ctx, name):
+    """Dimensional feature columns (-x0 df/dp) of a free-flight effect, on the weak-form windows."""
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    u = (ctx.x - ctx.offset) / x0
+    up = ctx.v / (x0 * w)
+    rel = np.zeros_like(u) if ctx.v2_samples is None else np.nan_to_num((ctx.v2_samples - ctx.v) / (x0 * w))
+    fn = getattr(ext, f"{name}_features")
+    feats = np.array([fn(a, b, c) for a, b, c in zip(u, up, rel)]) if len(u) < 20000 else _vector_features(name, u, up, rel)
+    return np.column_stack([ctx.wf.conv(-x0 * feats[:, j]) for j in range(feats.shape[1])])
+
+
+def _vector_features(name, u, up, rel):
+    import numba
+
+    fn = getattr(ext, f"{name}_features")
+
+    @numba.njit
+    def loop(u, up, rel):
+        n0 = len(fn(u[0], up[0], rel[0]))
+        out = np.empty((len(u), n0))
+        for i in range(len(u)):
+            r = fn(u[i], up[i], rel[i])
+            for j in range(n0):
+                out[i, j] = r[j]
+        return out
+
+    return loop(u, up, rel)
+
+
+def _cv_gain_regression(wf, extra):
+    """Two-fold blocked CV: fit on one half of the windows, residual on the other, both ways."""
+    gains = []
+    for b in (0, 1):
+        tr, te = wf.block != b, wf.block == b
+        _, r_base, _ = wf.fit(rows=tr)
+        _, r_c, _ = wf.fit(extra, rows=tr)
+        rb, rc = np.sqrt(np.mean(r_base[te] ** 2)), np.sqrt(np.mean(r_c[te] ** 2))
+        gains.append(1 - rc / rb)
+    return float(np.mean(gains))
+
+
+def candidate_free_flight(ctx: Ctx, name, param_names, needs_damper=False):
+    if needs_damper and ctx.v2_samples is None:
+        return None
+    extra = _ff_features(ctx, name)
+    theta, r, A = ctx.wf.fit(extra)
+    g0 = ctx.groups["free_flight"]
+    g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
+    # parameter uncertainties from the least-squares covariance, residual variance as measured
+    cov = np.linalg.pinv(A.T @ A) * np.mean((r * ctx.wf.norm) ** 2) * 4  # four-fold window overlap
+    k = extra.shape[1]
+    vals = theta[-k:]
+    errs = np.sqrt(np.abs(np.diag(cov)[-k:]))
+    return dict(group=g, k=k, params=dict(zip(param_names, vals)), errors=dict(zip(param_names, errs)),
+                cv_gain=_cv_gain_regression(ctx.wf, extra))
+
+
+def candidate_restitution(ctx: Ctx):
+    if ctx.il is None:
+        return None
+    imp = ctx.imp
+    res = impact_law_residuals(imp, ctx.flights(), ctx.coef["omega"], model="velocity", only=ctx.il[5])
+    r, sig, blk, (p, q), wv, _ = res
+    rm = q
+    chi0, chi1 = p[0] * (1 + rm) - 1, p[1] * (1 + rm)
+    # CV: fit on one block, score on the other
+    gains = []
+    for b in (0, 1):
+        tr = blk[: len(blk) // 2] != b
+        F = np.column_stack([wv, -np.abs(wv) * wv])
+        dv2 = (r[len(r) // 2:] * ctx.coef["omega"]) + F @ p  # measured dv2
+        p_tr, *_ = np.linalg.lstsq(F[tr], dv2[tr], rcond=None)
+        p_b, *_ = np.linalg.lstsq(F[tr][:, :1], dv2[tr], rcond=None)
+        te = ~tr
+        e_c = np.sqrt(np.mean((dv2[te] - F[te] @ p_tr) ** 2))
+        e_b = np.sqrt(np.mean((dv2[te] - F[te][:, :1] @ p_b) ** 2))
+        gains.append(1 - e_c / e_b if e_b > 0 else 0.0)
+    se = math.sqrt(max(float(np.mean(r[len(r) // 2:] ** 2)), 1e-300)) * ctx.coef["omega"]
+    F = np.column_stack([wv, -np.abs(wv) * wv])
+    cov = np.linalg.pinv(F.T @ F) * se**2
+    return dict(group=Group("impact_law", r, sig, len(r), blk), k=1,
+                params={"chi0": chi0, "chi1 (per m/s)": chi1, "rm": rm},
+                errors={"chi0": math.sqrt(cov[0, 0]) * (1 + rm), "chi1 (per m/s)": math.sqrt(cov[1, 1]) * (1 + rm),
+                        "rm": float("nan")}, cv_gain=float(np.mean(gains)))
+
+
+def _impact_law_scan(ctx: Ctx, lo, hi, flights_of, imp=None):
+    """Minimise the impact-law chi^2 over one parameter q of the secondary's reconstruction.
+
+    Returns (q, refitted group, q's standard error, cross-validated gain)."""
+    from scipy.optimize import minimize_scalar
+
+    omega = ctx.coef["omega"]
+    imp = ctx.imp if imp is None else imp
+
+    def chi2(q, blk=None):
+        res = impact_law_residuals(imp, flights_of(q), omega)
+        if res is None:
+            return 1e300, None
+        sel = slice(None) if blk is None else res[2] == blk
+        return float(np.sum((res[0][sel] / res[1][sel]) ** 2)), res
+
+    grid = np.linspace(lo, hi, 21)
+    vals = [chi2(q)[0] for q in grid]
+    j = int(np.argmin(vals))
+    opt = minimize_scalar(lambda q: chi2(q)[0], bounds=(grid[max(0, j - 1)], grid[min(20, j + 1)]), method="bounded")
+    q = float(opt.x)
+    c0, res = chi2(q)
+    h = (hi - lo) * 1e-3
+    curv = (chi2(q + h)[0] - 2 * c0 + chi2(q - h)[0]) / h**2
+    err = math.sqrt(2 / curv) if curv > 0 else float("nan")
+    gains = []
+    for b in (0, 1):
+        vb = [chi2(qq, 1 - b)[0] for qq in grid]
+        qb = float(grid[int(np.argmin(vb))])
+        base = chi2(0.0 if lo <= 0.0 <= hi else 1.0, b)[0]
+        gains.append(1 - math.sqrt(chi2(qb, b)[0] / max(base, 1e-300)))
+    return q, Group("impact_law", res[0], res[1], len(res[0]), res[2]), err, float(np.mean(gains))
+
+
+def candidate_asymmetry(ctx: Ctx):
+    """Wall distances from the secondary's flights. A common shift of both walls leaves every flight
+    unchanged, so only their sum (the clearance) is identifiable; a sum that differs from the rig
+    sheet's is the observable part of walls that are not where the sheet puts them."""
+    if ctx.il is None:
+        return None
+    q, g, err, cv = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(clearance_scale=scale))
+    # the baseline is scale 1: the scan's CV baseline must be scale 1 too
+    d = 2 * ctx.half_clearance
+    return dict(group=g, k=1, params={"clearance_m": q * d, "clearance_over_sheet": q},
+                errors={"clearance_m": err * d, "clearance_over_sheet": err}, cv_gain=cv)
+
+
+def candidate_secondary_friction(ctx: Ctx):
+    """Dry drag on the secondary's guide: its flights decelerate (mu g) relative to the primary."""
+    if ctx.il is None:
+        return None
+    rig = ctx.rec.rig
+    to_nd = rig.secondary_mass_kg * 9.81 / (rig.spring_stiffness_N_per_m * ctx.coef["x0"])
+    x0w = ctx.coef["x0"] * ctx.coef["omega"]
+    base = ctx.flights()
+    pos = ctx.imp.x + np.where(ctx.imp.wall > 0, ctx.half_clearance, -ctx.half_clearance)
+
+    def flights(mu):
+        # the drag depends on the secondary's velocity relative to the primary's, which changes along a
+        # flight (and can make the secondary ride with the guide): each flight is integrated and shot
+        vs, ve = np.empty(len(pos) - 1), np.empty(len(pos) - 1)
+        _dragged_flights(ctx.imp.t, pos, ctx.t[0], ctx.dt, ctx.v, ctx.rm, mu * to_nd, x0w,
+                         x0w * ctx.coef["omega"], vs, ve)
+        return vs, ve, base[2]
+
+    q, g, err, cv = _impact_law_scan(ctx, 0.0, 1.0, flights)
+    params, errors = {"mu": q, "mu_drag": q * to_nd}, {"mu": err, "mu_drag": err * to_nd}
+    groups = {"impact_law": g}
+    # the guide is part of the primary: between impacts it feels the reaction of the same drag
+    ff = candidate_free_flight(ctx, "secondary_friction", ("c_drag", "mu_drag"), True)
+    if ff is not None:
+        groups["free_flight"] = ff["group"]
+        params.update({"c_drag (free flight)": ff["params"]["c_drag"], "mu_drag (free flight)": ff["params"]["mu_drag"]})
+        errors.update({"c_drag (free flight)": ff["errors"]["c_drag"], "mu_drag (free flight)": ff["errors"]["mu_drag"]})
+    return dict(groups=groups, k=3 if ff is not None else 1, params=params, errors=errors, cv_gain=cv)
+
+
+def candidate_compliance(ctx: Ctx):
+    if ctx.imp is None:
+        return None
+    peaks, walls, W = ctx.detected
+
+    def shape(Tc):
+        return fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, sigma_x=ctx.sigma_x)
+
+    # residual sums per cross-validation block on a grid of contact durations, then a finer grid
+    # around the best: each fit of all impacts is the costly part, so each Tc is fitted once
+    def block_rss(Tc):
+        im = shape(Tc)
+        return np.array([np.sum(im.shape_r[im.shape_block == b] ** 2) for b in (0, 1)]), im
+
+    grid = list(np.linspace(0, 2.5 * W * ctx.dt, 11))
+    table = {T: block_rss(T)[0] for T in grid}
+    j = int(np.argmin([table[T].sum() for T in grid]))
+    step = grid[1] - grid[0]
+    for T in np.linspace(max(0.0, grid[j] - step), grid[j] + step, 7):
+        if T not in table:
+            table[T] = block_rss(T)[0]
+    Ts = sorted(table)
+    Tc = min(Ts, key=lambda T: table[T].sum())
+    gains = []
+    for b in (0, 1):
+        T_b = min(Ts, key=lambda T: table[T][1 - b])  # fitted on the other block
+        gains.append(1 - math.sqrt(table[T_b][b] / max(table[0.0][b], 1e-300)))
+    _, im = block_rss(Tc)
+    g0 = ctx.groups["impact_shape"]
+    groups = {"impact_shape": Group("impact_shape", im.shape_r, np.full(len(im.shape_r), ctx.sigma_x), g0.n_eff,
+                                    im.shape_block)}
+    params = {"Tc_s": Tc, "Tc_nondim": Tc * ctx.coef["omega"]}
+    errors = {"Tc_s": ctx.dt / 2, "Tc_nondim": ctx.dt / 2 * ctx.coef["omega"]}
+    if ctx.il is not None:
+        # a compliant wall is met when the contact starts, not at the kink's centre: the walls the
+        # secondary's flights reach are where the contact begins; refit them with the contact model
+        q, g_il, _, _ = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(im, clearance_scale=scale), imp=im)
+        groups["impact_law"] = g_il
+        params["contact_clearance_over_sheet"] = q
+    return dict(groups=groups, k=2 if ctx.il is not None else 1, params=params, errors=errors,
+                cv_gain=float(np.mean(gains)))
+
+
+def stick_phases(ctx: Ctx, V0=None):
+    """Samples where the mass moves with the belt for a sustained time: (mask, belt speed used, velocity).
+
+    The velocity comes from a local quadratic fit over a window just long enough to resolve the belt
+    speed against the noise (velocity noise <= V0/10), and at least a 25th of a natural period."""
+    period = 2 * math.pi / ctx.omega_rig
+    if V0 is None:
+        V0 = ctx.rec.rig.belt_speed_m_per_s
+    sx, dt = ctx.sigma_x, ctx.dt
+    if V0 is None:  # the mode of the velocity distribution: stuck samples pile up at the belt speed
+        hist, edges = np.histogram(ctx.v, bins=400)
+        V0 = float(0.5 * (edges[np.argmax(hist)] + edges[np.argmax(hist) + 1]))
+    n_need = (velocity_noise(sx, 1, dt) / (0.1 * max(abs(V0), 1e-12))) ** (2 / 3)  # window for noise V0/10
+    n_w = odd(max(period / 25 / dt, n_need))
+    if n_w > len(ctx.x) // 4:
+        return np.zeros(len(ctx.x), bool), V0, ctx.v
+    v = savgol_filter(ctx.x, n_w, 2, deriv=1, delta=dt)
+    sigma_v = velocity_noise(sx, n_w, dt)
+    tol = max(5 * sigma_v, 0.02 * abs(V0))
+    near = np.abs(v - V0) < tol
+    # sustained: runs at least one window long; a window reads the belt speed only when it lies
+    # mostly inside the stick, so each run is trimmed by a quarter window at both ends
+    mask = np.zeros_like(near)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], near.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= n_w:
+            mask[a + n_w // 4:b - n_w // 4] = True
+    return mask, V0, v
+
+
+def candidate_stick_slip(ctx: Ctx):
+    mask, V0, v_s = stick_phases(ctx)
+    frac = float(mask.mean())
+    if frac < 0.02:
+        return dict(group=None, k=2, params={"stick_fraction": frac}, errors={}, cv_gain=0.0,
+                    note=f"the mass moves with the belt in only {frac * 100:.1f} % of the samples")
+    wf = ctx.wf
+    A, b = wf.masked(~mask)
+
+    def fit(rows):
+        th, *_ = np.linalg.lstsq(A[rows], b[rows], rcond=None)
+        return (b - A @ th) / wf.norm
+
+    r = fit(np.ones(len(b), bool))
+    g0 = ctx.groups["free_flight"]
+    g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
+    gains = []
+    for blk in (0, 1):
+        tr, te = wf.block != blk, wf.block == blk
+        rc = fit(tr)
+        _, rb, _ = wf.fit(rows=tr)
+        gains.append(1 - np.sqrt(np.mean(rc[te] ** 2)) / np.sqrt(np.mean(rb[te] ** 2)))
+    # release levels: displacement (from the offset) at the end of each stick phase
+    ends = np.flatnonzero(mask[:-1] & ~mask[1:])
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    rel = (ctx.x[ends] - ctx.offset[ends]) / x0 if len(ends) else np.array([np.nan])
+    return dict(group=g, k=2, params={"belt_speed_m_per_s": V0, "v_belt_nondim": V0 / (x0 * w),
+                                      "s_static": float(np.nanmean(rel)), "stick_fraction": frac,
+                                      "stick_phases": int(len(ends))},
+                errors={"belt_speed_m_per_s": float(np.std(v_s[mask]) / math.sqrt(max(1, len(ends)))),
+                        "s_static": float(np.nanstd(rel) / math.sqrt(max(1, len(ends))))},
+                cv_gain=float(np.mean(gains)), mask=mask)
+
+
+FITTERS = {
+    "secondary_friction": candidate_secondary_friction,
+    "contact_compliance": candidate_compliance,
+    "restitution_velocity": candidate_restitution,
+    "stick_slip": candidate_stick_slip,
+    "spring_nonlinearity": lambda c: candidate_free_flight(c, "spring_nonlinearity", ("kappa2", "kappa3")),
+    "clearance_asymmetry": candidate_asymmetry,
+    "friction_higher_order": lambda c: candidate_free_flight(c, "friction_higher_order", ("delta4", "delta5")),
+}
+assert set(FITTERS) == set(EFFECT_IDS), "every effect of derivation/extensions.py needs a fitter"
+
+
+def explain(effect, params, errors):
+    from ..derivation.extensions import EFFECTS
+
+    eff = next(e for e in EFFECTS if e.id == effect)
+    ps = ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
+                   for k, v in params.items() if isinstance(v, (int, float)))
+    return f"left out: {eff.physics}. Fitted: {ps}."
+

@@ -1,0 +1,278 @@
+"""Impacts of the primary on the damper's loose mass, in a displacement recording (SI units).
+
+Detection (jumps of the primary's velocity), local impact fits (time, velocity before, jump), the
+secondary's flights reconstructed from the wall positions, and the impact law's residuals.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..generated import extensions as ext
+from .signal import one_sided_weights
+
+
+@dataclass
+class Impacts:
+    t: np.ndarray  # s
+    wall: np.ndarray  # +1 right, -1 left
+    x: np.ndarray  # primary displacement at the impact, m
+    v_before: np.ndarray  # primary velocity just before, m/s
+    dv: np.ndarray  # primary velocity jump, m/s
+    dv_sigma: np.ndarray  # its standard error, m/s
+    shape_r: np.ndarray  # residual samples of the local fits, m
+    shape_block: np.ndarray
+    Tc: float = 0.0
+    sigma_x: float = 0.0
+    dt: float = 0.0
+    t_sigma: np.ndarray | None = None  # standard error of each impact time, s
+
+
+def _jump_statistic(x, W, dt):
+    """J[i]: velocity from a quadratic fit over the W samples after i minus that over the W before."""
+    wr = one_sided_weights(W, dt)
+    wl = -one_sided_weights(W, dt)[::-1]  # end-point derivative of a fit over the W+1 samples before
+    n = len(x)
+    J = np.zeros(n)
+    right = np.correlate(x, wr, "valid")  # right[i] uses x[i..i+W]
+    left = np.correlate(x, wl, "valid")  # left[i] uses x[i..i+W], the derivative at its end i+W
+    J[W:n - W] = right[W:n - W] - left[: n - 2 * W]
+    return J
+
+
+def _peaks(J, W, threshold):
+    from scipy.ndimage import maximum_filter1d
+
+    n = len(J)
+    sJ = 1.4826 * np.median(np.abs(J[W:n - W])) + 1e-300
+    mag = np.abs(J)
+    p = np.flatnonzero((mag > threshold * sJ) & (mag >= maximum_filter1d(mag, 2 * W + 1)))
+    return p[(p > 2 * W) & (p < n - 2 * W)]
+
+
+def detect_impacts(t, x, period, sigma_x, threshold=6.0):
+    """Impacts as kinks of X: (sample indices, walls +1/-1, half-width for local fits).
+
+    Two jump statistics: short one-sided fits (T/25) separate close impacts, long ones (T/14) lift
+    faint impacts out of the noise; an impact is kept from either, once."""
+    dt = float(t[1] - t[0])
+    Ws, Wl = max(5, int(round(period / 25 / dt))), max(7, int(round(period / 14 / dt)))
+    Js, Jl = _jump_statistic(x, Ws, dt), _jump_statistic(x, Wl, dt)
+    ps, pl = _peaks(Js, Ws, threshold), _peaks(Jl, Wl, threshold)
+    extra = [i for i in ps if len(pl) == 0 or np.min(np.abs(pl - i)) > Ws]
+    peaks = np.sort(np.concatenate([pl, np.array(extra, dtype=int)])).astype(int)
+    walls = np.where(np.isin(peaks, pl), np.sign(Jl[peaks]), np.sign(Js[peaks])).astype(int)
+    return peaks, walls, Ws
+
+
+@numba.njit(cache=True)
+def _contact_ramp(s, Tc, out):
+    for i in range(len(s)):
+        if s[i] <= 0.0:
+            out[i] = 0.0
+        elif s[i] <= Tc:
+            out[i] = ext.contact_compliance_contact_ramp_during(s[i], Tc)
+        else:
+            out[i] = ext.contact_compliance_contact_ramp_after(s[i], Tc)
+
+
+def _ramp(s, Tc):
+    """Displacement response to a unit velocity change at s = 0 spread over a contact of duration Tc.
+
+    The generated kernels hold in any consistent time unit; here seconds. Tc = 0: a kink."""
+    if Tc <= 0:
+        return np.maximum(s, 0.0)
+    out = np.empty_like(s)
+    _contact_ramp(s, Tc, out)
+    return out
+
+
+def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
+    """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump."""
+    dt = float(t[1] - t[0])
+    n_side = 2 * W
+    res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
+    span = t[-1] - t[0]
+    mids = np.concatenate([[0], (peaks[1:] + peaks[:-1]) // 2, [len(t) - 1]])
+    for k, (i, wall) in enumerate(zip(peaks, walls)):
+        lo, hi = max(mids[k], i - n_side), min(mids[k + 1], i + n_side)
+        if hi - lo < 2 * W:
+            continue
+        ts, xs = t[lo:hi] - t[i], x[lo:hi]
+        def local(sh):
+            tau = sh - (Tc / 2 if Tc > 0 else 0.0)  # a symmetric pulse is centred on the kink
+            s = ts - tau
+            # the velocity jumps at the impact, and with it the friction force: the acceleration jumps too
+            V = np.column_stack([np.ones_like(s), s, s**2, s**3, s**4, _ramp(s, Tc), np.where(s > 0, s**2, 0.0)])
+            coef, *_ = np.linalg.lstsq(V, xs, rcond=None)
+            return float(np.sum((xs - V @ coef) ** 2)), tau, coef, V
+
+        if refine:
+            # the kink's time to a small fraction of a sample: a grid, then golden-section search
+            grid = np.linspace(-1.5, 1.5, 13) * dt
+            j = int(np.argmin([local(sh)[0] for sh in grid]))
+            a, b = grid[max(0, j - 1)], grid[min(len(grid) - 1, j + 1)]
+            gr = (math.sqrt(5) - 1) / 2
+            c1, c2 = b - gr * (b - a), a + gr * (b - a)
+            f1, f2 = local(c1)[0], local(c2)[0]
+            for _ in range(12):
+                if f1 < f2:
+                    b, c2, f2 = c2, c1, f1
+                    c1 = b - gr * (b - a)
+                    f1 = local(c1)[0]
+                else:
+                    a, c1, f1 = c1, c2, f2
+                    c2 = a + gr * (b - a)
+                    f2 = local(c2)[0]
+            best = local(0.5 * (a + b))
+            h = 0.05 * dt
+            curv = (local(0.5 * (a + b) + h)[0] - 2 * best[0] + local(0.5 * (a + b) - h)[0]) / h**2
+            sig_tau = math.sqrt(2 * sigma_x**2 / curv) if curv > 0 else dt
+        else:
+            best = local(0.0)
+            sig_tau = dt
+        rss, tau, coef, V = best
+        cov = np.linalg.pinv(V.T @ V) * sigma_x**2
+        res_t.append(t[i] + tau)
+        res_w.append(wall)
+        res_x.append(coef[0])
+        res_vb.append(coef[1])
+        res_dv.append(coef[5])
+        res_sig.append(math.sqrt(max(cov[5, 5], 1e-30)))
+        res_stau.append(sig_tau)
+        r = xs - V @ coef
+        shape.append(r)
+        shape_blk.append(np.full(len(r), int((t[i] - t[0]) / span * 8) % 2))
+    cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
+    return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
+                   np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
+                   sigma_x, dt, np.array(res_stau))
+
+
+def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,
+                      clearance_scale=1.0):
+    """Secondary velocity at the start and end of each flight k -> k+1, from the wall positions.
+
+    In the paper's model the secondary flies freely between impacts; with `decel` (m/s^2) a dry drag
+    on its guide decelerates it relative to the primary. With the signal (t, x) given, a flight along
+    which the reconstructed secondary would leave the clearance is marked invalid (a missed impact).
+    Returns (v_start, v_end, ok)."""
+    hR = half_clearance * clearance_scale + e
+    hL = half_clearance * clearance_scale - e
+    pos = imp.x + np.where(imp.wall > 0, hR, -hL)
+    dtk = np.diff(imp.t)
+    acc = decel * imp.wall[:-1]  # leaving the right wall it moves left relative to the primary: drag pushes right
+    v0 = (np.diff(pos) - 0.5 * acc * dtk**2) / dtk
+    v1 = v0 + acc * dtk
+    ok = np.ones(len(v0), bool) if max_gap is None else dtk < max_gap
+    if t is not None:
+        idx = np.searchsorted(t, imp.t)
+        for k in np.flatnonzero(ok):
+            a, b = idx[k] + 1, idx[k + 1] - 1
+            if b <= a:
+                continue
+            sk = t[a:b] - imp.t[k]
+            rel = pos[k] + v0[k] * sk + 0.5 * acc[k] * sk**2 - x[a:b]
+            if np.any(rel > hR + 0.05 * half_clearance) or np.any(rel < -hL - 0.05 * half_clearance):
+                ok[k] = False
+    return v0, v1, ok
+
+
+@numba.njit(cache=True)
+def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, out_end):
+    """Secondary flights under guide drag (generated kernel), each shot to reach the next wall position.
+
+    Integrates y2' = a(y2 - y1(t)) with the primary's measured velocity y1 (samples from t0, step dt),
+    semi-implicit steps of dt/2; the start velocity of each flight by secant iterations."""
+    n = len(t_imp) - 1
+    for k in range(n):
+        T = t_imp[k + 1] - t_imp[k]
+        target = pos[k + 1] - pos[k]
+        steps = max(2, int(T / (0.5 * dt)))
+        h = T / steps
+
+        def run(v0):
+            x, v = 0.0, v0
+            for j in range(steps):
+                tj = t_imp[k] + (j + 0.5) * h
+                f = (tj - t0) / dt
+                i = int(f)
+                if i < 0:
+                    i = 0
+                if i >= len(v1) - 1:
+                    i = len(v1) - 2
+                fr = f - i
+                y1 = v1[i] * (1 - fr) + v1[i + 1] * fr
+                a = ext.secondary_friction_secondary_acceleration((v - y1) / x0w, rm, 0.0, mu_nd) * x0w2
+                v += h * a
+                x += h * v
+            return x, v
+
+        va = target / T
+        vb = va + 0.01 * (abs(va) + 0.01)
+        xa, _ = run(va)
+        xb, _ = run(vb)
+        for _ in range(30):
+            if xb == xa:
+                break
+            vc = vb - (xb - target) * (vb - va) / (xb - xa)
+            va, xa = vb, xb
+            vb = vc
+            xb, _ = run(vb)
+            if abs(xb - target) < 1e-12:
+                break
+        out_start[k] = vb
+        out_end[k] = run(vb)[1]
+
+
+def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=None):
+    """Residuals (m) of the impact law at impacts with a reconstructed flight before and after.
+
+    flights: (v_start, v_end, ok) of secondary_flights. only: impact indices to use as they are (a
+    nested model is scored on the baseline's impacts); otherwise outliers are trimmed.
+    Returns (residuals, sigmas, blocks, fitted parameters, approach velocities, impact indices)."""
+    v_start, v_end, ok = flights
+    k = np.arange(1, len(imp.t) - 1)
+    k = k[ok[k - 1] & ok[k]]
+    wv = imp.v_before[k] - v_end[k - 1]  # approach: primary minus secondary before
+    dv1 = imp.dv[k]
+    dv2 = v_start[k] - v_end[k - 1]
+    good = np.abs(wv) > 1e-12
+    k, wv, dv1, dv2 = k[good], wv[good], dv1[good], dv2[good]
+    if len(k) < 6:
+        return None
+    if model == "baseline":
+        F2 = wv[:, None]
+    else:  # restitution falling with impact speed
+        F2 = np.column_stack([wv, -np.abs(wv) * wv])
+    # trimmed least squares: a flight across a missed (faint) impact gives an outlier, not a bias
+    use = np.ones(len(k), bool) if only is None else np.isin(k, only)
+    for _ in range(5 if only is None else 1):
+        p, *_ = np.linalg.lstsq(F2[use], dv2[use], rcond=None)
+        pred2 = F2 @ p
+        q = float(np.dot(-pred2[use], dv1[use]) / max(np.dot(pred2[use], pred2[use]), 1e-300))  # dv1 = -rm dv2
+        e = np.abs(dv2 - pred2) + np.abs(dv1 + q * pred2)
+        new = e < 5 * 1.4826 * np.median(e[use]) + 1e-300
+        if only is not None or (new == use).all():
+            break
+        use = new
+    theta = (p, q)
+    k, wv, dv1, dv2, F2 = k[use], wv[use], dv1[use], dv2[use], F2[use]
+    p, q = theta
+    pred2 = F2 @ p
+    r = np.concatenate([(dv1 + q * pred2), (dv2 - pred2)]) / omega
+    s_dv1 = imp.dv_sigma[k]
+    # the flights' velocities come from the wall positions at the impacts: their error is the noise and
+    # the impact time's error (a third of a sample) times the relative speed
+    dts = imp.dt / 3  # (the local fits' own time errors, imp.t_sigma, are smaller: model error dominates)
+    sx = np.sqrt(imp.sigma_x**2 + (np.abs(wv) * dts) ** 2)
+    dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
+    s_dv2 = sx * np.sqrt(2 / dt_prev**2 + 2 / dt_next**2)
+    sig = np.concatenate([s_dv1, s_dv2]) / omega
+    span = imp.t[-1] - imp.t[0] + 1e-300
+    blk = np.concatenate([((imp.t[k] - imp.t[0]) / span * 8).astype(int) % 2] * 2)
+    return r, sig, blk, theta, wv, k
+

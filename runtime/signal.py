@@ -1,0 +1,204 @@
+"""Signal preparation shared by `identify` and `diagnose`: one home for uniform sampling, despiking,
+the noise estimate, velocities, test functions and the weak form of eq. (6).
+
+All in SI (seconds, metres): the weak form's coefficients are dimensional (see WeakForm).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .params import InputError
+from .recording import Recording
+
+
+def odd(n, lo=5):
+    n = max(lo, int(n))
+    return n if n % 2 else n + 1
+
+
+def remove_spikes(x, window, threshold=6.0, passes=8):
+    """Replace isolated impulsive samples by interpolation between their neighbours.
+
+    Two tests, either flags a sample:
+    - its residual from a Savitzky-Golay cubic (which follows the motion's curvature, unlike a median
+      filter) is the largest within a window and stands alone (a spike pulls the fit at its
+      neighbours less than at itself; a kink, i.e. an impact, spreads its residual);
+    - its second difference is large and its neighbours' are of opposite sign and about half its size:
+      the signature of one displaced sample, even right next to an impact.
+    Returns (cleaned x, spike indices).
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    x = np.array(x, float)
+    bad = np.zeros(len(x), bool)
+    for _ in range(passes):
+        smooth = savgol_filter(x, window, 3)
+        r = np.abs(x - smooth)
+        sigma = 1.4826 * np.median(r) + 1e-300
+        nb = np.maximum(np.roll(r, 1), np.roll(r, -1))
+        new = (r > threshold * sigma) & (r >= maximum_filter1d(r, window)) & (r > 1.8 * nb)
+        d2 = np.zeros(len(x))
+        d2[1:-1] = x[1:-1] - 0.5 * (x[:-2] + x[2:])
+        s2 = 1.4826 * np.median(np.abs(d2)) + 1e-300
+        left, right = np.roll(d2, 1), np.roll(d2, -1)
+        ratio_l = -left / np.where(d2 == 0, 1, d2)
+        ratio_r = -right / np.where(d2 == 0, 1, d2)
+        lone = (np.abs(d2) > 2 * threshold * s2) & (ratio_l > 0.3) & (ratio_l < 0.7) & (ratio_r > 0.3) & (ratio_r < 0.7)
+        new = (new | lone) & ~bad
+        new[[0, -1]] = False
+        if not new.any():
+            break
+        bad |= new
+        good = ~bad
+        x[bad] = np.interp(np.flatnonzero(bad), np.flatnonzero(good), x[good])
+    return x, np.flatnonzero(bad)
+
+
+def despike(x, omega, dt):
+    """remove_spikes with the window every command uses: a sixth of a natural period (>= 7 samples)."""
+    return remove_spikes(x, odd(2 * math.pi / omega / 6 / dt, lo=7))
+
+
+def uniform(time, x):
+    """Resample onto a uniform grid at the median step (recordings may jitter)."""
+    dt = float(np.median(np.diff(time)))
+    t = time[0] + dt * np.arange(int(math.floor((time[-1] - time[0]) / dt + 1e-9)) + 1)
+    return t, np.interp(t, time, x), dt
+
+
+def displacement_signal(rec: Recording, command: str):
+    """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's.
+
+    An acceleration is integrated twice; the integration constants and the slow random walk of
+    integrated noise are a drift the fits absorb in their wandering offset, but the static offset x0
+    itself is lost, so the rig sheet must give it."""
+    if rec.rig is None:
+        raise InputError(f"{rec.path}: {command} needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
+    if rec.displacement is not None:
+        return uniform(rec.time, rec.displacement)
+    if rec.rig.static_offset_m is None:
+        raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
+                         "give static_offset_m on the rig sheet, or record displacement_m")
+    from scipy.integrate import cumulative_trapezoid
+
+    t, a, dt = uniform(rec.time, rec.acceleration)
+    a, _ = despike(a, rec.rig.omega, dt)
+    v = cumulative_trapezoid(a, t, initial=0.0)
+    v -= np.polyval(np.polyfit(t, v, 1), t)
+    x = cumulative_trapezoid(v, t, initial=0.0)
+    x -= np.polyval(np.polyfit(t, x, 2), t)
+    return t, rec.rig.static_offset_m + x, dt
+
+
+def test_functions(n, half):
+    """phi(s) = (1 - s^2)^4 on [-1, 1] and its first two derivatives w.r.t. s, sampled on 2 half + 1 points."""
+    s = np.linspace(-1, 1, 2 * half + 1)
+    q = 1 - s**2
+    return q**4, -8 * s * q**3, -8 * q**3 + 48 * s**2 * q**2
+
+
+def hat_basis(t, knot_spacing):
+    """Piecewise-linear functions on knots `knot_spacing` apart (at least the two ends): a slow offset."""
+    n = max(2, int(round((t[-1] - t[0]) / knot_spacing)) + 1)
+    knots = np.linspace(t[0], t[-1], n)
+    eye = np.eye(n)
+    return np.array([np.interp(t, knots, eye[i]) for i in range(n)])
+
+
+# --- noise and velocity ----------------------------------------------------------------------
+def one_sided_weights(W, dt):
+    """Weights giving the derivative at the end point of a quadratic least-squares fit over W+1 samples."""
+    s = np.arange(W + 1) * dt
+    V = np.column_stack([np.ones_like(s), s, s**2])
+    return np.linalg.pinv(V)[1]  # d/ds at s = 0 of the fit over s >= 0
+
+
+def noise_level(x, window=7):
+    """Measurement noise sigma from the residual of a local cubic fit (robust)."""
+    r = x - savgol_filter(x, window, 3)
+    h0 = savgol_filter(np.eye(window)[window // 2], window, 3)[window // 2]  # the fit's weight on its centre
+    return 1.4826 * float(np.median(np.abs(r - np.median(r)))) / math.sqrt(max(1e-12, 1 - h0))
+
+
+def velocity_noise(sigma_x, n, dt):
+    """Standard error of a velocity from a local low-order fit over n samples of noise sigma_x."""
+    return sigma_x * math.sqrt(12) / (n**1.5 * dt)
+
+
+class WeakForm:
+    """Eq. (6) against test functions phi_j: one linear equation per window, in dimensional form
+
+    X = offset(t) - c2 X'' - a1 X' + b1 X'^2 - c1 X'^3 + sum_j theta_j g_j(t),
+
+    c2 = 1/omega^2, (a1, b1, c1) = (alpha/omega, beta/(x0 omega^2), gamma/(x0^2 omega^3)), and g_j the
+    dimensional features of a candidate (-x0 df/dp_j). Integrals by convolution with phi.
+    """
+
+    def __init__(self, t, x, v, omega, keep_mask=None, support_periods=0.5, knots=None):
+        self.t, self.x, self.v, self.dt = t, x, v, float(t[1] - t[0])
+        period = 2 * math.pi / omega
+        self.half = max(4, int(round(support_periods * period / 2 / self.dt)))
+        phi, _, ddphi = test_functions(0, self.half)
+        self.phi, self.ddphi = phi, ddphi
+        L = self.half * self.dt
+        c = np.arange(self.half, len(t) - self.half, max(1, self.half // 2))
+        if keep_mask is not None:
+            c = c[keep_mask[c]]
+        if len(c) < 12:
+            raise InputError("too few free-flight windows to fit eq. (6) (the recording is too short or impacts are "
+                             "too dense)")
+        self.centres = c
+        self.norm = float(np.sum(phi) * self.dt)
+        self.b = self.conv(x)
+        xdd = self.conv(x, ddphi) / L**2
+        span = t[-1] - t[0]
+        n_knots = int(min(120, max(2, round(span / (knots or 6 * period)) + 1)))
+        knot_t = np.linspace(t[0], t[-1], n_knots)
+        H = np.array([np.interp(t[c], knot_t, np.eye(n_knots)[i]) for i in range(n_knots)]).T * self.norm
+        self.hats = H
+        self.knot_t = knot_t
+        self.base = np.column_stack([H, -xdd, -self.conv(v), self.conv(v**2), -self.conv(v**3)])
+        self.nh = n_knots
+        # noise propagation: the residual is linear in x through phi and phi''
+        self.w_lin = np.sqrt(np.sum((phi - ddphi / (L**2 * omega**2)) ** 2)) * self.dt / self.norm
+        # cross-validation halves: alternate blocks of two natural periods, so every offset knot has
+        # training data on both sides
+        self.block = ((t[c] - t[0]) / (2 * period)).astype(int) % 2
+
+    def masked(self, slip):
+        """(A, b) with the sliding friction (and offset) active only where `slip` is true: where the mass
+        sticks, static friction balances the spring (X'' = 0), so X itself is the friction term there."""
+        sl = slip.astype(float)
+        L = self.half * self.dt
+        xdd = self.conv(self.x, self.ddphi) / L**2
+        w_slip = self.conv(sl)
+        H = self.hats / self.norm * w_slip[:, None]
+        v = self.v
+        A = np.column_stack([H, -xdd, -self.conv(v * sl), self.conv(v**2 * sl), -self.conv(v**3 * sl)])
+        return A, self.conv(self.x * sl)
+
+    def conv(self, g, kernel=None):
+        k = self.phi if kernel is None else kernel
+        full = np.convolve(g, k[::-1], "valid") * self.dt
+        return full[self.centres - self.half]
+
+    def fit(self, extra=None, rows=None):
+        A = self.base if extra is None else np.column_stack([self.base, extra])
+        sel = slice(None) if rows is None else rows
+        theta, *_ = np.linalg.lstsq(A[sel], self.b[sel], rcond=None)
+        return theta, (self.b - A @ theta) / self.norm, A
+
+    def offset(self, theta, t):
+        return np.interp(t, self.knot_t, theta[: self.nh])
+
+    def coefficients(self, theta, x0_fixed=None):
+        c2, a1, b1, c1 = theta[self.nh:self.nh + 4]
+        if c2 <= 0:
+            raise InputError("the fitted X'' coefficient is not positive: the recording does not look like an oscillator")
+        w = 1 / math.sqrt(c2)
+        x0 = x0_fixed if x0_fixed else float(np.mean(theta[: self.nh]))
+        return dict(omega=w, x0=x0, alpha=a1 * w, beta=b1 * x0 * w**2, gamma=c1 * x0**2 * w**3)
+

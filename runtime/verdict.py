@@ -1,0 +1,177 @@
+"""Scoring the candidates against the baseline, the verdict, and where the baseline misfits."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .baseline import Ctx, _phase
+from .candidates import explain
+from .signal import odd, velocity_noise
+
+DELTA_BIC = 10.0  # strong evidence, with the noise known
+MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
+MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
+MISFIT = {"free_flight": 1.5, "impact_shape": 1.5,
+          # the impact law's noise model is the roughest (impact times taken to a third of a sample): on
+          # clean catalogue recordings its misfit reaches 1.6, so it needs more before it is a mismatch
+          "impact_law": 2.0}
+MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
+
+# --- localization --------------------------------------------------------------------------------
+def localize(ctx: Ctx) -> dict:
+    g = ctx.groups["free_flight"]
+    wf = ctx.wf
+    c = wf.centres
+    z = g.r / g.sigma
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    u = (ctx.x[c] - ctx.offset[c]) / x0
+    up = ctx.v[c] / (x0 * w)
+    ph = _phase(ctx.t, ctx.x, ctx.omega_rig)[c]
+
+    def binned(values, edges, labels):
+        out = []
+        for lo, hi, lab in zip(edges[:-1], edges[1:], labels):
+            sel = (values >= lo) & (values < hi)
+            if sel.sum() >= 3:
+                out.append({"bin": lab, "misfit": float(np.sqrt(np.mean(z[sel] ** 2))), "windows": int(sel.sum())})
+        return out
+
+    T = ctx.t[c]
+    tb = np.linspace(T[0], T[-1] + 1e-9, 9)
+    au, aup = np.abs(u), np.abs(up)
+    out = {
+        "free_flight_misfit": g.misfit,
+        "time": binned(T, tb, [f"{a:.2f}-{b:.2f} s" for a, b in zip(tb[:-1], tb[1:])]),
+        "phase": binned(ph, np.linspace(-math.pi, math.pi, 9), [f"{k * 45 - 180}..{k * 45 - 135} deg" for k in range(8)]),
+        "speed": binned(aup, np.append(np.quantile(aup, [0, 0.25, 0.5, 0.75]), np.inf), ["slow", "", "", "fast"]),
+        "displacement": binned(au, np.append(np.quantile(au, [0, 0.25, 0.5, 0.75]), np.inf), ["near centre", "", "", "large"]),
+    }
+    vb = ctx.rec.rig.belt_speed_m_per_s
+    if vb:
+        n_sg = odd(2 * math.pi / ctx.omega_rig / 8 / ctx.dt)
+        sigma_v = velocity_noise(ctx.sigma_x, n_sg, ctx.dt)
+        near = np.abs(ctx.v[c] - vb) < max(0.1 * abs(vb), 3 * sigma_v)
+        out["near_belt_speed"] = {"misfit_near": float(np.sqrt(np.mean(z[near] ** 2))) if near.sum() > 2 else None,
+                                  "misfit_elsewhere": float(np.sqrt(np.mean(z[~near] ** 2))) if (~near).sum() > 2 else None}
+    for name in ("impact_shape", "impact_law"):
+        if name in ctx.groups:
+            out[f"{name}_misfit"] = ctx.groups[name].misfit
+    # spectrum of the residual: its dominant frequency against the motion's
+    if len(z) > 32:
+        dtc = float(np.median(np.diff(T)))
+        f = np.fft.rfftfreq(len(z), dtc)
+        P = np.abs(np.fft.rfft((g.r - g.r.mean()) * np.hanning(len(z)))) ** 2
+        fpk = float(f[1 + np.argmax(P[1:])])
+        out["residual_peak_Hz"] = fpk
+        out["residual_peak_over_motion"] = fpk / (w / (2 * math.pi))
+    worst = []
+    for key in ("time", "phase", "speed", "displacement"):
+        if out[key]:
+            b = max(out[key], key=lambda d: d["misfit"])
+            worst.append(f"{key} {b['bin'] or 'middle'} (misfit {b['misfit']:.2f})")
+    out["summary"] = "; ".join(worst)
+    return out
+
+
+def _sparse_residual(ctx: Ctx):
+    """STLSQ of the free-flight residual on polynomial features of (u, u'): the residual's structure."""
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    u = (ctx.x - ctx.offset) / x0
+    up = ctx.v / (x0 * w)
+    names, cols = [], []
+    for i in range(4):
+        for j in range(6 - i):
+            if i + j == 0:
+                continue
+            names.append(f"u^{i} u'^{j}".replace("u^0 ", "").replace(" u'^0", "").replace("^1", ""))
+            cols.append(ctx.wf.conv(u**i * up**j) / ctx.wf.norm)
+    names.append("sign(u')")
+    cols.append(ctx.wf.conv(np.tanh(up / 0.01)) / ctx.wf.norm)
+    Phi = np.column_stack(cols)
+    y = ctx.groups["free_flight"].r / x0
+    scale = np.linalg.norm(Phi, axis=0) + 1e-300
+    Z = Phi / scale
+    coef = np.linalg.lstsq(Z, y, rcond=None)[0]
+    for _ in range(10):
+        small = np.abs(coef) < 0.1 * np.max(np.abs(coef))
+        coef[small] = 0
+        big = ~small
+        if big.sum() == 0:
+            break
+        coef[big] = np.linalg.lstsq(Z[:, big], y, rcond=None)[0]
+    c = coef / scale
+    share = 1 - np.sum((y - Phi @ c) ** 2) / max(np.sum(y**2), 1e-300)
+    terms = sorted(((names[i], float(c[i])) for i in np.flatnonzero(c)), key=lambda kv: -abs(kv[1]))
+    return {"terms": [{"feature": n, "coefficient": v} for n, v in terms[:6]], "explained_fraction": float(share)}
+
+
+
+def worst_group(ctx: Ctx):
+    """The group that misfits most, relative to what counts as a misfit for it."""
+    return max(ctx.groups.values(), key=lambda g: g.misfit / MISFIT[g.name])
+
+
+def score_candidate(ctx: Ctx, eid, res) -> dict:
+    """A fitter's result scored against the baseline: BIC, RMS and held-out gains, share explained."""
+    groups = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
+                                                              if res.get("group") is not None else None))
+    if not groups:
+        return {"effect": eid, "applicable": False,
+                "note": (res or {}).get("note", "needs an impact damper on the rig sheet")}
+    wg = worst_group(ctx)
+    # chi^2 with the noise known, per residual and scaled to the baseline's count (a candidate may
+    # use another subset of flights, and must not gain by dropping residuals); summed over groups
+    dchi2, n_tot = 0.0, 0.0
+    for name, g in groups.items():
+        g0 = ctx.groups[name]
+        dchi2 += g0.n_eff * (float(np.mean(g0.z2)) - float(np.mean(g.z2)))
+        n_tot += g0.n_eff
+    dbic = dchi2 - res["k"] * math.log(max(n_tot, 2))
+    # it must act on the worst-fitting group and remove most of its excess misfit (above noise)
+    main = wg.name if wg.name in groups else next(iter(groups))
+    g, g0 = groups[main], ctx.groups[main]
+    explained = ((g0.misfit**2 - g.misfit**2) / max(g0.misfit**2 - 1, 1e-12)) if main == wg.name else 0.0
+    gain = 1 - g.rms / g0.rms if g0.rms > 0 else 0.0
+    accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
+                    and wg.misfit > MISFIT[wg.name] and explained > MIN_EXPLAINED)
+    return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups),
+            "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
+            "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
+            "params": {k: float(v) for k, v in res["params"].items()},
+            "errors": {k: float(v) for k, v in res["errors"].items()}, "accepted": accepted,
+            "_mask": res.get("mask"), "_group": g}
+
+
+def decide(ctx: Ctx, cands, mismatch):
+    """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
+    baseline fits to within noise, `unexplained` otherwise."""
+    wg = worst_group(ctx)
+    ok = [c for c in cands if c.get("accepted")]
+    if ok:
+        best = max(ok, key=lambda c: c["delta_bic"])
+        where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
+                 f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
+                 f"the baseline misfits most at {mismatch['summary']}.")
+        verdict = {"effect": best["effect"],
+                   "explanation": explain(best["effect"], best["params"], best["errors"]) + where,
+                   "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
+                   "delta_bic": best["delta_bic"], "units": "m"}
+        return verdict, best
+    if wg.misfit <= MISFIT[wg.name]:
+        return {"effect": "none", "explanation": "the paper's model fits to within the measurement noise "
+                f"(largest misfit {wg.misfit:.2f} x noise, in {wg.name})",
+                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m"}, None
+    structure = _sparse_residual(ctx)
+    terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"
+    partial = [c for c in cands if c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["cv_gain"] > MIN_CV_GAIN]
+    part = ""
+    if partial:
+        pb = max(partial, key=lambda c: c["explained"])
+        part = (f" The closest candidate, {pb['effect']}, removes only {pb['explained'] * 100:.0f} % of the excess "
+                "misfit.")
+    return {"effect": "unexplained",
+            "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and no "
+            f"candidate explains it.{part} Residual force (units k x0) ~ {terms} "
+            f"({structure['explained_fraction'] * 100:.0f} % of its variance, sparse regression on u, u')",
+            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "structure": structure, "units": "m"}, None
