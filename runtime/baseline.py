@@ -17,9 +17,10 @@ from scipy.signal import savgol_filter
 
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
 from .recording import Recording
-from .signal import WeakForm, despike, displacement_signal, noise_level, odd
+from .signal import NoiseModel, WeakForm, despike, displacement_signal, estimate_noise, odd
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
 Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
 
 
@@ -79,6 +80,7 @@ class Ctx:
     spikes: int
     il: tuple | None = None
     detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
+    noise: NoiseModel | None = None
 
     def flights(self, imp=None, **kw):
         """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""
@@ -93,10 +95,8 @@ def _phase(t, x, omega):
     return np.angle(hilbert(xc))
 
 
-def _free_flight_group(ctx_wf, theta_res, sigma_x):
-    wf = ctx_wf
-    r = theta_res
-    sig = np.full(len(r), sigma_x * wf.w_lin)
+def _free_flight_group(wf, r, noise):
+    sig = np.full(len(r), wf.residual_sigma(noise))
     n_eff = len(r) / 4.0  # windows overlap four-fold
     return Group("free_flight", r, sig, n_eff, wf.block)
 
@@ -106,18 +106,27 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
     x, spikes = despike(x, omega_rig, dt)
-    sigma_x = max(noise_level(x), 1e-15)
+    noise = estimate_noise(x, period, dt, spikes=len(spikes))
+    sigma_x = max(noise.sigma, 1e-15)
+    log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
     v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
     if rec.rig.has_damper:
         half = rec.rig.clearance_m / 2
         rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
-        peaks, walls, W = detected = detect_impacts(t, x, period, sigma_x)
+        peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        for _ in range(2):  # impacts inflate the first noise estimate: estimate again without them
+            near = np.zeros(len(t), bool)
+            near[peaks] = True
+            noise = estimate_noise(x, period, dt, spikes=len(spikes), exclude=near)
+            peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        sigma_x = max(noise.sigma, 1e-15)
+        log(f"noise without impacts: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
         log(f"{len(peaks)} impacts detected")
         if len(peaks) >= 8:
-            imp = fit_impacts(t, x, peaks, walls, W, sigma_x=sigma_x)
+            imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
-            faint, _, _ = detect_impacts(t, x, period, sigma_x, threshold=4.0)
+            faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
             near = np.zeros(len(t), bool)
             for i in faint:
@@ -134,12 +143,12 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     theta, r, _ = wf.fit()
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
-    groups = {"free_flight": _free_flight_group(wf, r, sigma_x)}
+    groups = {"free_flight": _free_flight_group(wf, r, noise)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
-              rm, groups, int(len(spikes)), detected=detected)
+              rm, groups, int(len(spikes)), detected=detected, noise=noise)
     if imp is not None:
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
-                                       len(imp.shape_r) / 2.0, imp.shape_block)
+                                       len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:
             ctx.il = il

@@ -186,7 +186,7 @@ def candidate_compliance(ctx: Ctx):
     peaks, walls, W = ctx.detected
 
     def shape(Tc):
-        return fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, sigma_x=ctx.sigma_x)
+        return fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, noise=ctx.noise)
 
     # residual sums per cross-validation block on a grid of contact durations, then a finer grid
     # around the best: each fit of all impacts is the costly part, so each Tc is fitted once

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from ..generated import extensions as ext
-from .signal import one_sided_weights
+from .signal import NoiseModel
 
 
 @dataclass
@@ -29,43 +29,102 @@ class Impacts:
     sigma_x: float = 0.0
     dt: float = 0.0
     t_sigma: np.ndarray | None = None  # standard error of each impact time, s
+    x_sigma: np.ndarray | None = None  # standard error of each impact's displacement, m
 
 
-def _jump_statistic(x, W, dt):
-    """J[i]: velocity from a quadratic fit over the W samples after i minus that over the W before."""
-    wr = one_sided_weights(W, dt)
-    wl = -one_sided_weights(W, dt)[::-1]  # end-point derivative of a fit over the W+1 samples before
+def jump_filter(N, omega, dt):
+    """Weights w (2N+1) with w . x[i-N..i+N] the least-squares velocity jump at sample i (m/s).
+
+    Between impacts the primary follows eq. (6), over a fraction of a period a harmonic motion
+    about its centre: background 1, cos(omega s), sin(omega s); a velocity jump dv at s = 0 adds
+    dv sin(omega s) / omega for s > 0. Over up to an eighth of a period each side, friction's
+    nonlinearity and the slow growth of the amplitude stay below the noise of any sensor (more
+    background terms would cost half the sensitivity)."""
+    s = np.arange(-N, N + 1) * dt
+    ws = omega * s
+    V = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), np.where(s > 0, np.sin(ws) / omega, 0.0)])
+    nrm = np.linalg.norm(V, axis=0)  # conditioning: the columns are nearly collinear on short windows
+    return np.linalg.pinv(V / nrm, rcond=1e-12)[-1] / nrm[-1]
+
+
+def jump_statistic(x, N, omega, dt, noise):
+    """(z, dv): the generalized likelihood ratio of a velocity jump at every sample, as a signed z
+    (dv over its standard error with the noise's autocorrelation), and the jump's estimate (m/s)."""
+    w = jump_filter(N, omega, dt)
     n = len(x)
-    J = np.zeros(n)
-    right = np.correlate(x, wr, "valid")  # right[i] uses x[i..i+W]
-    left = np.correlate(x, wl, "valid")  # left[i] uses x[i..i+W], the derivative at its end i+W
-    J[W:n - W] = right[W:n - W] - left[: n - 2 * W]
-    return J
+    dv = np.zeros(n)
+    dv[N:n - N] = np.correlate(x, w, "valid")
+    sd = math.sqrt(noise.var(w))
+    return dv / sd, dv, sd
 
 
-def _peaks(J, W, threshold):
+def jump_scales(period, dt, n_min=4):
+    """One-sided window lengths (samples): T/40 separates close impacts, T/8 lifts faint ones out of
+    the noise (a jump's standard error falls as N^-3/2)."""
+    out = []
+    for frac in (40, 24, 14, 8):
+        N = max(n_min, int(round(period / frac / dt)))
+        if N not in out:
+            out.append(N)
+    return out
+
+
+def _velocity_not_acceleration(x, i, N, omega, dt):
+    """True when a jump of the velocity at sample i explains the window better than a jump of the
+    acceleration alone (a dry drag reversing on the loose mass's guide, a stick phase's end): both
+    hypotheses have one parameter, so the smaller residual wins."""
+    s = np.arange(-N, N + 1) * dt
+    ws = omega * s
+    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)])
+    xs = x[i - N:i + N + 1]
+    rss = []
+    for col in (np.where(s > 0, np.sin(ws) / omega, 0.0), np.where(s > 0, (1 - np.cos(ws)) / omega**2, 0.0)):
+        V = np.column_stack([B, col])
+        c, *_ = np.linalg.lstsq(V / np.linalg.norm(V, axis=0), xs, rcond=None)
+        rss.append(float(np.sum((xs - (V / np.linalg.norm(V, axis=0)) @ c) ** 2)))
+    return rss[0] < rss[1]
+
+
+def glr_threshold(n, N, p_false=0.01):
+    """z a pure-noise recording of n samples exceeds with probability p_false (two-sided) at one
+    scale: about n / N independent tests."""
+    from scipy.stats import norm
+
+    return float(norm.isf(p_false / 2 / max(1.0, n / N)))
+
+
+def detect_impacts(t, x, period, noise, p_false=0.01, scale=1.0):
+    """Impacts as velocity jumps of the primary: (sample indices, walls +1/-1, half-width for local fits).
+
+    At each window length a sample is a candidate where |z| is the largest within the window and
+    exceeds the threshold for a false alarm in p_false of pure-noise recordings (times `scale`);
+    short windows first (they time close impacts), longer ones only add impacts no shorter window
+    found nearby. z is not rescaled by its own spread: with 3-4 impacts a period most long windows
+    hold one, and the spread is theirs. The price: the local model's error over the longest window
+    (friction's nonlinearity, a stick phase) can pass for an impact in recordings far below 0.1 %
+    noise; the impact law's trimmed fit then drops it."""
     from scipy.ndimage import maximum_filter1d
 
-    n = len(J)
-    sJ = 1.4826 * np.median(np.abs(J[W:n - W])) + 1e-300
-    mag = np.abs(J)
-    p = np.flatnonzero((mag > threshold * sJ) & (mag >= maximum_filter1d(mag, 2 * W + 1)))
-    return p[(p > 2 * W) & (p < n - 2 * W)]
-
-
-def detect_impacts(t, x, period, sigma_x, threshold=6.0):
-    """Impacts as kinks of X: (sample indices, walls +1/-1, half-width for local fits).
-
-    Two jump statistics: short one-sided fits (T/25) separate close impacts, long ones (T/14) lift
-    faint impacts out of the noise; an impact is kept from either, once."""
     dt = float(t[1] - t[0])
-    Ws, Wl = max(5, int(round(period / 25 / dt))), max(7, int(round(period / 14 / dt)))
-    Js, Jl = _jump_statistic(x, Ws, dt), _jump_statistic(x, Wl, dt)
-    ps, pl = _peaks(Js, Ws, threshold), _peaks(Jl, Wl, threshold)
-    extra = [i for i in ps if len(pl) == 0 or np.min(np.abs(pl - i)) > Ws]
-    peaks = np.sort(np.concatenate([pl, np.array(extra, dtype=int)])).astype(int)
-    walls = np.where(np.isin(peaks, pl), np.sign(Jl[peaks]), np.sign(Js[peaks])).astype(int)
-    return peaks, walls, Ws
+    omega = 2 * math.pi / period
+    n = len(x)
+    found, signs = [], []
+    for N in jump_scales(period, dt):
+        if 2 * N + 1 > n // 4:
+            break
+        z, _, _ = jump_statistic(x, N, omega, dt, noise)
+        mag = np.abs(z)
+        thr = glr_threshold(n, N) * scale
+        cand = np.flatnonzero((mag > thr) & (mag >= maximum_filter1d(mag, 2 * N + 1)))
+        cand = cand[(cand > N) & (cand < n - N)]
+        for i in cand[np.argsort(-mag[cand])]:
+            if (not found or np.min(np.abs(np.array(found) - i)) > N) and _velocity_not_acceleration(x, i, N, omega, dt):
+                found.append(int(i))
+                signs.append(int(np.sign(z[i])))
+    order = np.argsort(found)
+    peaks = np.array(found, dtype=int)[order] if found else np.zeros(0, int)
+    walls = np.array(signs, dtype=int)[order] if found else np.zeros(0, int)
+    return peaks, walls, max(5, int(round(period / 25 / dt)))
 
 
 @numba.njit(cache=True)
@@ -90,11 +149,14 @@ def _ramp(s, Tc):
     return out
 
 
-def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
+def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, refine=True):
     """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump."""
     dt = float(t[1] - t[0])
+    noise = noise or NoiseModel(1.0, np.ones(1))
+    sigma_x = noise.sigma
     n_side = 2 * W
     res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
+    res_xsig = []
     span = t[-1] - t[0]
     mids = np.concatenate([[0], (peaks[1:] + peaks[:-1]) // 2, [len(t) - 1]])
     for k, (i, wall) in enumerate(zip(peaks, walls)):
@@ -130,18 +192,19 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
             best = local(0.5 * (a + b))
             h = 0.05 * dt
             curv = (local(0.5 * (a + b) + h)[0] - 2 * best[0] + local(0.5 * (a + b) - h)[0]) / h**2
-            sig_tau = math.sqrt(2 * sigma_x**2 / curv) if curv > 0 else dt
+            sig_tau = math.sqrt(2 * sigma_x**2 * noise.tau / curv) if curv > 0 else dt  # tau: correlated noise
         else:
             best = local(0.0)
             sig_tau = dt
         rss, tau, coef, V = best
-        cov = np.linalg.pinv(V.T @ V) * sigma_x**2
         res_t.append(t[i] + tau)
         res_w.append(wall)
         res_x.append(coef[0])
         res_vb.append(coef[1])
         res_dv.append(coef[5])
-        res_sig.append(math.sqrt(max(cov[5, 5], 1e-30)))
+        P = np.linalg.pinv(V)
+        res_sig.append(math.sqrt(max(noise.var(P[5]), 1e-30)))
+        res_xsig.append(math.sqrt(max(noise.var(P[0]), 1e-30)))
         res_stau.append(sig_tau)
         r = xs - V @ coef
         shape.append(r)
@@ -149,7 +212,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, sigma_x=1.0, refine=True):
     cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
     return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
                    np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
-                   sigma_x, dt, np.array(res_stau))
+                   sigma_x, dt, np.array(res_stau), np.array(res_xsig))
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,
@@ -265,12 +328,17 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=No
     pred2 = F2 @ p
     r = np.concatenate([(dv1 + q * pred2), (dv2 - pred2)]) / omega
     s_dv1 = imp.dv_sigma[k]
-    # the flights' velocities come from the wall positions at the impacts: their error is the noise and
-    # the impact time's error (a third of a sample) times the relative speed
-    dts = imp.dt / 3  # (the local fits' own time errors, imp.t_sigma, are smaller: model error dominates)
-    sx = np.sqrt(imp.sigma_x**2 + (np.abs(wv) * dts) ** 2)
+    # the flights' velocities come from the wall positions at impacts k-1, k, k+1: each position's
+    # error is the noise and the impact time's error times the relative speed (the time's error at
+    # least a third of a sample: below that the local fit's model error dominates)
+    def s_pos(j):
+        ts = np.maximum(imp.dt / 3, imp.t_sigma[j]) if imp.t_sigma is not None else imp.dt / 3
+        sx = imp.x_sigma[j] if imp.x_sigma is not None else imp.sigma_x
+        return np.sqrt(sx**2 + (np.abs(wv) * ts) ** 2)
+
     dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
-    s_dv2 = sx * np.sqrt(2 / dt_prev**2 + 2 / dt_next**2)
+    s_dv2 = np.sqrt((s_pos(k + 1) / dt_next) ** 2 + (s_pos(k) * (1 / dt_next + 1 / dt_prev)) ** 2
+                    + (s_pos(k - 1) / dt_prev) ** 2)
     sig = np.concatenate([s_dv1, s_dv2]) / omega
     span = imp.t[-1] - imp.t[0] + 1e-300
     blk = np.concatenate([((imp.t[k] - imp.t[0]) / span * 8).astype(int) % 2] * 2)

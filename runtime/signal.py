@@ -6,6 +6,7 @@ All in SI (seconds, metres): the weak form's coefficients are dimensional (see W
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -123,6 +124,111 @@ def noise_level(x, window=7):
     return 1.4826 * float(np.median(np.abs(r - np.median(r)))) / math.sqrt(max(1e-12, 1 - h0))
 
 
+@dataclass
+class NoiseModel:
+    """Measurement noise as a stationary process: its standard deviation (m) and autocorrelation rho[l]
+    (rho[0] = 1; zero beyond the last lag), plus what else the recording shows.
+
+    The variance of any linear statistic w . x of the noise follows from rho (`var`), so every
+    threshold and misfit scale holds for band-limited noise as for white."""
+
+    sigma: float
+    rho: np.ndarray
+    quantum: float = 0.0  # quantization step (m), 0 when the samples are not on a grid
+    spikes: int = 0
+
+    @property
+    def tau(self):
+        """Integrated correlation time in samples (1 for white noise): samples per independent one."""
+        return float(max(1.0, 1 + 2 * np.sum(self.rho[1:])))
+
+    @property
+    def kind(self):
+        return "white" if self.tau < 1.5 else "band-limited"
+
+    def var(self, w):
+        """Variance of sum_i w_i e_i."""
+        w = np.asarray(w, float)
+        v = self.rho[0] * np.dot(w, w)
+        for lag in range(1, min(len(self.rho), len(w))):
+            v += 2 * self.rho[lag] * np.dot(w[:-lag], w[lag:])
+        return float(max(v, 1e-300) * self.sigma**2)
+
+    def as_dict(self):
+        return {"sigma_m": self.sigma, "kind": self.kind, "correlation_samples": self.tau,
+                "quantum_m": self.quantum, "spikes_removed": self.spikes,
+                "rho": [float(r) for r in self.rho[:8]]}
+
+
+def _quantum(x):
+    """Step of the grid the samples lie on (an ADC's), or 0."""
+    d = np.abs(np.diff(x))
+    d = d[d > 0]
+    if len(d) < 100:
+        return 0.0
+    q = float(np.quantile(d, 0.01))
+    frac = np.abs(d / q - np.round(d / q))
+    return q if np.mean(frac < 0.02) > 0.95 and len(np.unique(np.round(x / q))) < 0.5 * len(x) else 0.0
+
+
+def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None):
+    """The noise's autocorrelation from the residual of a local cubic fit over a sixteenth of a period
+    (the motion's curvature is followed to far below any sensor's noise there), robust to impacts.
+
+    The fit's own imprint on the residual, r = (1 - S) e, is inverted: the residual's autocovariance
+    is the noise's convolved with the autocorrelation of the filter (1 - S), a linear system in the
+    noise's autocovariance over lags 0..max_lag."""
+    m = odd(period / 16 / dt, lo=9)
+    g = -savgol_filter(np.eye(m)[m // 2], m, 3)  # the residual's filter, 1 - S, as a kernel
+    g[m // 2] += 1.0
+    r = x - savgol_filter(x, m, 3)
+    s0 = 1.4826 * float(np.median(np.abs(r - np.median(r)))) + 1e-300
+    good = np.abs(r) < 4 * s0  # leftover spikes out (and their neighbours)
+    if exclude is not None:  # impacts found so far, and their imprint on the fit
+        from scipy.ndimage import binary_dilation
+
+        good &= ~binary_dilation(exclude, np.ones(m, bool))
+    good &= np.roll(good, 1) & np.roll(good, -1)
+    if good.sum() < 10 * m:
+        good = np.abs(r) < 4 * s0
+    L = int(max_lag or 2 * m)
+    rz = np.where(good, r, 0.0)
+    n_pairs = np.array([np.sum(good[: len(r) - lag] & good[lag:]) for lag in range(L + 1)], float)
+    cr = np.array([np.dot(rz[: len(r) - lag], rz[lag:]) for lag in range(L + 1)]) / np.maximum(n_pairs, 1)
+    # the level from the residuals' median spread (undetected impacts touch a minority of samples),
+    # the shape of the spectrum from their products
+    level = (1.4826 * float(np.median(np.abs(r[good] - np.median(r[good]))))) ** 2
+    # spectra on a grid: the residual's (a tapered autocovariance), the filter's gain |1 - S|^2; the
+    # noise's is their ratio where the filter passes it, and continued flat below (where the fit
+    # takes the noise for motion, it cannot be told from it)
+    f = np.linspace(0, 0.5, 257)
+    lags = np.arange(L + 1)
+    taper = 0.5 * (1 + np.cos(np.pi * lags / (L + 1)))
+    Cos = np.cos(2 * np.pi * np.outer(f, lags))
+    Pr = np.maximum(Cos @ (cr * taper * np.where(lags > 0, 2.0, 1.0)), 0.0)
+    gain = np.abs(np.exp(-2j * np.pi * np.outer(f, np.arange(m))) @ g) ** 2
+    ok = gain > 0.5
+    Pn = np.where(ok, Pr / np.maximum(gain, 1e-12), 0.0)
+    first = int(np.argmax(ok))
+    Pn[:first] = Pn[first]
+    # back to an autocovariance, scaled so the residual it implies has the measured spread
+    df = f[1] - f[0]
+    wts = np.full(len(f), 2 * df)
+    wts[[0, -1]] = df
+    c = (Cos.T @ (Pn * wts))
+    c_res = float(np.sum(Pn * gain * wts))
+    c *= level / max(c_res, 1e-300)
+    sigma = math.sqrt(max(c[0], 1e-300))
+    rho = c / c[0]
+    se = 2.0 / math.sqrt(max(good.sum(), 1))
+    cut = np.flatnonzero(np.abs(rho[1:]) < max(se, 0.02))
+    rho = rho[: 1 + (cut[0] if len(cut) else L)]
+    q = _quantum(x)
+    if q > 0 and sigma < q / math.sqrt(12):  # a quantizer's noise at least, white
+        sigma = q / math.sqrt(12)
+    return NoiseModel(sigma, rho, q, spikes)
+
+
 def velocity_noise(sigma_x, n, dt):
     """Standard error of a velocity from a local low-order fit over n samples of noise sigma_x."""
     return sigma_x * math.sqrt(12) / (n**1.5 * dt)
@@ -163,10 +269,15 @@ class WeakForm:
         self.base = np.column_stack([H, -xdd, -self.conv(v), self.conv(v**2), -self.conv(v**3)])
         self.nh = n_knots
         # noise propagation: the residual is linear in x through phi and phi''
-        self.w_lin = np.sqrt(np.sum((phi - ddphi / (L**2 * omega**2)) ** 2)) * self.dt / self.norm
+        self.k_lin = (phi - ddphi / (L**2 * omega**2)) * self.dt / self.norm
+        self.w_lin = float(np.sqrt(np.sum(self.k_lin**2)))  # per unit white noise
         # cross-validation halves: alternate blocks of two natural periods, so every offset knot has
         # training data on both sides
         self.block = ((t[c] - t[0]) / (2 * period)).astype(int) % 2
+
+    def residual_sigma(self, noise: NoiseModel):
+        """Standard deviation (m) of one window's residual due to the measurement noise."""
+        return math.sqrt(noise.var(self.k_lin))
 
     def masked(self, slip):
         """(A, b) with the sliding friction (and offset) active only where `slip` is true: where the mass

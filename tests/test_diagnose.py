@@ -45,11 +45,10 @@ CATALOGUE = [
     ("cubic spring 0.05, damper", PAPER, DAMP, "spring_nonlinearity", 0.05, 3e-6, "spring_nonlinearity"),
 ]
 SHEET_WRONG = ("clearance on the sheet 17 % short", PAPER, DAMP, None, 0, 3e-6, "clearance_asymmetry")
-# a known failure, kept visible: on the other rig (d0 = 0.8, 3.5 impacts per cycle) a restitution that
-# falls with speed leaves an impact-law misfit that no candidate removes (the verdict is `unexplained`)
-KNOWN_MISS = ("restitution falls 0.4 per m/s, other rig", OTHER, DAMP_OTHER, "restitution_velocity", 0.4, 3e-6,
-              "restitution_velocity")
-
+# on the other rig (d0 = 0.8, 3.5 impacts per cycle): a known miss until the impact law's noise model
+# took each impact time's own error (runtime/impacts.py, impact_law_residuals)
+CATALOGUE.append(("restitution falls 0.4 per m/s, other rig", OTHER, DAMP_OTHER, "restitution_velocity", 0.4, 3e-6,
+                  "restitution_velocity"))
 
 def _run(tmp, case, sheet_damper=None):
     name, rig, damper, effect, mag, noise, _ = case
@@ -82,12 +81,6 @@ def test_concealed_effect_is_named(results, case):
         assert v["rms_after"] < 0.7 * v["rms_before"]  # the fit improves, on the same residuals
         cand = next(c for c in d["candidates"] if c["effect"] == v["effect"])
         assert cand["cv_gain"] > 0.05  # and on data it was not fitted on
-
-
-@pytest.mark.xfail(reason="known miss: restitution_velocity on the dense-impact rig comes out unexplained", strict=True)
-def test_known_miss(tmp_path):
-    d, _ = _run(tmp_path, KNOWN_MISS)
-    assert d["verdict"]["effect"] == KNOWN_MISS[6]
 
 
 def test_fitted_parameters_are_close_to_the_concealed_ones(results):
