@@ -17,7 +17,7 @@ from scipy.signal import savgol_filter
 
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
 from .recording import Recording
-from .signal import NoiseModel, WeakForm, despike, displacement_signal, estimate_noise, odd
+from .signal import NoiseModel, WeakForm, acceleration_noise, despike, displacement_signal, estimate_noise, odd
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
@@ -95,8 +95,25 @@ def _phase(t, x, omega):
     return np.angle(hilbert(xc))
 
 
+def _free_flight_sigma(t, x, omega, keep, support, knots, smooth, noise, r0, realizations=3):
+    """The free-flight residual's noise, by simulation: the recording plus a fresh realization of
+    its noise, fitted the same way; the change of the residuals is the noise's imprint (velocities,
+    offset and all: no formula to get wrong)."""
+    rng = np.random.default_rng(12345)
+    dt = float(t[1] - t[0])
+    n_sg = odd(2 * math.pi / omega / 8 / dt)
+    d = []
+    for _ in range(realizations):
+        xe = x + noise.sample(len(x), rng)
+        ve = savgol_filter(xe, n_sg, 3, deriv=1, delta=dt)
+        _, r, _ = WeakForm(t, xe, ve, omega, keep_mask=keep, support_periods=support, knots=knots,
+                           smooth_offset=smooth).fit()
+        d.append(r - r0)
+    return float(np.sqrt(np.mean(np.square(d))))
+
+
 def _free_flight_group(wf, r, noise):
-    sig = np.full(len(r), wf.residual_sigma(noise))
+    sig = np.full(len(r), wf.sigma_noise)
     n_eff = len(r) / 4.0  # windows overlap four-fold
     return Group("free_flight", r, sig, n_eff, wf.block)
 
@@ -106,7 +123,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
     x, spikes = despike(x, omega_rig, dt)
-    noise = estimate_noise(x, period, dt, spikes=len(spikes))
+    accel = rec.displacement is None
+    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes))
     sigma_x = max(noise.sigma, 1e-15)
     log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
     v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
@@ -115,7 +133,7 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
         half = rec.rig.clearance_m / 2
         rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
         peaks, walls, W = detected = detect_impacts(t, x, period, noise)
-        for _ in range(2):  # impacts inflate the first noise estimate: estimate again without them
+        for _ in range(0 if accel else 2):  # impacts inflate the first noise estimate: estimate again without them
             near = np.zeros(len(t), bool)
             near[peaks] = True
             noise = estimate_noise(x, period, dt, spikes=len(spikes), exclude=near)
@@ -139,8 +157,14 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
             for kk in range(len(v2)):
                 if ok[kk]:
                     v2s[idx[kk]:idx[kk + 1]] = v2[kk]
-    wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=SUPPORT_DAMPER if imp is not None else 0.5)
+    support = SUPPORT_DAMPER if imp is not None else 0.5
+    if accel:  # the slow part's spline fit leaves the ends of an integrated recording less exact
+        ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period)
+        keep = ~ends if keep is None else keep & ~ends
+    knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
+    wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
     theta, r, _ = wf.fit()
+    wf.sigma_noise = _free_flight_sigma(t, x, omega_rig, keep, support, knots, accel, noise, r)
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}

@@ -23,12 +23,13 @@ def odd(n, lo=5):
 def remove_spikes(x, window, threshold=6.0, passes=8):
     """Replace isolated impulsive samples by interpolation between their neighbours.
 
-    Two tests, either flags a sample:
+    Three tests, any flags a sample:
     - its residual from a Savitzky-Golay cubic (which follows the motion's curvature, unlike a median
       filter) is the largest within a window and stands alone (a spike pulls the fit at its
       neighbours less than at itself; a kink, i.e. an impact, spreads its residual);
     - its second difference is large and its neighbours' are of opposite sign and about half its size:
-      the signature of one displaced sample, even right next to an impact.
+      the signature of one displaced sample, even right next to an impact;
+    - a burst of up to three samples whose residual has fallen to under a third four samples away.
     Returns (cleaned x, spike indices).
     """
     from scipy.ndimage import maximum_filter1d
@@ -48,7 +49,12 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
         ratio_l = -left / np.where(d2 == 0, 1, d2)
         ratio_r = -right / np.where(d2 == 0, 1, d2)
         lone = (np.abs(d2) > 2 * threshold * s2) & (ratio_l > 0.3) & (ratio_l < 0.7) & (ratio_r > 0.3) & (ratio_r < 0.7)
-        new = (new | lone) & ~bad
+        # a burst of one to three samples (a sensor's glitch lasts more than one sample): large, and
+        # its residual falls off within a few samples (an impact's kink spreads it over the window)
+        ring = np.maximum.reduce([np.roll(r, k) for k in (-5, -4, 4, 5)])
+        burst = (r > threshold * sigma) & (ring < 0.3 * r) & (r >= maximum_filter1d(r, 5))
+        burst |= np.roll(burst, 1) & (r > 0.4 * np.roll(r, 1)) | np.roll(burst, -1) & (r > 0.4 * np.roll(r, -1))
+        new = (new | lone | burst) & ~bad
         new[[0, -1]] = False
         if not new.any():
             break
@@ -70,6 +76,13 @@ def uniform(time, x):
     return t, np.interp(t, time, x), dt
 
 
+def acceleration_noise(rec: Recording):
+    """The accelerometer's noise, measured on the acceleration, propagated to the displacement."""
+    t, a, dt = uniform(rec.time, rec.acceleration)
+    period = 2 * math.pi / rec.rig.omega
+    return PropagatedNoise(estimate_noise(a, period, dt), t, period)
+
+
 def displacement_signal(rec: Recording, command: str):
     """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's.
 
@@ -83,14 +96,10 @@ def displacement_signal(rec: Recording, command: str):
     if rec.rig.static_offset_m is None:
         raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
                          "give static_offset_m on the rig sheet, or record displacement_m")
-    from scipy.integrate import cumulative_trapezoid
-
     t, a, dt = uniform(rec.time, rec.acceleration)
-    a, _ = despike(a, rec.rig.omega, dt)
-    v = cumulative_trapezoid(a, t, initial=0.0)
-    v -= np.polyval(np.polyfit(t, v, 1), t)
-    x = cumulative_trapezoid(v, t, initial=0.0)
-    x -= np.polyval(np.polyfit(t, x, 2), t)
+    if not rec.rig.has_damper:  # with a damper, impacts are impulses: no despiker may take them
+        a, _ = despike(a, rec.rig.omega, dt)
+    x = integrate_twice(t, a, 2 * math.pi / rec.rig.omega)
     return t, rec.rig.static_offset_m + x, dt
 
 
@@ -154,10 +163,77 @@ class NoiseModel:
             v += 2 * self.rho[lag] * np.dot(w[:-lag], w[lag:])
         return float(max(v, 1e-300) * self.sigma**2)
 
+    def sample(self, n, rng):
+        """A realization of the noise, n samples (circulant embedding of the autocorrelation)."""
+        m = 1 << int(math.ceil(math.log2(2 * n)))
+        c = np.zeros(m)
+        L = min(len(self.rho), m // 2)
+        c[:L] = self.rho[:L]
+        c[m - L + 1:] = self.rho[1:L][::-1]
+        S = np.maximum(np.fft.rfft(c).real, 0.0)
+        e = np.fft.irfft(np.sqrt(S) * np.fft.rfft(rng.standard_normal(m)), m)[:n]
+        return e * self.sigma
+
     def as_dict(self):
         return {"sigma_m": self.sigma, "kind": self.kind, "correlation_samples": self.tau,
                 "quantum_m": self.quantum, "spikes_removed": self.spikes,
                 "rho": [float(r) for r in self.rho[:8]]}
+
+
+class PropagatedNoise(NoiseModel):
+    """An accelerometer's noise seen in the displacement it is integrated to: realizations of the
+    acceleration noise passed through the same double integration and drift removal. Variances of
+    linear statistics are measured on those realizations (the integrated noise wanders: no short
+    autocorrelation describes it)."""
+
+    def __init__(self, accel: NoiseModel, t, period, realizations=4, seed=0):
+        rng = np.random.default_rng(seed)
+        self.accel = accel
+        self.t, self.period = t, period
+        self.samples = [integrate_twice(t, accel.sample(len(t), rng), period) for _ in range(realizations)]
+        dt = float(t[1] - t[0])
+        local = estimate_noise(self.samples[0], 40 * dt, dt)  # its short-scale part, for local fits
+        super().__init__(local.sigma, local.rho, 0.0, accel.spikes)
+
+    def var(self, w):
+        w = np.asarray(w, float)
+        vals = np.concatenate([np.correlate(e, w, "valid") for e in self.samples])
+        return float(max(np.mean(vals**2), 1e-300))
+
+    def sample(self, n, rng):
+        return integrate_twice(self.t[:n], self.accel.sample(n, rng), self.period)
+
+    @property
+    def kind(self):
+        return "integrated acceleration noise (" + self.accel.kind + ")"
+
+    def as_dict(self):
+        d = super().as_dict()
+        d["acceleration_noise_m_per_s2"] = self.accel.sigma
+        return d
+
+
+def _slow_part(t, y, spacing):
+    """Least-squares cubic spline of y on knots `spacing` apart: what varies slower than that."""
+    from scipy.interpolate import make_lsq_spline
+
+    n = max(1, int((t[-1] - t[0]) / spacing))
+    inner = np.linspace(t[0], t[-1], n + 1)[1:-1]
+    kn = np.concatenate([[t[0]] * 4, inner, [t[-1]] * 4])
+    return make_lsq_spline(t, y, kn, 3)(t)
+
+
+def integrate_twice(t, a, period):
+    """Displacement (about zero) from an acceleration: integrated twice, with the slow part (a
+    cubic spline on knots sixteen natural periods apart, which passes under a thousandth of the
+    motion) taken out of the velocity and of the displacement. A sensor's slow drift and the
+    integration constants go with it; the motion's own velocity has no slow part."""
+    from scipy.integrate import cumulative_trapezoid
+
+    v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
+    v -= _slow_part(t, v, 16 * period)
+    x = cumulative_trapezoid(v, t, initial=0.0)
+    return x - _slow_part(t, x, 16 * period)
 
 
 def _quantum(x):
@@ -243,7 +319,7 @@ class WeakForm:
     dimensional features of a candidate (-x0 df/dp_j). Integrals by convolution with phi.
     """
 
-    def __init__(self, t, x, v, omega, keep_mask=None, support_periods=0.5, knots=None):
+    def __init__(self, t, x, v, omega, keep_mask=None, support_periods=0.5, knots=None, smooth_offset=False):
         self.t, self.x, self.v, self.dt = t, x, v, float(t[1] - t[0])
         period = 2 * math.pi / omega
         self.half = max(4, int(round(support_periods * period / 2 / self.dt)))
@@ -263,9 +339,21 @@ class WeakForm:
         span = t[-1] - t[0]
         n_knots = int(min(120, max(2, round(span / (knots or 6 * period)) + 1)))
         knot_t = np.linspace(t[0], t[-1], n_knots)
-        H = np.array([np.interp(t[c], knot_t, np.eye(n_knots)[i]) for i in range(n_knots)]).T * self.norm
-        self.hats = H
         self.knot_t = knot_t
+        self.spline = None
+        if smooth_offset:
+            # cubic B-splines: an integrated accelerometer's displacement wanders with a curvature
+            # (the sensor's slow drift) that piecewise-linear pieces would leave in the residual
+            from scipy.interpolate import BSpline
+
+            kn = np.concatenate([[t[0]] * 3, knot_t, [t[-1]] * 3])
+            self.spline = kn
+            B = BSpline.design_matrix(np.clip(t, t[0], t[-1]), kn, 3).toarray()
+            n_knots = B.shape[1]
+            H = np.column_stack([self.conv(B[:, i]) for i in range(n_knots)])
+        else:
+            H = np.array([np.interp(t[c], knot_t, np.eye(n_knots)[i]) for i in range(n_knots)]).T * self.norm
+        self.hats = H
         self.base = np.column_stack([H, -xdd, -self.conv(v), self.conv(v**2), -self.conv(v**3)])
         self.nh = n_knots
         # noise propagation: the residual is linear in x through phi and phi''
@@ -303,6 +391,10 @@ class WeakForm:
         return theta, (self.b - A @ theta) / self.norm, A
 
     def offset(self, theta, t):
+        if self.spline is not None:
+            from scipy.interpolate import BSpline
+
+            return BSpline(self.spline, theta[: self.nh], 3)(np.clip(t, self.t[0], self.t[-1]))
         return np.interp(t, self.knot_t, theta[: self.nh])
 
     def coefficients(self, theta, x0_fixed=None):
