@@ -112,6 +112,33 @@ def _free_flight_sigma(t, x, omega, keep, support, knots, smooth, noise, r0, rea
     return float(np.sqrt(np.mean(np.square(d))))
 
 
+def _impact_law_scale(ctx, il, noise, realizations=2):
+    """Factor on the impact law's noise model, by simulation: the recording plus a fresh realization
+    of its noise, the same impacts fitted again, the flights reconstructed again; the change of the
+    residuals over their modelled sigma has RMS 1 when the model is right (impact times, positions and
+    their errors all enter; no formula to get wrong)."""
+    rng = np.random.default_rng(54321)
+    r0, s0, _, _, _, k0 = il
+    peaks, walls, W = ctx.detected
+    ratios = []
+    for _ in range(realizations):
+        xe = ctx.x + noise.sample(len(ctx.x), rng)
+        im = fit_impacts(ctx.t, xe, peaks, walls, W, noise=noise)
+        if len(im.t) != len(ctx.imp.t):
+            continue
+        fl = secondary_flights(im, ctx.half_clearance, max_gap=3 * 2 * math.pi / ctx.omega_rig, t=ctx.t, x=xe)
+        fl = (fl[0], fl[1], fl[2] | True)  # the same flights as the recording's
+        res = impact_law_residuals(im, fl, ctx.coef["omega"], only=k0)
+        if res is None or len(res[0]) != len(r0) or not np.array_equal(res[5], k0):
+            continue
+        ratios.append((res[0] - r0) / s0)
+    if not ratios:
+        return 1.0
+    # robust RMS: a flight that the perturbation sends across a wall is not the noise's imprint
+    z = np.concatenate(ratios)
+    return float(max(1.0, 1.4826 * np.median(np.abs(z))))
+
+
 def _free_flight_group(wf, r, noise):
     sig = np.full(len(r), wf.sigma_noise)
     n_eff = len(r) / 4.0  # windows overlap four-fold
@@ -175,6 +202,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:
+            imp.law_scale = _impact_law_scale(ctx, il, noise)
+            il = impact_law_residuals(imp, flights, coef["omega"], only=il[5])
             ctx.il = il
             groups["impact_law"] = Group("impact_law", il[0], il[1], len(il[0]), il[2])
     return ctx

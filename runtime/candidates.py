@@ -14,7 +14,7 @@ from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
 from .baseline import Ctx, Group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
-from .signal import odd, velocity_noise
+from .signal import lstsq, odd, velocity_noise
 
 
 def _ff_features(ctx: Ctx, name):
@@ -186,7 +186,9 @@ def candidate_compliance(ctx: Ctx):
     peaks, walls, W = ctx.detected
 
     def shape(Tc):
-        return fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, noise=ctx.noise)
+        im = fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, noise=ctx.noise)
+        im.law_scale = ctx.imp.law_scale
+        return im
 
     # residual sums per cross-validation block on a grid of contact durations, then a finer grid
     # around the best: each fit of all impacts is the costly part, so each Tc is fitted once
@@ -253,8 +255,60 @@ def stick_phases(ctx: Ctx, V0=None):
     return mask, V0, v
 
 
+def fit_belt_speed(ctx: Ctx):
+    """The belt speed from the recording, not the sheet: (speed m/s, standard error, stick mask) or None.
+
+    While stuck, the mass moves with the belt: X is a straight line, its acceleration zero. Samples
+    whose smoothed acceleration stays within the noise for at least a 25th of a period give a first
+    speed (their median velocity); stick_phases with that speed gives the stick phases, and the belt
+    speed is the slope of X fitted through all of them (one intercept each)."""
+    period = 2 * math.pi / ctx.omega_rig
+    dt = ctx.dt
+    n_w = odd(period / 25 / dt)
+    n_a = odd(period / 12 / dt)
+    a = savgol_filter(ctx.x, n_a, 2, deriv=2, delta=dt)
+    w_a = savgol_filter(np.eye(n_a)[n_a // 2], n_a, 2, deriv=2, delta=dt)[::-1]  # its weights
+    sigma_a = math.sqrt(ctx.noise.var(w_a)) if ctx.noise is not None else float("inf")
+    amp = 0.5 * float(np.ptp(ctx.x - ctx.offset))
+    flat = np.abs(a) < max(4 * sigma_a, 0.02 * ctx.omega_rig**2 * amp)
+    runs = np.flatnonzero(np.diff(np.concatenate([[0], flat.astype(int), [0]])))
+    sel = np.zeros(len(flat), bool)
+    for lo, hi in zip(runs[::2], runs[1::2]):
+        if hi - lo >= n_w:
+            sel[lo:hi] = True
+    if sel.mean() < 0.01 or np.median(np.abs(ctx.v[sel])) < 1e-12:
+        return None
+    V = float(np.median(ctx.v[sel]))
+    for _ in range(2):
+        mask, _, _ = stick_phases(ctx, V0=V)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+        sxx, sxy, slopes = 0.0, 0.0, []
+        for lo, hi in zip(edges[::2], edges[1::2]):
+            if hi - lo < 3:
+                continue
+            tt, xx = ctx.t[lo:hi] - ctx.t[lo:hi].mean(), ctx.x[lo:hi] - ctx.x[lo:hi].mean()
+            sxx += float(np.dot(tt, tt))
+            sxy += float(np.dot(tt, xx))
+            slopes.append(float(np.dot(tt, xx) / np.dot(tt, tt)))
+        if sxx <= 0:
+            return None
+        V = sxy / sxx
+    # the slope's error: the noise over the stick phases (with its correlation), or the scatter from
+    # phase to phase when that is larger (a belt whose speed wanders)
+    err = ctx.sigma_x * math.sqrt(getattr(ctx.noise, "tau", 1.0) / sxx)
+    if len(slopes) > 2:
+        err = max(err, float(np.std(slopes)) / math.sqrt(len(slopes)))
+    return V, err, mask
+
+
 def candidate_stick_slip(ctx: Ctx):
-    mask, V0, v_s = stick_phases(ctx)
+    sheet = ctx.rec.rig.belt_speed_m_per_s
+    fitted = fit_belt_speed(ctx)
+    if fitted is None:
+        return dict(group=None, k=2, params={}, errors={}, cv_gain=0.0,
+                    note="no sustained phase of zero acceleration: the mass never moves with the belt")
+    V_fit, V_err, _ = fitted
+    mask, V0, v_s = stick_phases(ctx, V0=V_fit)
     frac = float(mask.mean())
     if frac < 0.02:
         return dict(group=None, k=2, params={"stick_fraction": frac}, errors={}, cv_gain=0.0,
@@ -263,7 +317,7 @@ def candidate_stick_slip(ctx: Ctx):
     A, b = wf.masked(~mask)
 
     def fit(rows):
-        th, *_ = np.linalg.lstsq(A[rows], b[rows], rcond=None)
+        th = lstsq(A[rows], b[rows])
         return (b - A @ th) / wf.norm
 
     r = fit(np.ones(len(b), bool))
@@ -279,10 +333,12 @@ def candidate_stick_slip(ctx: Ctx):
     ends = np.flatnonzero(mask[:-1] & ~mask[1:])
     x0, w = ctx.coef["x0"], ctx.coef["omega"]
     rel = (ctx.x[ends] - ctx.offset[ends]) / x0 if len(ends) else np.array([np.nan])
-    return dict(group=g, k=2, params={"belt_speed_m_per_s": V0, "v_belt_nondim": V0 / (x0 * w),
-                                      "s_static": float(np.nanmean(rel)), "stick_fraction": frac,
-                                      "stick_phases": int(len(ends))},
-                errors={"belt_speed_m_per_s": float(np.std(v_s[mask]) / math.sqrt(max(1, len(ends)))),
+    params = {"belt_speed_m_per_s": V0, "v_belt_nondim": V0 / (x0 * w), "s_static": float(np.nanmean(rel)),
+              "stick_fraction": frac, "stick_phases": int(len(ends))}
+    if sheet is not None:
+        params["belt_speed_sheet_m_per_s"] = float(sheet)
+    return dict(group=g, k=3, params=params,
+                errors={"belt_speed_m_per_s": V_err,
                         "s_static": float(np.nanstd(rel) / math.sqrt(max(1, len(ends))))},
                 cv_gain=float(np.mean(gains)), mask=mask)
 
@@ -303,7 +359,14 @@ def explain(effect, params, errors):
     from ..derivation.extensions import EFFECTS
 
     eff = next(e for e in EFFECTS if e.id == effect)
-    ps = ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
-                   for k, v in params.items() if isinstance(v, (int, float)))
+
+    def fmt(items):
+        return ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
+                         for k, v in items if isinstance(v, (int, float)))
+
+    ps = fmt((k, v) for k, v in params.items() if "sheet" not in k)
+    sheet = fmt((k, v) for k, v in params.items() if "sheet" in k)
+    if sheet:
+        ps += f"; from the rig sheet: {sheet}"
     return f"left out: {eff.physics}. Fitted: {ps}."
 

@@ -31,7 +31,7 @@ from scipy.signal import savgol_filter
 from . import integrator as ig
 from .params import InputError
 from .recording import Recording
-from .signal import WeakForm, despike, displacement_signal, odd
+from .signal import WeakForm, despike, displacement_signal, lstsq, odd
 
 PAPER_RATE_HZ = 256.0  # the paper's 4096 points over 16 s
 PAPER_SPAN_S = 16.0
@@ -107,7 +107,7 @@ def weak_form_method(t, x, omega, x0_fixed=None, fit_omega=True, drift_periods=6
         A = np.delete(A, nh, axis=1)
     keep = np.ones(len(b), bool)
     for _ in range(3):  # drop windows the model does not describe (transients, leftover spikes)
-        theta = np.linalg.lstsq(A[keep], b[keep], rcond=None)[0]
+        theta = lstsq(A[keep], b[keep])
         r = b - A @ theta
         s = 1.4826 * np.median(np.abs(r[keep])) + 1e-300
         new_keep = np.abs(r) < outlier * s

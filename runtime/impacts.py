@@ -30,6 +30,7 @@ class Impacts:
     dt: float = 0.0
     t_sigma: np.ndarray | None = None  # standard error of each impact time, s
     x_sigma: np.ndarray | None = None  # standard error of each impact's displacement, m
+    law_scale: float = 1.0  # the impact law's noise, calibrated by simulation (baseline._impact_law_scale)
 
 
 def jump_filter(N, omega, dt):
@@ -339,7 +340,7 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=No
     dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
     s_dv2 = np.sqrt((s_pos(k + 1) / dt_next) ** 2 + (s_pos(k) * (1 / dt_next + 1 / dt_prev)) ** 2
                     + (s_pos(k - 1) / dt_prev) ** 2)
-    sig = np.concatenate([s_dv1, s_dv2]) / omega
+    sig = np.concatenate([s_dv1, s_dv2]) / omega * imp.law_scale
     span = imp.t[-1] - imp.t[0] + 1e-300
     blk = np.concatenate([((imp.t[k] - imp.t[0]) / span * 8).astype(int) % 2] * 2)
     return r, sig, blk, theta, wv, k

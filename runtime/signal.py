@@ -53,7 +53,10 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
         # its residual falls off within a few samples (an impact's kink spreads it over the window)
         ring = np.maximum.reduce([np.roll(r, k) for k in (-5, -4, 4, 5)])
         burst = (r > threshold * sigma) & (ring < 0.3 * r) & (r >= maximum_filter1d(r, 5))
-        burst |= np.roll(burst, 1) & (r > 0.4 * np.roll(r, 1)) | np.roll(burst, -1) & (r > 0.4 * np.roll(r, -1))
+        # its other samples are displaced the same way (the fit's pull on a lone spike's neighbours is opposite)
+        rs = x - smooth
+        for k in (1, -1):
+            burst |= np.roll(burst, k) & (rs * np.roll(rs, k) > 0) & (r > 0.4 * np.roll(r, k))
         new = (new | lone | burst) & ~bad
         new[[0, -1]] = False
         if not new.any():
@@ -310,6 +313,17 @@ def velocity_noise(sigma_x, n, dt):
     return sigma_x * math.sqrt(12) / (n**1.5 * dt)
 
 
+def lstsq(A, b):
+    """Least squares for tall systems (thousands of windows, some hundred columns): the normal
+    equations with columns scaled to unit norm, solved by SVD (ten times faster than a QR of A; the
+    precision lost to squaring the condition number is far below the residuals' noise here)."""
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1.0
+    As = A / scale
+    theta = np.linalg.lstsq(As.T @ As, As.T @ b, rcond=1e-13)[0]
+    return theta / scale
+
+
 class WeakForm:
     """Eq. (6) against test functions phi_j: one linear equation per window, in dimensional form
 
@@ -387,7 +401,7 @@ class WeakForm:
     def fit(self, extra=None, rows=None):
         A = self.base if extra is None else np.column_stack([self.base, extra])
         sel = slice(None) if rows is None else rows
-        theta, *_ = np.linalg.lstsq(A[sel], self.b[sel], rcond=None)
+        theta = lstsq(A[sel], self.b[sel])
         return theta, (self.b - A @ theta) / self.norm, A
 
     def offset(self, theta, t):
