@@ -85,19 +85,26 @@ def paper_method(t, x, omega, x0_fixed=None):
 
 
 def weak_form_method(t, x, omega, x0_fixed=None, fit_omega=True, drift_periods=6.0, support_periods=0.5,
-                     outlier=5.0):
+                     outlier=5.0, integrated=False):
     """Returns (alpha, beta, gamma, x0, offset(t) array, n_equations, omega used).
 
     In dimensional form, X = offset(t) - X''/omega^2 - (alpha/omega) X' + beta/(x0 omega^2) X'^2
     - gamma/(x0^2 omega^3) X'^3, with offset(t) piecewise linear on knots drift_periods natural
     periods apart (the static friction level, hence x0, may wander along the track). With fit_omega
-    the X'' coefficient is fitted too (the rig's M or k may be off).
+    the X'' coefficient is fitted too (the rig's M or k may be off). `integrated`: X comes from an
+    accelerometer (signal.integrate_twice): a cubic-spline offset on knots two periods apart, and
+    the first and last four periods left out (the integration's slow-part fit is least exact there).
     """
     dt = float(np.median(np.diff(t)))
     period = 2 * math.pi / omega
     v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     try:
-        wf = WeakForm(t, x, v, omega, support_periods=support_periods, knots=drift_periods * period)
+        keep = None
+        if integrated:
+            drift_periods = min(drift_periods, 2.0)
+            keep = (t - t[0] > 4 * period) & (t[-1] - t > 4 * period)
+        wf = WeakForm(t, x, v, omega, keep_mask=keep, support_periods=support_periods, knots=drift_periods * period,
+                      smooth_offset=integrated)
     except InputError:
         raise InputError(f"the recording holds {len(t) * dt:.3g} s; the weak-form fit needs several natural periods "
                          f"({period:.3g} s each)") from None
@@ -165,7 +172,8 @@ def identify(rec: Recording, fit_omega=True) -> dict:
     fits = {}
     # both methods get the de-spiked signal: the comparison is of derivatives and fit, not of cleaning
     results = {"paper": paper_method(t, x_clean, omega, x0_fixed) + (omega,),
-               "weak_form": weak_form_method(t, x_clean, omega, x0_fixed, fit_omega=fit_omega)}
+               "weak_form": weak_form_method(t, x_clean, omega, x0_fixed, fit_omega=fit_omega,
+                                             integrated=rec.displacement is None)}
     for name, (alpha, beta, gamma, x0, offset, n, w) in results.items():
         score = one_period_error(t, x_clean, offset, w, alpha, beta, gamma, x0) if x0 > 0 else float("inf")
         fits[name] = FrictionFit(name, float(alpha), float(beta), float(gamma), float(x0),
@@ -194,7 +202,8 @@ def model_vs_measurement(rec: Recording, fit: dict, periods=4, fit_omega=True):
     each period from the measured state (what fit_error scores)."""
     t, x, dt = displacement_signal(rec, "identify")
     x, _ = despike(x, rec.rig.omega, dt)
-    *_, offset, _, w = weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m, fit_omega=fit_omega)
+    *_, offset, _, w = weak_form_method(t, x, rec.rig.omega, rec.rig.static_offset_m, fit_omega=fit_omega,
+                                        integrated=rec.displacement is None)
     n_per = int(round(2 * math.pi / w / dt))
     i0 = (len(t) // 2 // n_per) * n_per
     sl = slice(i0, i0 + periods * n_per)
