@@ -173,10 +173,16 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
-            near = np.zeros(len(t), bool)
-            for i in faint:
-                near[max(0, i - wf_half - W):i + wf_half + W] = True
-            keep = ~near
+            for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
+                near = np.zeros(len(t), bool)
+                for i in found:
+                    near[max(0, i - wf_half - W):i + wf_half + W] = True
+                keep = ~near
+                if keep.sum() > 30 * wf_half:
+                    break
+            if keep.sum() <= 30 * wf_half:
+                log("impacts leave no free flight to fit: the free-flight group is fitted across them")
+                keep = None
             flights = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
             v2, _, ok = flights
             v2s = np.full(len(t), np.nan)
@@ -188,6 +194,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     if accel:  # the slow part's spline fit leaves the ends of an integrated recording less exact
         ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period)
         keep = ~ends if keep is None else keep & ~ends
+        if keep.sum() < 30 * max(4, int(round(support * period / 2 / dt))):
+            keep = ~ends
     knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
     wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
     theta, r, _ = wf.fit()
@@ -197,9 +205,10 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     groups = {"free_flight": _free_flight_group(wf, r, noise)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
               rm, groups, int(len(spikes)), detected=detected, noise=noise)
-    if imp is not None:
+    if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
+    if imp is not None:
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:
             imp.law_scale = _impact_law_scale(ctx, il, noise)

@@ -181,7 +181,7 @@ def candidate_secondary_friction(ctx: Ctx):
 
 
 def candidate_compliance(ctx: Ctx):
-    if ctx.imp is None:
+    if ctx.imp is None or "impact_shape" not in ctx.groups:
         return None
     peaks, walls, W = ctx.detected
 
