@@ -1,0 +1,105 @@
+"""Signal preparation (runtime/signal.py) and impact detection (runtime/impacts.py) against independent facts:
+a filter's autocorrelation computed from its impulse response, a harmonic motion whose velocity jumps at known
+times (written here, not by runtime/), a belt speed the simulator was given, an accelerometer's signal made by
+differentiating an independent simulation."""
+import json
+import math
+
+import numpy as np
+import pytest
+from diagnose_catalogue import PAPER, simulate, write
+from scipy.signal import butter, lfilter
+
+from impactdamper.runtime.diagnose import diagnose
+from impactdamper.runtime.impacts import detect_impacts
+from impactdamper.runtime.recording import load_recording
+from impactdamper.runtime.signal import estimate_noise
+
+FS, OMEGA, A = 2000.0, 36.9, 0.02
+
+
+def _sine(n):
+    t = np.arange(n) / FS
+    return t, A * np.sin(OMEGA * t)
+
+
+@pytest.mark.parametrize("kind", ["white", "band-limited"])
+def test_noise_level_and_correlation(kind):
+    t, x = _sine(16000)
+    e = np.random.default_rng(3).standard_normal(len(t))
+    b, a = butter(2, 0.2) if kind == "band-limited" else ([1.0], [1.0])
+    e = lfilter(b, a, e)
+    e *= 40e-6 / e.std()
+    nm = estimate_noise(x + e, 2 * math.pi / OMEGA, 1 / FS)
+    assert nm.sigma == pytest.approx(40e-6, rel=0.12)
+    # the filter's own lag-1 autocorrelation, from its impulse response
+    h = lfilter(b, a, np.r_[1.0, np.zeros(400)])
+    rho1 = float(np.dot(h[:-1], h[1:]) / np.dot(h, h))
+    got = nm.rho[1] if len(nm.rho) > 1 else 0.0
+    assert got == pytest.approx(rho1, abs=0.06)
+    assert (nm.kind == "white") == (kind == "white")
+
+
+def _jumping_flight(seconds, dv, rng):
+    """Harmonic motion whose velocity jumps by +-dv every 0.25-0.45 periods: (t, x, jump samples)."""
+    t = np.arange(int(seconds * FS)) / FS
+    period = 2 * math.pi / OMEGA
+    times, s = [], 0.1
+    while s < seconds - 0.1:
+        times.append(s)
+        s += period * rng.uniform(0.25, 0.45)
+    x = np.empty_like(t)
+    x0, v0, t0, k, sign = A, 0.0, 0.0, 0, 1.0
+    for i, ti in enumerate(t):
+        while k < len(times) and ti >= times[k]:
+            s = times[k] - t0
+            x0, v0 = (x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s),
+                      -x0 * OMEGA * math.sin(OMEGA * s) + v0 * math.cos(OMEGA * s) + sign * dv)
+            sign, t0, k = -sign, times[k], k + 1
+        s = ti - t0
+        x[i] = x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s)
+    return t, x, np.searchsorted(t, times)
+
+
+def test_velocity_jumps_found_and_no_false_ones():
+    rng = np.random.default_rng(7)
+    period = 2 * math.pi / OMEGA
+    sigma = 0.003 * A  # 0.3 % of the amplitude
+    t, x, jumps = _jumping_flight(4.0, 0.1, rng)  # 14 % of the peak velocity: a damper impact
+    xn = x + sigma * rng.standard_normal(len(x))
+    peaks, walls, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
+    hit = [np.min(np.abs(peaks - j)) <= 3 for j in jumps]
+    assert np.mean(hit) > 0.9
+    assert len(peaks) <= len(jumps) + 1
+    t, x, _ = _jumping_flight(4.0, 0.0, rng)
+    xn = x + sigma * rng.standard_normal(len(x))
+    assert len(detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))[0]) <= 1
+
+
+def test_belt_speed_is_fitted_not_read(tmp_path):
+    rig = dict(PAPER, V0=0.66)
+    t, X = simulate(rig, effect="stick_slip", magnitude=0.1, noise=2e-5, seed=4)
+    csv = write(tmp_path, "stick", t, X, dict(rig, V0=0.80))  # the sheet is 21 % off
+    d = diagnose(load_recording(csv))
+    assert d["verdict"]["effect"] == "stick_slip"
+    p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+    assert p["belt_speed_m_per_s"] == pytest.approx(0.66, rel=0.03)
+    assert p["belt_speed_sheet_m_per_s"] == pytest.approx(0.80)
+    assert "from the rig sheet: belt_speed_sheet_m_per_s" in d["verdict"]["explanation"]
+
+
+def test_clean_accelerometer_recording_with_drift_is_none(tmp_path):
+    from scipy.interpolate import CubicSpline
+
+    t, X = simulate(PAPER, duration=10, noise=0.0, spikes=0, seed=1)
+    a = CubicSpline(t, X)(t, 2)
+    rng = np.random.default_rng(2)
+    a = a + 0.001 * 0.5 * np.ptp(a[len(a) // 2:]) * rng.standard_normal(len(a)) + 1.5 * np.sin(2 * np.pi * t / 41)
+    csv = tmp_path / "acc.csv"
+    np.savetxt(csv, np.column_stack([t, a]), delimiter=",", header="time_s,acceleration_m_per_s2", comments="",
+               fmt="%.10g")
+    (tmp_path / "acc.json").write_text(json.dumps({"primary_mass_kg": PAPER["M"], "spring_stiffness_N_per_m": PAPER["k"],
+                                                   "belt_speed_m_per_s": PAPER["V0"], "static_offset_m": PAPER["x0"]}))
+    d = diagnose(load_recording(csv))
+    assert d["verdict"]["effect"] == "none", d["verdict"]
+    assert d["baseline"]["params"]["alpha"] == pytest.approx(PAPER["alpha"], rel=0.1)
