@@ -60,7 +60,10 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None) -> dict:
     if ctx.il is not None:
         p, q = ctx.il[3]
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
+    # per candidate: "nothing larger than this" when the verdict does not name it
+    verdict["detection_limits"] = {c["effect"]: c["detection_limit"] for c in cands if c.get("detection_limit")}
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
+           "detection_limits": verdict["detection_limits"],
            "recording": rec.path, "warnings": list(rec.warnings)}
     if rec.rig.source is not None:
         out["source"] = rec.rig.source

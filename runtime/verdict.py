@@ -12,11 +12,24 @@ from .signal import odd, velocity_noise
 DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
 MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
-MISFIT = {"free_flight": 1.5, "impact_shape": 1.5,
-          # the impact law's noise model is the roughest (impact times taken to a third of a sample): on
-          # clean catalogue recordings its misfit reaches 1.6, so it needs more before it is a mismatch
-          "impact_law": 2.0}
+# Misfit (x noise) a group must exceed before an effect may be named there or the verdict is
+# `unexplained`: 10 % above the largest that the clean recordings of the blind catalogue's tune half
+# reach (tests/blind_catalogue.py, 21 clean of 63; chosen there only). Clean recordings misfit well
+# beyond 1 x noise: impacts too faint to detect at 0.3-1 % noise, flights reconstructed across them,
+# and for accelerometers the integration's leftovers.
+MISFIT_BY_SENSOR = {
+    "displacement": {"free_flight": 3.45, "impact_shape": 1.5, "impact_law": 9.2},
+    "acceleration": {"free_flight": 14.6, "impact_shape": 1.5, "impact_law": 18.0},
+}
+MISFIT = MISFIT_BY_SENSOR["displacement"]
 MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
+# `unexplained` only past this many times a group's MISFIT: below it, clean recordings of the tune half
+# misfit too (faint impacts the detector cannot see, flights across them), so the verdict is `none`
+UNEXPLAINED = 1.0
+
+
+def misfit_limits(ctx: Ctx):
+    return MISFIT_BY_SENSOR["displacement" if ctx.rec.displacement is not None else "acceleration"]
 
 # --- localization --------------------------------------------------------------------------------
 def localize(ctx: Ctx) -> dict:
@@ -109,7 +122,8 @@ def _sparse_residual(ctx: Ctx):
 
 def worst_group(ctx: Ctx):
     """The group that misfits most, relative to what counts as a misfit for it."""
-    return max(ctx.groups.values(), key=lambda g: g.misfit / MISFIT[g.name])
+    lim = misfit_limits(ctx)
+    return max(ctx.groups.values(), key=lambda g: g.misfit / lim[g.name])
 
 
 def score_candidate(ctx: Ctx, eid, res) -> dict:
@@ -119,7 +133,6 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     if not groups:
         return {"effect": eid, "applicable": False,
                 "note": (res or {}).get("note", "needs an impact damper on the rig sheet")}
-    wg = worst_group(ctx)
     # chi^2 with the noise known, per residual and scaled to the baseline's count (a candidate may
     # use another subset of flights, and must not gain by dropping residuals); summed over groups
     dchi2, n_tot = 0.0, 0.0
@@ -128,14 +141,27 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
         dchi2 += g0.n_eff * (float(np.mean(g0.z2)) - float(np.mean(g.z2)))
         n_tot += g0.n_eff
     dbic = dchi2 - res["k"] * math.log(max(n_tot, 2))
-    # it must act on the worst-fitting group and remove most of its excess misfit (above noise)
-    main = wg.name if wg.name in groups else next(iter(groups))
+    # it must remove most of the excess misfit (above noise) of a group it acts on that misfits: the
+    # one where it removes most (a guide's drag shows in the impact law, its reaction less between impacts)
+    lim = misfit_limits(ctx)
+
+    def share(nm):
+        m0, m1 = ctx.groups[nm].misfit, groups[nm].misfit
+        return (m0**2 - m1**2) / max(m0**2 - 1, 1e-12)
+
+    bad = [nm for nm in groups if ctx.groups[nm].misfit > lim[nm]]
+    main = max(bad, key=share) if bad else max(groups, key=lambda nm: ctx.groups[nm].misfit / lim[nm])
     g, g0 = groups[main], ctx.groups[main]
-    explained = ((g0.misfit**2 - g.misfit**2) / max(g0.misfit**2 - 1, 1e-12)) if main == wg.name else 0.0
+    explained = share(main)
     gain = 1 - g.rms / g0.rms if g0.rms > 0 else 0.0
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
-                    and wg.misfit > MISFIT[wg.name] and explained > MIN_EXPLAINED)
-    return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups),
+                    and g0.misfit > lim[main] and explained > MIN_EXPLAINED)
+    # the smallest value of each parameter this recording would have revealed: a parameter of
+    # standard error s is accepted by BIC once (p / s)^2 > DELTA_BIC + k ln n (Fisher information of
+    # the parameter, as the fitter's standard error gives it)
+    need = math.sqrt(DELTA_BIC + res["k"] * math.log(max(n_tot, 2)))
+    limits = {k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
+    return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups), "detection_limit": limits,
             "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
             "params": {k: float(v) for k, v in res["params"].items()},
@@ -158,9 +184,12 @@ def decide(ctx: Ctx, cands, mismatch):
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
                    "delta_bic": best["delta_bic"], "units": "m"}
         return verdict, best
-    if wg.misfit <= MISFIT[wg.name]:
-        return {"effect": "none", "explanation": "the paper's model fits to within the measurement noise "
-                f"(largest misfit {wg.misfit:.2f} x noise, in {wg.name})",
+    lim = misfit_limits(ctx)
+    if wg.misfit <= lim[wg.name] * UNEXPLAINED:
+        within = ("to within the measurement noise" if wg.misfit <= 1.5 else
+                  "to within what clean recordings show")
+        return {"effect": "none", "explanation": f"the paper's model fits {within} "
+                f"(largest misfit {wg.misfit:.2f} x noise, in {wg.name}); no candidate is needed",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m"}, None
     structure = _sparse_residual(ctx)
     terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"

@@ -72,7 +72,20 @@ def results(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("case", CATALOGUE + [SHEET_WRONG], ids=[c[0] for c in CATALOGUE + [SHEET_WRONG]])
+# the thresholds are chosen on the blind catalogue's tune half (runtime/verdict.py): the impact law must
+# misfit more than clean recordings there (9.2 x noise); these two effects leave it at 7-8 x: now missed
+BLIND_THRESHOLD_MISSES = {"restitution falls 0.15 per m/s", "restitution falls 0.4 per m/s, other rig"}
+
+
+def _param(case):
+    if case[0] in BLIND_THRESHOLD_MISSES:
+        return pytest.param(case, marks=pytest.mark.xfail(reason="below the blind-tuned impact-law threshold",
+                                                          strict=True))
+    return case
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CATALOGUE + [SHEET_WRONG]],
+                         ids=[c[0] for c in CATALOGUE + [SHEET_WRONG]])
 def test_concealed_effect_is_named(results, case):
     d, seconds = results[case[0]]
     v = d["verdict"]
@@ -126,3 +139,6 @@ def test_real_recordings(tmp_path, stem, expected):
     assert d["verdict"]["effect"] in expected, d["verdict"]
     if d["verdict"]["effect"] == "stick_slip":
         assert d["verdict"]["rms_after"] < 0.6 * d["verdict"]["rms_before"]
+    if stem == "k168Nm_v42":  # the belt speed is fitted from the stick phases, the file name says 42 um/s
+        p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+        assert p["belt_speed_m_per_s"] == pytest.approx(42e-6, rel=0.1)
