@@ -323,6 +323,9 @@ def cmd_diagnose(args):
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
     lines.append("where: " + d["mismatch"]["summary"])
+    if v["effect"] in ("none", "unexplained") and d.get("detection_limits"):
+        lines.append("  nothing larger than: " + "; ".join(
+            f"{e}: " + ", ".join(f"{k} {x:.2g}" for k, x in lim.items()) for e, lim in d["detection_limits"].items()))
     for c in d["candidates"]:
         if c["applicable"]:
             lines.append(f"  {c['effect']:<22} delta BIC {c['delta_bic']:10.1f}  RMS gain {c['gain'] * 100:6.1f} %  "
