@@ -304,10 +304,11 @@ def fit_belt_speed(ctx: Ctx):
 def candidate_stick_slip(ctx: Ctx):
     sheet = ctx.rec.rig.belt_speed_m_per_s
     fitted = fit_belt_speed(ctx)
-    if fitted is None:
+    if fitted is None and sheet is None:
         return dict(group=None, k=2, params={}, errors={}, cv_gain=0.0,
                     note="no sustained phase of zero acceleration: the mass never moves with the belt")
-    V_fit, V_err, _ = fitted
+    # too noisy to resolve a stick phase's zero acceleration: the sheet's belt speed, said so
+    V_fit, V_err, _ = fitted if fitted is not None else (sheet, float("nan"), None)
     mask, V0, v_s = stick_phases(ctx, V0=V_fit)
     frac = float(mask.mean())
     if frac < 0.02:
@@ -335,9 +336,12 @@ def candidate_stick_slip(ctx: Ctx):
     rel = (ctx.x[ends] - ctx.offset[ends]) / x0 if len(ends) else np.array([np.nan])
     params = {"belt_speed_m_per_s": V0, "v_belt_nondim": V0 / (x0 * w), "s_static": float(np.nanmean(rel)),
               "stick_fraction": frac, "stick_phases": int(len(ends))}
-    if sheet is not None:
+    if fitted is None:  # not fitted: named as the sheet's
+        params["belt_speed_sheet_m_per_s"] = float(params.pop("belt_speed_m_per_s"))
+        params["v_belt_nondim_sheet"] = float(params.pop("v_belt_nondim"))
+    elif sheet is not None:
         params["belt_speed_sheet_m_per_s"] = float(sheet)
-    return dict(group=g, k=3, params=params,
+    return dict(group=g, k=3 if fitted is not None else 2, params=params,
                 errors={"belt_speed_m_per_s": V_err,
                         "s_static": float(np.nanstd(rel) / math.sqrt(max(1, len(ends))))},
                 cv_gain=float(np.mean(gains)), mask=mask)
