@@ -463,6 +463,9 @@ def cmd_diagnose(args):
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
     lines.append("where: " + d["mismatch"]["summary"])
+    if v["effect"] in ("none", "unexplained") and d.get("detection_limits"):
+        lines.append("  nothing larger than: " + "; ".join(
+            f"{e}: " + ", ".join(f"{k} {x:.2g}" for k, x in lim.items()) for e, lim in d["detection_limits"].items()))
     sc = d.get("simulation_check", {})  # runtime/simulation_check.py
     lines.append("simulation check: " + (sc["summary"] if sc.get("status") == "ok" else sc.get("note", "not run")))
     if sc.get("status") == "ok":

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .identify import despike, displacement_signal
+from .signal import despike, displacement_signal
 from .params import InputError
 from .recording import Recording
 

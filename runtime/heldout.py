@@ -36,7 +36,10 @@ from scipy.signal import savgol_filter
 
 from ..generated import extensions as ext
 from ..generated import oscillator as osc
-from .identify import _odd, _test_functions, despike, displacement_signal, weak_form_method
+from .identify import weak_form_method
+from .signal import despike, displacement_signal
+from .signal import odd as _odd
+from .signal import test_functions as _test_functions
 from .params import InputError
 from .recording import Recording
 

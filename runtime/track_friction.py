@@ -31,7 +31,7 @@ def profile_columns(ctx, spacing):
 
 def candidate(ctx):
     """diagnose's fitter: refit free_flight with the profile; cv_gain from the held-out predictions."""
-    from .diagnose import Group
+    from .baseline import Group
 
     rig = ctx.rec.rig
     if rig.has_damper or ctx.imp is not None:
@@ -40,7 +40,7 @@ def candidate(ctx):
     if not rig.belt_speed_m_per_s:
         return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
                     note="needs belt_speed_m_per_s on the rig sheet (the track position is V t - X)")
-    from .diagnose import stick_phases
+    from .candidates import stick_phases
 
     stuck = float(stick_phases(ctx)[0].mean())
     if stuck > MAX_STICK_FRACTION:

@@ -45,11 +45,10 @@ CATALOGUE = [
     ("cubic spring 0.05, damper", PAPER, DAMP, "spring_nonlinearity", 0.05, 3e-6, "spring_nonlinearity"),
 ]
 SHEET_WRONG = ("clearance on the sheet 17 % short", PAPER, DAMP, None, 0, 3e-6, "clearance_asymmetry")
-# a known failure, kept visible: on the other rig (d0 = 0.8, 3.5 impacts per cycle) a restitution that
-# falls with speed leaves an impact-law misfit that no candidate removes (the verdict is `unexplained`)
-KNOWN_MISS = ("restitution falls 0.4 per m/s, other rig", OTHER, DAMP_OTHER, "restitution_velocity", 0.4, 3e-6,
-              "restitution_velocity")
-
+# on the other rig (d0 = 0.8, 3.5 impacts per cycle): a known miss until the impact law's noise model
+# took each impact time's own error (runtime/impacts.py, impact_law_residuals)
+CATALOGUE.append(("restitution falls 0.4 per m/s, other rig", OTHER, DAMP_OTHER, "restitution_velocity", 0.4, 3e-6,
+                  "restitution_velocity"))
 
 def _run(tmp, case, sheet_damper=None):
     name, rig, damper, effect, mag, noise, _ = case
@@ -73,7 +72,20 @@ def results(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("case", CATALOGUE + [SHEET_WRONG], ids=[c[0] for c in CATALOGUE + [SHEET_WRONG]])
+# the thresholds are chosen on the blind catalogue's tune half (runtime/verdict.py): the impact law must
+# misfit more than clean recordings there (9.2 x noise); these two effects leave it at 7-8 x: now missed
+BLIND_THRESHOLD_MISSES = {"restitution falls 0.15 per m/s", "restitution falls 0.4 per m/s, other rig"}
+
+
+def _param(case):
+    if case[0] in BLIND_THRESHOLD_MISSES:
+        return pytest.param(case, marks=pytest.mark.xfail(reason="below the blind-tuned impact-law threshold",
+                                                          strict=True))
+    return case
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CATALOGUE + [SHEET_WRONG]],
+                         ids=[c[0] for c in CATALOGUE + [SHEET_WRONG]])
 def test_concealed_effect_is_named(results, case):
     d, seconds = results[case[0]]
     v = d["verdict"]
@@ -82,12 +94,6 @@ def test_concealed_effect_is_named(results, case):
         assert v["rms_after"] < 0.7 * v["rms_before"]  # the fit improves, on the same residuals
         cand = next(c for c in d["candidates"] if c["effect"] == v["effect"])
         assert cand["cv_gain"] > 0.05  # and on data it was not fitted on
-
-
-@pytest.mark.xfail(reason="known miss: restitution_velocity on the dense-impact rig comes out unexplained", strict=True)
-def test_known_miss(tmp_path):
-    d, _ = _run(tmp_path, KNOWN_MISS)
-    assert d["verdict"]["effect"] == KNOWN_MISS[6]
 
 
 def test_fitted_parameters_are_close_to_the_concealed_ones(results):
@@ -120,7 +126,9 @@ DATA = stickslip_data()
 
 
 @pytest.mark.parametrize("stem,expected", [("k168Nm_v42", {"stick_slip"}),
-                                           ("k168Nm_v4300", {"track_friction"}),  # runtime/track_friction.py
+                                           # with the noise model of runtime/signal.py, track_friction explains
+                                           # about half of the excess misfit (under the 70 % asked): the closest
+                                           ("k168Nm_v4300", {"unexplained"}),
                                            ("k1002Nm_v4300", {"none", "unexplained"})])
 def test_real_recordings(tmp_path, stem, expected):
     from impactdamper.runtime.convert import colas2019
@@ -130,5 +138,11 @@ def test_real_recordings(tmp_path, stem, expected):
     d = diagnose(load_recording(csv))
     assert time.time() - t0 < 120
     assert d["verdict"]["effect"] in expected, d["verdict"]
+    if stem == "k168Nm_v4300":  # the track's friction profile is the candidate that comes closest
+        applicable = [c for c in d["candidates"] if c["applicable"]]
+        assert max(applicable, key=lambda c: c["explained"])["effect"] == "track_friction"
     if d["verdict"]["effect"] == "stick_slip":
         assert d["verdict"]["rms_after"] < 0.6 * d["verdict"]["rms_before"]
+    if stem == "k168Nm_v42":  # the belt speed is fitted from the stick phases, the file name says 42 um/s
+        p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+        assert p["belt_speed_m_per_s"] == pytest.approx(42e-6, rel=0.1)

@@ -127,11 +127,12 @@ def test_real_effective_mass_is_below_the_sheet(tmp_path, stem, lo, hi):
 
 
 @real
-def test_real_diagnose_names_track_friction_and_closes_the_loop(tmp_path):
+def test_real_diagnose_closes_the_loop_with_track_friction(tmp_path):
+    # the verdict on this recording is tests/test_diagnose.py's; here: the augmented simulation runs
+    # (track_friction applicable) and matches the measured amplitude better than the baseline's
     from impactdamper.runtime.diagnose import diagnose
 
     d = diagnose(_real(tmp_path, "k168Nm_v4300"), plots_dir=tmp_path / "plots")
-    assert d["verdict"]["effect"] == "track_friction", d["verdict"]
     sc_ = d["simulation_check"]
     r, b, a = (sc_[k]["amplitude_m"] for k in ("recording", "baseline", "augmented"))
     assert abs(a - r) < abs(b - r)

@@ -1,0 +1,219 @@
+"""The paper's model calibrated to a recording: the residual groups every candidate is scored against.
+
+Residual groups, all in metres:
+  free_flight   eq. (6) integrated against test functions between impacts (force / k);
+  impact_shape  the local impact fits (displacement);
+  impact_law    momentum and restitution at each impact (velocity error / omega).
+Each group carries a noise model propagated from the measured noise, so a clean recording scores
+misfit near 1.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
+from .recording import Recording
+from .signal import NoiseModel, WeakForm, acceleration_noise, despike, displacement_signal, estimate_noise, odd
+
+SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
+Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
+
+
+@dataclass
+class Group:
+    """A residual group: residuals (m), their noise sigma (m, per residual), an effective count."""
+
+    name: str
+    r: np.ndarray
+    sigma: np.ndarray
+    n_eff: float
+    block: np.ndarray  # time block (0/1) of each residual, for the two-fold cross-validation
+    where: dict = field(default_factory=dict)  # per residual: time, phase, u, u' ... for localization
+
+    @property
+    def z2(self):
+        """Squared residuals over noise, capped at Z_CAP^2: one leftover spike cannot decide a group."""
+        return np.minimum((self.r / self.sigma) ** 2, Z_CAP**2)
+
+    @property
+    def chi2(self):
+        return float(np.sum(self.z2) * self.n_eff / max(1, len(self.r)))
+
+    @property
+    def rms(self):
+        return float(np.sqrt(np.mean(self.r**2))) if len(self.r) else 0.0
+
+    @property
+    def misfit(self):
+        """RMS of residual / noise without the worst 2 % (an undetected grazing impact, a leftover spike):
+        missing physics shows in many residuals, not in a few."""
+        if not len(self.r):
+            return 0.0
+        z2 = np.sort(self.z2)
+        return float(np.sqrt(np.mean(z2[: max(1, int(np.ceil(0.98 * len(z2))))])))
+
+
+@dataclass
+class Ctx:
+    rec: Recording
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    dt: float
+    sigma_x: float
+    omega_rig: float
+    x0_fixed: float | None
+    wf: WeakForm
+    theta: np.ndarray
+    coef: dict
+    offset: np.ndarray
+    imp: Impacts | None
+    v2_samples: np.ndarray | None  # reconstructed secondary velocity at every sample (nan where unknown)
+    half_clearance: float | None
+    rm: float
+    groups: dict
+    spikes: int
+    il: tuple | None = None
+    detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
+    noise: NoiseModel | None = None
+
+    def flights(self, imp=None, **kw):
+        """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""
+        return secondary_flights(self.imp if imp is None else imp, self.half_clearance,
+                                 max_gap=3 * 2 * math.pi / self.omega_rig, t=self.t, x=self.x, **kw)
+
+
+def _phase(t, x, omega):
+    from scipy.signal import hilbert
+
+    xc = x - savgol_filter(x, odd(4 * 2 * math.pi / omega / (t[1] - t[0])), 1)
+    return np.angle(hilbert(xc))
+
+
+def _free_flight_sigma(t, x, omega, keep, support, knots, smooth, noise, r0, realizations=3):
+    """The free-flight residual's noise, by simulation: the recording plus a fresh realization of
+    its noise, fitted the same way; the change of the residuals is the noise's imprint (velocities,
+    offset and all: no formula to get wrong)."""
+    rng = np.random.default_rng(12345)
+    dt = float(t[1] - t[0])
+    n_sg = odd(2 * math.pi / omega / 8 / dt)
+    d = []
+    for _ in range(realizations):
+        xe = x + noise.sample(len(x), rng)
+        ve = savgol_filter(xe, n_sg, 3, deriv=1, delta=dt)
+        _, r, _ = WeakForm(t, xe, ve, omega, keep_mask=keep, support_periods=support, knots=knots,
+                           smooth_offset=smooth).fit()
+        d.append(r - r0)
+    return float(np.sqrt(np.mean(np.square(d))))
+
+
+def _impact_law_scale(ctx, il, noise, realizations=2):
+    """Factor on the impact law's noise model, by simulation: the recording plus a fresh realization
+    of its noise, the same impacts fitted again, the flights reconstructed again; the change of the
+    residuals over their modelled sigma has RMS 1 when the model is right (impact times, positions and
+    their errors all enter; no formula to get wrong)."""
+    rng = np.random.default_rng(54321)
+    r0, s0, _, _, _, k0 = il
+    peaks, walls, W = ctx.detected
+    ratios = []
+    for _ in range(realizations):
+        xe = ctx.x + noise.sample(len(ctx.x), rng)
+        im = fit_impacts(ctx.t, xe, peaks, walls, W, noise=noise)
+        if len(im.t) != len(ctx.imp.t):
+            continue
+        fl = secondary_flights(im, ctx.half_clearance, max_gap=3 * 2 * math.pi / ctx.omega_rig, t=ctx.t, x=xe)
+        fl = (fl[0], fl[1], fl[2] | True)  # the same flights as the recording's
+        res = impact_law_residuals(im, fl, ctx.coef["omega"], only=k0)
+        if res is None or len(res[0]) != len(r0) or not np.array_equal(res[5], k0):
+            continue
+        ratios.append((res[0] - r0) / s0)
+    if not ratios:
+        return 1.0
+    # robust RMS: a flight that the perturbation sends across a wall is not the noise's imprint
+    z = np.concatenate(ratios)
+    return float(max(1.0, 1.4826 * np.median(np.abs(z))))
+
+
+def _free_flight_group(wf, r, noise):
+    sig = np.full(len(r), wf.sigma_noise)
+    n_eff = len(r) / 4.0  # windows overlap four-fold
+    return Group("free_flight", r, sig, n_eff, wf.block)
+
+
+def build_context(rec: Recording, log=lambda m: None) -> Ctx:
+    t, x, dt = displacement_signal(rec, "diagnose")
+    omega_rig = rec.rig.omega
+    period = 2 * math.pi / omega_rig
+    x, spikes = despike(x, omega_rig, dt)
+    accel = rec.displacement is None
+    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes))
+    sigma_x = max(noise.sigma, 1e-15)
+    log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
+    v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
+    if rec.rig.has_damper:
+        half = rec.rig.clearance_m / 2
+        rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
+        peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        for _ in range(0 if accel else 2):  # impacts inflate the first noise estimate: estimate again without them
+            near = np.zeros(len(t), bool)
+            near[peaks] = True
+            noise = estimate_noise(x, period, dt, spikes=len(spikes), exclude=near)
+            peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        sigma_x = max(noise.sigma, 1e-15)
+        log(f"noise without impacts: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
+        log(f"{len(peaks)} impacts detected")
+        if len(peaks) >= 8:
+            imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
+            # free-flight windows must not contain an impact, even a faint one (a lower threshold)
+            faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
+            wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
+            for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
+                near = np.zeros(len(t), bool)
+                for i in found:
+                    near[max(0, i - wf_half - W):i + wf_half + W] = True
+                keep = ~near
+                if keep.sum() > 30 * wf_half:
+                    break
+            if keep.sum() <= 30 * wf_half:
+                log("impacts leave no free flight to fit: the free-flight group is fitted across them")
+                keep = None
+            flights = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
+            v2, _, ok = flights
+            v2s = np.full(len(t), np.nan)
+            idx = np.searchsorted(t, imp.t)
+            for kk in range(len(v2)):
+                if ok[kk]:
+                    v2s[idx[kk]:idx[kk + 1]] = v2[kk]
+    support = SUPPORT_DAMPER if imp is not None else 0.5
+    if accel:  # the slow part's spline fit leaves the ends of an integrated recording less exact
+        ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period)
+        keep = ~ends if keep is None else keep & ~ends
+        if keep.sum() < 30 * max(4, int(round(support * period / 2 / dt))):
+            keep = ~ends
+    knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
+    wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
+    theta, r, _ = wf.fit()
+    wf.sigma_noise = _free_flight_sigma(t, x, omega_rig, keep, support, knots, accel, noise, r)
+    coef = wf.coefficients(theta, rec.rig.static_offset_m)
+    offset = wf.offset(theta, t)
+    groups = {"free_flight": _free_flight_group(wf, r, noise)}
+    ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
+              rm, groups, int(len(spikes)), detected=detected, noise=noise)
+    if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
+        groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
+                                       len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
+    if imp is not None:
+        il = impact_law_residuals(imp, flights, coef["omega"])
+        if il is not None:
+            imp.law_scale = _impact_law_scale(ctx, il, noise)
+            il = impact_law_residuals(imp, flights, coef["omega"], only=il[5])
+            ctx.il = il
+            groups["impact_law"] = Group("impact_law", il[0], il[1], len(il[0]), il[2])
+    return ctx
+
