@@ -49,6 +49,10 @@ REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
 REPRODUCE_FULL = ("cli", "reproduce", "--out", "{tmp}/reproduction_full")
 SIM_16 = ("cli", "simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
 STARTS_04 = ("cli", "simulate", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--starts", "4")
+IDENTIFY_168 = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/m168", "&&",
+                "identify", "{tmp}/m168/k168Nm_v4300.csv")
+IDENTIFY_1002 = ("cli", "convert", "colas2019", "data/stickslip/k1002Nm_v4300.mat", "--out", "{tmp}/m1002", "&&",
+                 "identify", "{tmp}/m1002/k1002Nm_v4300.csv")
 DESIGN_PAPER = ("cli", "design", "--out", "{tmp}/design_paper", "--quiet")
 DESIGN_REAL = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/real", "&&",
                "identify", "{tmp}/real/k168Nm_v4300.csv", "--write-rig", "{tmp}/real/rig.json", "&&",
@@ -71,6 +75,12 @@ REGISTRY = {
     "sim16_hi": Entry(SIM_16, ("motion", "ci", 1), "{:+.4f}"),
     "starts04_rest_lyap": Entry(STARTS_04, ("attractors", 1, "lyapunov"), "{:+.4f}"),
     "starts04_random_lyap": Entry(STARTS_04, ("attractors", 2, "lyapunov"), "{:+.4f}"),
+    "mass_168": Entry(IDENTIFY_168, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
+    "mass_1002": Entry(IDENTIFY_1002, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
+    **{f"holdout_{tag}_{what}": Entry(("file", "catalogue/holdout-scores.json"), ("summary", level, key), fmt)
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
+                              ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
     "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
     "design_rec_material": Entry(DESIGN_PAPER, ("recommended", "material")),
@@ -146,6 +156,14 @@ def _number(text):
         return text
 
 
+def read_json(path):
+    """A JSON file another command wrote (e.g. `make catalogue`'s scores): read, not rerun."""
+    p = Path(path)
+    if not p.exists():
+        raise SystemExit(f"error: {path} is missing: run the command that writes it first (see the README)")
+    return json.loads(p.read_text())
+
+
 def run_pytest():
     t0 = time.perf_counter()
     # the project's addopts already hold -q; a second -q would drop the summary line read here
@@ -170,7 +188,7 @@ def measure(keys, log=print):
                 log(f"running {' '.join(e.source)}")
                 kind = e.source[0]
                 results[e.source] = (machine() if kind == "machine" else run_pytest() if kind == "pytest"
-                                     else run_cli(e.source[1:], tmp))
+                                     else read_json(e.source[1]) if kind == "file" else run_cli(e.source[1:], tmp))
             v = results[e.source]
             for k in e.path:
                 v = v[k]
