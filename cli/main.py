@@ -344,13 +344,8 @@ def cmd_orbit(args):
             raise InputError(f"the simulation settles to the pattern {sim_pattern}, not --pattern {args.pattern}")
         pattern = sim_pattern
     else:
-        try:
-            guess = [float(v) for v in args.guess.split(",")]
-        except ValueError:
-            guess = []
-        if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
-            raise InputError("--guess must be 'analytic', 'simulate' or three numbers x1,y1,y2 (the state just after "
-                             f"a right-wall impact), got {args.guess!r}")
+        guess = _three_numbers(args.guess, "--guess must be 'analytic', 'simulate' or three numbers x1,y1,y2 (the "
+                                           "state just after a right-wall impact)")
     from ..runtime.rigsetup import si_orbit
 
     o = find_orbit(p, pattern=pattern, guess=guess)
@@ -363,6 +358,17 @@ def cmd_orbit(args):
     return 0 if o.converged else 3
 
 
+def _three_numbers(text, message):
+    """x,y,z as three finite floats, else the input error `message`, got TEXT."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{message}, got {text!r}")
+    return vals
+
+
 def cmd_continue(args):
     from ..runtime.continuation import continue_analytic, continue_orbit_palc
     from ..runtime.params import Params
@@ -372,13 +378,8 @@ def cmd_continue(args):
         raise InputError(f"--to must differ from the start value of {args.param} ({args.to})")
     guess = None
     if args.guess:
-        try:
-            guess = [float(v) for v in args.guess.split(",")]
-        except ValueError:
-            guess = []
-        if len(guess) != 3 or not all(math.isfinite(v) for v in guess):
-            raise InputError("--guess must be three numbers (orbit: x1,y1,y2 after a right-wall impact; analytic: "
-                             f"a,Omega,tau1); got {args.guess!r}")
+        guess = _three_numbers(args.guess, "--guess must be three numbers (orbit: x1,y1,y2 after a right-wall impact; "
+                                           "analytic: a,Omega,tau1)")
     kw = dict(ds=args.ds, ds_max=max(args.ds, 0.1), max_steps=args.max_steps)
     if args.what == "analytic":
         br = continue_analytic(p, args.param, args.to, guess=guess, **kw)
