@@ -146,11 +146,17 @@ def _make_solution(y, params, converged, rnorm, extra_problems=()):
 def _root(y0, params):
     from scipy.optimize import root  # here, not at the top: importing scipy.optimize costs ~0.3 s at start-up
 
-    with np.errstate(all="ignore"):
-        sol = root(lambda y: residual(y, params), np.asarray(y0, float), jac=lambda y: jacobian(y, params),
-                   method="hybr", options={"xtol": 1e-12})
+    try:
+        with np.errstate(all="ignore"):
+            sol = root(lambda y: residual(y, params), np.asarray(y0, float), jac=lambda y: jacobian(y, params),
+                       method="hybr", options={"xtol": 1e-12})
+    except ZeroDivisionError:  # an iterate where the compiled residual divides by zero (e.g. Omega -> 0)
+        return np.asarray(y0, float), False, math.inf, "the root finder stepped onto a singular point"
     y = sol.x
-    rnorm = float(np.linalg.norm(residual(y, params))) if np.all(np.isfinite(y)) else math.inf
+    try:
+        rnorm = float(np.linalg.norm(residual(y, params))) if np.all(np.isfinite(y)) else math.inf
+    except ZeroDivisionError:
+        rnorm = math.inf
     converged = bool(np.isfinite(rnorm) and rnorm < RESIDUAL_TOL)
     return y, converged, rnorm, sol.message
 

@@ -48,3 +48,17 @@ def test_cli_text_says_which_root_and_why_others_were_rejected(capsys):
     assert main(["solve", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8"]) == 0
     out = capsys.readouterr().out
     assert "lower branch" in out and "rejected: the secondary leaves the clearance" in out
+
+
+def test_solve_all_survives_a_strongly_nonlinear_friction_law():
+    """The friction identify fits on k168Nm_v4300 (beta, gamma hundreds of times the paper's) sends
+    the root finder onto points where the compiled residual divides by zero: those starts fail, the
+    call does not (it used to raise ZeroDivisionError out of `design`)."""
+    from impactdamper.runtime.analytic import solve_all
+    from impactdamper.runtime.params import Params
+
+    for rm in (0.08, 0.15):
+        for d0 in (0.004, 0.02, 0.05):
+            roots, chosen = solve_all(params=Params(d0=d0, rm=rm, chi=0.7, alpha=-0.19144, beta=-14.958, gamma=112.18))
+            assert all(r.converged or not r.valid for r in roots)
+            assert chosen is None or chosen.valid
