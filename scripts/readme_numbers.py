@@ -48,6 +48,8 @@ MANY_IMPACTS_SIM = ("cli", "simulate", "--d0", "0.01", "--rm", "0.1", "--chi", "
 REPRODUCE_QUICK = ("cli", "reproduce", "--quick", "--out", "{tmp}/reproduction")
 REPRODUCE_FULL = ("cli", "reproduce", "--out", "{tmp}/reproduction_full")
 SIM_16 = ("cli", "simulate", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
+SIM_2_01_05 = ("cli", "simulate", "--d0", "2.0", "--rm", "0.1", "--chi", "0.5")
+SIM_1_01_07 = ("cli", "simulate", "--d0", "1.0", "--rm", "0.1", "--chi", "0.7")
 STARTS_04 = ("cli", "simulate", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--starts", "4")
 IDENTIFY_168 = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/m168", "&&",
                 "identify", "{tmp}/m168/k168Nm_v4300.csv")
@@ -73,6 +75,8 @@ REGISTRY = {
     "sim16_lyap": Entry(SIM_16, ("motion", "lyapunov"), "{:+.4f}"),
     "sim16_lo": Entry(SIM_16, ("motion", "ci", 0), "{:+.4f}"),
     "sim16_hi": Entry(SIM_16, ("motion", "ci", 1), "{:+.4f}"),
+    "sim_2_01_05_lyap": Entry(SIM_2_01_05, ("motion", "lyapunov"), "{:+.4f}"),
+    "sim_1_01_07_lyap": Entry(SIM_1_01_07, ("motion", "lyapunov"), "{:+.4f}"),
     "starts04_rest_lyap": Entry(STARTS_04, ("attractors", 1, "lyapunov"), "{:+.4f}"),
     "starts04_random_lyap": Entry(STARTS_04, ("attractors", 2, "lyapunov"), "{:+.4f}"),
     "mass_168": Entry(IDENTIFY_168, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
