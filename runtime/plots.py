@@ -298,7 +298,7 @@ def bifurcation_diagram(path, panels):
         for start, color in (("limit-cycle", "C0"), ("rest", "C1")):
             xs = [(r[0], v) for r in rows if r[1] == start for v in r[7]]
             if xs:
-                ax.plot(*zip(*xs), ",", color=color, alpha=0.7)
+                ax.plot(*zip(*xs), ".", ms=1.0, mew=0, color=color, alpha=0.6)
                 ax.plot([], [], ".", color=color, label=f"simulated from {start}")
             lam = [(r[0], r[3], r[3] - r[4], r[5] - r[3]) for r in rows if r[1] == start and r[3] == r[3]]
             if lam:

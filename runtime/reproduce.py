@@ -473,7 +473,7 @@ def bifurcation_section(rep: Report):
         rows = brute_force(rm, 0.8, d0s)
         osegs, ospec = orbit_branch(rm, 0.8, d0_paper, 0.2, 2.4, pattern, guess, max_steps=steps)
         asegs, aspec = analytic_branch(rm, 0.8, 1.6 if rm == 0.08 else 1.0, 0.2, 2.4, max_steps=steps)
-        panels.append((f"chi = 0.8, rm = {rm} (paper's Fig. 9 point: d0 = {d0_paper})", rows, osegs, ospec,
+        panels.append((rf"$\chi$ = 0.8, $r_m$ = {rm} (paper's Fig. 9 point: $d_0$ = {d0_paper})", rows, osegs, ospec,
                        asegs, aspec, d0_paper))
         csv_rows += [(rm, *r[:7], " ".join(f"{v:.6g}" for v in r[7])) for r in rows]
         pt = [r for r in brute_force(rm, 0.8, [d0_paper])]
