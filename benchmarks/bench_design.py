@@ -7,22 +7,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
-
-
-def _cpu():
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main(argv=None):
@@ -50,9 +39,11 @@ def main(argv=None):
         j = json.loads((Path(tmp) / "design.json").read_text())
     n = j["simulations"]
     rec = j["recommended"]
+    from bench import machine  # the machine line of benchmarks/RESULTS.md (same folder)
+
     text = "\n".join([
         "# Benchmark: `impactdamper design`", "",
-        f"Machine: {os.cpu_count()} cores, {_cpu()}; Python {platform.python_version()}. "
+        f"Machine: {machine()['text']}. "
         f"Command: `impactdamper design {' '.join(args)}` (paper's rig, steel-steel 0.7 +- 0.05 and "
         "aluminium-aluminium 0.6 +- 0.05, friction +-10 %, starts rest and limit-cycle, 400 periods per run), "
         "warm kernels.", "",

@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import lru_cache
 
 import numpy as np
 
@@ -81,18 +81,25 @@ class Problem:
             raise InputError(f"--starts must be a list of {', '.join(STARTS)}, got {','.join(self.starts)}")
         Params(**self.friction)  # alpha < 0 < gamma
 
-    @cached_property
+    @property
     def A_u(self):
         """The amplitude scale: the uncontrolled steady amplitude of the nominal friction, simulated (eq. (11)'s
         A1 is close for the paper's friction but not for strongly nonlinear identified laws)."""
-        r = simulate(Params(rm=0.0, **self.friction), start="limit-cycle", periods=self.periods)
-        if r.status != "ok" or not math.isfinite(r.amplitude):
-            raise InputError(f"the uncontrolled oscillator does not settle with this friction ({r.status})")
-        return r.amplitude
+        return uncontrolled_amplitude(tuple(self.friction[k] for k in ("alpha", "beta", "gamma")), self.periods)
 
     def default_d0_range(self):
         """Half clearances from 0.08 to 1 uncontrolled amplitude (the paper's 0.2-2.4 on its rig)."""
         return (round(0.08 * self.A_u, 6), round(self.A_u, 6))
+
+
+@lru_cache(maxsize=16)
+def uncontrolled_amplitude(friction: tuple, periods: float) -> float:
+    """Steady amplitude of the oscillator without damper (alpha, beta, gamma), from the limit-cycle start."""
+    alpha, beta, gamma = friction
+    r = simulate(Params(rm=0.0, alpha=alpha, beta=beta, gamma=gamma), start="limit-cycle", periods=periods)
+    if r.status != "ok" or not math.isfinite(r.amplitude):
+        raise InputError(f"the uncontrolled oscillator does not settle with this friction ({r.status})")
+    return r.amplitude
 
 
 @dataclass(frozen=True)
@@ -100,6 +107,11 @@ class Design:
     rm: float
     d0: float
     material: str
+
+    @property
+    def key(self):
+        """What identifies a design in the evaluations and the store (rounded against float noise)."""
+        return (self.material, round(self.rm, 10), round(self.d0, 10))
 
 
 @dataclass
@@ -207,25 +219,22 @@ def evaluate(designs, problem: Problem, samples: Samples, progress=None, backend
     """Simulate every design over every sample and summarize each. With a `store`, designs it
     already holds are not simulated again and new ones are added batch by batch (resumable)."""
     designs = list(designs)
-    done = {} if store is None else {_key(d): e for d in designs if (e := store.get(d)) is not None}
-    todo = [d for d in designs if _key(d) not in done]
+    done = {} if store is None else {d.key: e for d in designs if (e := store.get(d)) is not None}
+    todo = [d for d in designs if d.key not in done]
     total = len(todo) * len(samples)
-    for b in range(0, len(todo), batch if store is not None else max(len(todo), 1)):
-        chunk = todo[b:b + (batch if store is not None else len(todo))]
+    size = batch if store is not None else max(len(todo), 1)  # without a store nothing is saved between batches
+    for b in range(0, len(todo), size):
+        chunk = todo[b:b + size]
         prog = None if progress is None else (lambda k, _n, b=b: progress(b * len(samples) + k, total))
         for e in _evaluate_now(chunk, problem, samples, prog, backend, scheduler):
-            done[_key(e.design)] = e
+            done[e.design.key] = e
             if store is not None:
                 store.put(e)
-    return [done[_key(d)] for d in designs]
+    return [done[d.key] for d in designs]
 
 
 def _grid(lo, hi, n):
     return [lo] if n <= 1 or hi == lo else [float(v) for v in np.linspace(lo, hi, n)]
-
-
-def _key(d: Design):
-    return (d.material, round(d.rm, 10), round(d.d0, 10))
 
 
 def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=3, progress=None, backend="local",
@@ -239,7 +248,7 @@ def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=
     evals = {}
 
     def run(ds, label):
-        ds = list({_key(d): d for d in ds if _key(d) not in evals}.values())  # neighbours shared by two designs once
+        ds = list({d.key: d for d in ds if d.key not in evals}.values())  # neighbours shared by two designs once
         if not ds:
             return
         held = sum(store is not None and store.get(d) is not None for d in ds)
@@ -247,7 +256,7 @@ def optimise(problem: Problem, samples: Samples, n_rm=5, n_d0=9, levels=2, keep=
             + (f" ({held} designs from an earlier run)" if held else ""))
         for e in evaluate(ds, problem, samples, progress=progress and progress(label), backend=backend,
                           scheduler=scheduler, store=store):
-            evals[_key(e.design)] = e
+            evals[e.design.key] = e
 
     run(designs, "coarse pass")
     drm = (rhi - rlo) / max(n_rm - 1, 1)

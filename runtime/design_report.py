@@ -157,7 +157,3 @@ def write_outputs(result, out_dir, fmt="png"):
     written = [plot_pareto(out / f"pareto.{fmt}", result), plot_distribution(out / f"distribution.{fmt}", result),
                plot_maps(out / f"maps.{fmt}", result)]
     return [str(out / "designs.csv"), str(out / "verification.csv")] + [str(w) for w in written]
-
-
-def amplitude_array(result, index=0):
-    return np.asarray(result["verification"][index]["evaluation"].amplitude)

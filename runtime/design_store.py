@@ -46,13 +46,10 @@ class Store:
                 elif d.get("phase") == phase:
                     self.other_settings += 1
 
-    def _key(self, design):
-        return (design.material, round(design.rm, 10), round(design.d0, 10))
-
     def get(self, design):
         from .design import Evaluation
 
-        d = self.held.get(self._key(design))
+        d = self.held.get(design.key)
         if d is None:
             return None
         f = lambda k: np.array([np.nan if v is None else v for v in d[k]], float)  # noqa: E731
@@ -60,13 +57,13 @@ class Store:
                           d["status"])
 
     def put(self, e):
-        rec = dict(fingerprint=self.fp, phase=self.phase, material=e.design.material, rm=round(e.design.rm, 10),
-                   d0=round(e.design.d0, 10), amplitude=[_num(v) for v in e.amplitude],
-                   impact_speed=[_num(v) for v in e.impact_speed], impacts_per_tau=[_num(v) for v in e.impacts_per_tau],
+        material, rm, d0 = e.design.key
+        rec = dict(fingerprint=self.fp, phase=self.phase, material=material, rm=rm, d0=d0,
+                   amplitude=[_num(v) for v in e.amplitude], impact_speed=[_num(v) for v in e.impact_speed], impacts_per_tau=[_num(v) for v in e.impacts_per_tau],
                    chi=[float(v) for v in e.chi], start=list(e.start), status=list(e.status))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "a") as fh:
             fh.write(json.dumps(rec) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
-        self.held[self._key(e.design)] = rec
+        self.held[e.design.key] = rec
