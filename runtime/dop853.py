@@ -26,7 +26,7 @@ import numba
 import numpy as np
 
 from ..generated import oscillator as osc
-from .integrator import CARRIED_LEFT, CARRIED_RIGHT, EVENT_TOL, FREE, MAX_EVENTS, MAX_STEPS, NO_DAMPER, OK, \
+from .integrator import CARRIED_LEFT, CARRIED_RIGHT, EVENT_TOL, chatters, FREE, MAX_EVENTS, MAX_STEPS, NO_DAMPER, OK, \
     STEP_UNDERFLOW
 
 SAMPLES_PER_STEP = 8  # value-and-slope checks of a gap polynomial that the bound does not clear
@@ -432,9 +432,7 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
             nev += 1
             if stop_after > 0 and nev >= stop_after:
                 break
-            # accumulation (chatter), as in runtime/integrator.py
-            crowded = nev >= 2 and ev_w[nev - 2] == wall and t - ev_t[nev - 2] < 1e-9
-            if abs(v - ys) < chatter_speed or crowded:
+            if chatters(ev_t, ev_w, nev, wall, t, v - ys, chatter_speed):  # accumulation (integrator.chatters)
                 ys = v
                 cm = CARRIED_RIGHT if wall == 1 else CARRIED_LEFT
                 if _contact(cm, x, v, par) > 0.0 and nev < max_events:

@@ -170,6 +170,18 @@ def _find_crossing(mode, y0, K, h, par, which, tmp):
     return -1.0
 
 
+CROWDED_TOL = 1e-9  # two impacts on one wall this close in tau crowd towards a finite time: chatter
+
+
+@numba.njit(cache=True)
+def chatters(ev_t, ev_w, nev, wall, t, rel_speed, chatter_speed):
+    """After impact nev - 1 (on `wall`, at t): do impacts accumulate? The relative speed after it is
+    below the integrator's noise floor, or it repeats an impact on the same wall within CROWDED_TOL.
+    (Both integrators decide chatter here.)"""
+    crowded = nev >= 2 and ev_w[nev - 2] == wall and t - ev_t[nev - 2] < CROWDED_TOL
+    return abs(rel_speed) < chatter_speed or crowded
+
+
 @numba.njit(cache=True)
 def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rtol, atol, max_step,
               max_events, max_steps, chatter_speed, stop_after=0):
@@ -276,10 +288,7 @@ def integrate(y_init, mode_init, t_end, t_sample0, dt_sample, n_samples, par, rt
             nev += 1
             if stop_after > 0 and nev >= stop_after:
                 break
-            # accumulation: relative speed below the integrator's noise floor, or a repeat impact
-            # on the same wall within 1e-9 (impacts crowd towards a finite time: chatter)
-            crowded = nev >= 2 and ev_w[nev - 2] == wall and t - ev_t[nev - 2] < 1e-9
-            if abs(y[1] - y[3]) < chatter_speed or crowded:
+            if chatters(ev_t, ev_w, nev, wall, t, y[1] - y[3], chatter_speed):
                 # impacts accumulate (chatter): the secondary rides on the wall if it is pressed
                 y[3] = y[1]
                 cm = CARRIED_RIGHT if wall == 1 else CARRIED_LEFT
