@@ -49,5 +49,5 @@ clean:
 # the blind catalogue's held-out half (tests/blind_catalogue.py), scored by tests/blind_evaluate.py
 .PHONY: catalogue
 catalogue: $(STAMP)
-	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout --half holdout
-	$(BIN)/python tests/blind_evaluate.py catalogue/holdout --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
+	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout-1008 --half holdout --first-seed 1008
+	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-1008 --out docs/blind_catalogue.md --json catalogue/holdout-scores.json

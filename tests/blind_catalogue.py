@@ -47,9 +47,20 @@ MIN_IMPACT_RATE = 4.0  # per second, with a damper (fewer: the damper has quench
 MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 
 
-def seeds(half):
+# The held-out half scored in the README (`make catalogue`): seeds from here were generated and scored
+# once, after the methods were frozen; the first catalogue's held-out half (seeds 1-125) had been
+# looked at while the methods were developed.
+FRESH_FIRST_SEED = 1008
+
+
+def seeds(half, first=0):
+    """The half's seeds from `first` (a multiple of 2 x PER_HALF keeps every level and label balanced):
+    0 is the catalogue the methods were first tuned on; a new `first` is a catalogue nobody has seen."""
+    if first % (2 * PER_HALF):
+        raise ValueError(f"first seed {first} is not a multiple of {2 * PER_HALF}: the schedule would be unbalanced")
     n = 2 * PER_HALF
-    return {"tune": range(0, n, 2), "holdout": range(1, n, 2), "all": range(n)}[half]
+    return {"tune": range(first, first + n, 2), "holdout": range(first + 1, first + n, 2),
+            "all": range(first, first + n)}[half]
 
 
 def plan(seed):
@@ -379,6 +390,8 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="folder for <id>.csv, <id>.json and truth/<id>.json")
     ap.add_argument("--half", choices=["tune", "holdout", "all"], default="all")
     ap.add_argument("--subset", type=int, default=None, help="only the first N recordings of the half")
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help=f"seeds from this one (a multiple of {2 * PER_HALF}; default 0)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--summary", action="store_true", help="only print what the truth files in --out hold")
     a = ap.parse_args(argv)
@@ -387,7 +400,7 @@ def main(argv=None):
         print(summary(out))
         return 0
     (out / "truth").mkdir(parents=True, exist_ok=True)
-    todo = list(seeds(a.half))[: a.subset]
+    todo = list(seeds(a.half, a.first_seed))[: a.subset]
     t0 = time.perf_counter()
     if a.jobs > 1:
         from multiprocessing import Pool

@@ -107,14 +107,21 @@ def test_generator_is_deterministic_and_keeps_the_truth_off_the_sheet():
     assert truth["noise"]["level"] == level and truth["label"] == label
 
 
-def test_schedule_balances_labels_and_noise_per_half():
+@pytest.mark.parametrize("first", [0, bc.FRESH_FIRST_SEED])
+def test_schedule_balances_labels_and_noise_per_half(first):
     for half in ("tune", "holdout"):
-        plans = [bc.plan(s) for s in bc.seeds(half)]
+        plans = [bc.plan(s) for s in bc.seeds(half, first)]
         assert len(plans) >= 48
         for lev in bc.NOISE_LEVELS:
             labs = [lab for lv, lab in plans if lv == lev]
             assert labs.count("none") == len(labs) // 3
             assert {lab for lab in labs} == {"none", *bc.EFFECTS}
+
+
+def test_a_fresh_catalogue_shares_no_seed_and_needs_a_balanced_start():
+    assert not set(bc.seeds("all", 0)) & set(bc.seeds("all", bc.FRESH_FIRST_SEED))
+    with pytest.raises(ValueError):
+        bc.seeds("holdout", 1000)
 
 
 def test_evaluator_scores_outcomes_and_counts_a_crash(tmp_path):
