@@ -26,6 +26,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 MARKER = re.compile(r"<!--n:([A-Za-z0-9_]+)-->(.*?)<!--/n-->", re.S)
 
@@ -33,10 +34,11 @@ MARKER = re.compile(r"<!--n:([A-Za-z0-9_]+)-->(.*?)<!--/n-->", re.S)
 @dataclass(frozen=True)
 class Entry:
     """source: ('cli', argv...) an impactdamper command with --json; ('pytest',); ('machine',).
-    path: keys into the source's JSON (or 'wall_s' for the command's wall time); fmt: str.format."""
+    path: keys into the source's JSON (or 'wall_s' for the command's wall time), or a function of the
+    whole JSON for a number derived from several fields (a ratio, a list); fmt: str.format."""
 
     source: tuple
-    path: tuple
+    path: tuple | Callable
     fmt: str = "{}"
 
 
@@ -59,6 +61,208 @@ DESIGN_PAPER = ("cli", "design", "--out", "{tmp}/design_paper", "--quiet")
 DESIGN_REAL = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/real", "&&",
                "identify", "{tmp}/real/k168Nm_v4300.csv", "--write-rig", "{tmp}/real/rig.json", "&&",
                "design", "--rig", "{tmp}/real/rig.json", "--out", "{tmp}/design_real", "--quiet")
+
+# --- numbers derived from several fields of one command's JSON ---------------------------------------------------
+PAPER_OMEGA = {"1.6": 0.9484, "0.4": 0.9308}  # the paper's Fig. 9 frequencies (printed values, section 5)
+PAPER_A1_MM = 24.671  # the paper's printed A1 (section 2)
+
+
+def _moduli(mults):
+    return [abs(complex(re, im)) for re, im in mults]
+
+
+def modulus(i, key="multipliers"):
+    """|multiplier| i, in the order the command prints them."""
+    def get(d):
+        return _moduli(d[key])[i]
+    get.__name__ = f"|{key}[{i}]|"
+    return get
+
+
+def largest_modulus(d):
+    return max(_moduli(d["multipliers"]))
+
+
+def multipliers_text(mults):
+    """'2.930, 1.000, 0.153' / '0.500, 0.995 +- 0.101i': complex pairs written once."""
+    out, skip = [], False
+    for k, (re_, im) in enumerate(mults):
+        if skip:
+            skip = False
+            continue
+        if abs(im) > 1e-12 and k + 1 < len(mults) and abs(mults[k + 1][1] + im) < 1e-9:
+            out.append(f"{re_:.3f} +- {abs(im):.3f}i")
+            skip = True
+        else:
+            out.append(f"{re_:.3f}")
+    return ", ".join(out)
+
+
+def special(kind, n=0):
+    """The n-th special point of that kind on a `continue` branch."""
+    def get(d):
+        return [s for s in d["special_points"] if s["kind"] == kind][n]
+    return get
+
+
+def special_p(kind, n=0):
+    def get(d):
+        return special(kind, n)(d)["p"]
+    get.__name__ = f"special_points[{kind}#{n}].p"
+    return get
+
+
+def special_at(i, what):
+    def get(d):
+        s = d["special_points"][i]
+        return s["kind"] if what == "kind" else s["p"] if what == "p" else multipliers_text(s["multipliers"])
+    get.__name__ = f"special_points[{i}].{what}"
+    return get
+
+
+def folds_text(d):
+    return ", ".join(f"{s['p']:.7f}" for s in d["special_points"] if s["kind"] == "fold")
+
+
+def stable_point(what):
+    """The most stable point (smallest largest |multiplier|) on the stable part of a `continue` branch."""
+    def get(d):
+        pt = min((q for q in d["points"] if q["stable"]), key=lambda q: q["max_abs_multiplier"])
+        return pt[what]
+    get.__name__ = f"most stable point.{what}"
+    return get
+
+
+def upper_root(what):
+    """`solve`: the upper-branch root with the walls in order (v1 < 0 < v2), valid or not."""
+    def get(d):
+        return next(r for r in d["roots"] if r["branch"] == "upper" and r["v1"] < 0 < r["v2"])[what]
+    get.__name__ = f"upper root.{what}"
+    return get
+
+
+def asymmetry(d):
+    """tau1 - pi/Omega: how far the left-wall impact is from half a period."""
+    return d["tau1"] - 3.141592653589793 / d["Omega"]
+
+
+def below_paper(d0):
+    def get(d):
+        return (1 - d["Omega"] / PAPER_OMEGA[d0]) * 100
+    get.__name__ = f"% below the paper's Omega at d0 = {d0}"
+    return get
+
+
+def lost_between(which):
+    """`orbit --continue`: the last d0 with an orbit before the branch is lost, and the next d0."""
+    def get(d):
+        rows = d["orbits"]
+        k = next(i for i, o in enumerate(rows) if i and not o["converged"] and rows[i - 1]["converged"])
+        return rows[k - 1 + which]["d0"]
+    get.__name__ = f"branch lost: d0[{which}]"
+    return get
+
+
+def identify_hz(key):
+    def get(d):
+        return d[key] / (2 * 3.141592653589793)
+    get.__name__ = f"{key} / 2 pi"
+    return get
+
+
+def percent_less(key):
+    def get(d):
+        return (1 - d["model_vs_recording"][key]) * 100
+    get.__name__ = f"(1 - model_vs_recording.{key}) * 100"
+    return get
+
+
+def csv_cell(name, match, column):
+    """One cell of a CSV the command wrote (reproduce): the first row whose columns equal `match`."""
+    def get(d):
+        return next(r for r in d["files"][name] if all(str(r[k]) == str(v) for k, v in match.items()))[column]
+    get.__name__ = f"{name}[{match}].{column}"
+    return get
+
+
+def _bif(d, rm, start=None):
+    return [r for r in d["files"]["bifurcation_chi_0.8"] if float(r["rm"]) == rm and (start is None or r["start"] == start)]
+
+
+def bif_range(rm, cls, start=None, end=0):
+    """lambda_max at its smallest (end 0) or largest (end 1) over the d0 where the motion is `cls`."""
+    def get(d):
+        v = [float(r["lambda_max"]) for r in _bif(d, rm, start) if r["class"] == cls]
+        return (min(v), max(v))[end]
+    get.__name__ = f"bifurcation rm {rm} {cls} lambda {'max' if end else 'min'}"
+    return get
+
+
+def bif_periodic_d0(rm, start=None):
+    """The d0 where the motion is periodic from `start` (from every start when None), as a list."""
+    def get(d):
+        rows = _bif(d, rm, start)
+        d0s = sorted({float(r["d0"]) for r in rows})
+        ok = [x for x in d0s if all(r["class"] == "periodic" for r in rows if float(r["d0"]) == x)]
+        return ", ".join(f"{x:g}" for x in ok)
+    get.__name__ = f"bifurcation rm {rm} periodic d0 from {start or 'both starts'}"
+    return get
+
+
+def bif_value(rm, d0, start):
+    def get(d):
+        return next(float(r["lambda_max"]) for r in _bif(d, rm, start) if float(r["d0"]) == d0)
+    get.__name__ = f"bifurcation rm {rm} d0 {d0} {start} lambda"
+    return get
+
+
+def bif_all_class(rm, start):
+    def get(d):
+        classes = {r["class"] for r in _bif(d, rm, start)}
+        return "every" if classes == {"chaotic"} else "not every"
+    get.__name__ = f"bifurcation rm {rm} from {start}: chaotic at every d0?"
+    return get
+
+
+def eq11_percent(d):
+    return abs(d["Ac_over_Au"] - 1) * 100
+
+
+def gamma_for_print(d):
+    """The gamma that gives the paper's printed A1 from eq. (11), A1^2 = -4 alpha / (3 gamma)."""
+    return -4 * d["params"]["alpha"] / (3 * (PAPER_A1_MM / 10) ** 2)  # x0 = 10 mm
+
+
+def print_gap(d):
+    return (PAPER_A1_MM / d["si"]["A1_mm"] - 1) * 100
+
+
+
+LIMIT_CYCLE = ("cli", "limit-cycle")
+SOLVE_16 = ("cli", "solve", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
+SOLVE_04 = ("cli", "solve", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8")
+SOLVE_3 = ("cli", "solve", "--d0", "3", "--rm", "0.08", "--chi", "0.8")
+SIM_UNCONTROLLED = ("cli", "simulate", "--d0", "1", "--rm", "0", "--chi", "0.8")
+SIM_04 = ("cli", "simulate", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8")
+SIM_3 = ("cli", "simulate", "--d0", "3", "--rm", "0.08", "--chi", "0.8")
+ORBIT_16 = ("cli", "orbit", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
+ORBIT = {d0: ("cli", "orbit", "--d0", d0, "--rm", "0.08", "--chi", "0.8") for d0 in ("0.6", "1.0", "2.0")}
+ORBIT_16_NATURAL = ORBIT_16 + ("--continue", "0.5:2.4:0.1")
+ORBIT_04_SIM = ("cli", "orbit", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--guess", "simulate")
+ORBIT_04_RANDOM = ORBIT_04_SIM + ("--start", "0.6744,-1.133,0.3071,0")
+ORBIT_08_SIM = ("cli", "orbit", "--d0", "0.8", "--rm", "0.12", "--chi", "0.8", "--guess", "simulate")
+CONT_16 = ("cli", "continue", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--to", "2.4")
+CONT_CHI = ("cli", "continue", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--param", "chi", "--to", "0.5",
+            "--max-steps", "60")
+CONT_RM = ("cli", "continue", "--what", "analytic", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--param", "rm",
+           "--to", "0.2")
+CONT_RRRLLL = {to: ("cli", "continue", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--pattern", "RRRLLL", "--guess",
+                    "1.876126,1.328438,0.293482", "--to", to) for to in ("0.1", "0.8")}
+CONT_ANALYTIC = ("cli", "continue", "--what", "analytic", "--d0", "2.0", "--rm", "0.08", "--chi", "0.8", "--to", "2.4")
+SIM_RIG = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/u168", "&&",
+           "identify", "{tmp}/u168/k168Nm_v4300.csv", "--write-rig", "{tmp}/u168/rig.json", "&&",
+           "simulate", "--rig", "{tmp}/u168/rig.json")
+LIMIT_CYCLE_RIG = SIM_RIG[:-3] + ("limit-cycle", "--rig", "{tmp}/u168/rig.json")
 
 REGISTRY = {
     "machine": Entry(("machine",), ("text",)),
@@ -110,8 +314,134 @@ REGISTRY = {
     "design_real_d0": Entry(DESIGN_REAL, ("recommended", "d0"), "{:.4g}"),
     "design_real_clearance_mm": Entry(DESIGN_REAL, ("recommended", "clearance_mm"), "{:.2f}"),
     "design_real_Au_mm": Entry(DESIGN_REAL, ("A_u_mm",), "{:.4f}"),
+    # Units: from a recording to a simulation of it (k168Nm_v4300)
+    "u168_meas_amp_mm": Entry(IDENTIFY_168, ("model_vs_recording", "measured", "amplitude_m"), "{:.4f}"),
+    "u168_meas_hz": Entry(IDENTIFY_168, ("model_vs_recording", "measured", "frequency_Hz"), "{:.4f}"),
+    "u168_sim_amp_mm": Entry(IDENTIFY_168, ("model_vs_recording", "simulated", "amplitude_m"), "{:.4f}"),
+    "u168_sim_hz": Entry(IDENTIFY_168, ("model_vs_recording", "simulated", "frequency_Hz"), "{:.4f}"),
+    "u168_x0_mm": Entry(IDENTIFY_168, ("x0_m",), "{:.3f}"),
+    "u168_mass_kg": Entry(IDENTIFY_168, ("effective_mass_kg",), "{:.4f}"),
+    "u168_omega_hz": Entry(IDENTIFY_168, identify_hz("omega_rad_per_s"), "{:.2f}"),
+    "u168_sheet_hz": Entry(IDENTIFY_168, identify_hz("omega_rig_rad_per_s"), "{:.2f}"),
+    "u168_omega_hz1": Entry(IDENTIFY_168, identify_hz("omega_rad_per_s"), "{:.1f}"),
+    "u168_sheet_hz1": Entry(IDENTIFY_168, identify_hz("omega_rig_rad_per_s"), "{:.1f}"),
+    "u168_fit_error": Entry(IDENTIFY_168, ("methods", "weak_form", "fit_error"), "{:.2f}"),
+    "u168_amp_less_pct": Entry(IDENTIFY_168, percent_less("amplitude_ratio"), "{:.0f}"),
+    "u168_freq_less_pct": Entry(IDENTIFY_168, percent_less("frequency_ratio"), "{:.0f}"),
+    "u168_simrig_amp_mm": Entry(SIM_RIG, ("si", "amplitude_mm"), "{:.4f}"),
+    "u168_simrig_hz": Entry(SIM_RIG, ("si", "frequency_Hz"), "{:.2f}"),
+    "u168_velocity": Entry(LIMIT_CYCLE_RIG, ("si", "velocity_amplitude_m_per_s"), "{:.4f}"),
+    # What differs from the print: eq. (11) with the rounded eq. (12) values
+    "a1_nondim": Entry(LIMIT_CYCLE, ("A1",), "{:.5f}"),
+    "a1_mm": Entry(LIMIT_CYCLE, ("si", "A1_mm"), "{:.3f}"),
+    "a1_pp_mm": Entry(LIMIT_CYCLE, ("si", "peak_to_peak_mm"), "{:.3f}"),
+    "a1_print_gamma": Entry(LIMIT_CYCLE, gamma_for_print, "{:.6f}"),
+    "a1_print_gap_pct": Entry(LIMIT_CYCLE, print_gap, "{:.2f}"),
+    "mean_shift_mm": Entry(LIMIT_CYCLE, ("si", "mean_shift_mm"), "{:.3f}"),
+    # The analytical solution
+    "solve16_Omega": Entry(SOLVE_16, ("Omega",), "{:.5f}"),
+    "solve16_ratio": Entry(SOLVE_16, ("Ac_over_Au",), "{:.3f}"),
+    "solve16_asym": Entry(SOLVE_16, asymmetry, "{:.3f}"),
+    "solve04_upper_a": Entry(SOLVE_04, upper_root("a"), "{:.4f}"),
+    "solve04_upper_ratio": Entry(SOLVE_04, upper_root("Ac_over_Au"), "{:.3f}"),
+    "solve04_upper_Omega": Entry(SOLVE_04, upper_root("Omega"), "{:.4f}"),
+    "solve04_a": Entry(SOLVE_04, ("a",), "{:.4f}"),
+    "solve04_ratio": Entry(SOLVE_04, ("Ac_over_Au",), "{:.3f}"),
+    "solve04_branch": Entry(SOLVE_04, ("branch",)),
+    "solve3_ratio": Entry(SOLVE_3, ("Ac_over_Au",), "{:.3f}"),
+    "solve3_Omega": Entry(SOLVE_3, ("Omega",), "{:.4f}"),
+    "sim3_ratio": Entry(SIM_3, ("Ac_over_Au",), "{:.3f}"),
+    "sim3_ipc": Entry(SIM_3, ("impacts_per_cycle",), "{:.2f}"),
+    # Simulation
+    "unc_pp_mm": Entry(SIM_UNCONTROLLED, ("si", "peak_to_peak_mm"), "{:.2f}"),
+    "unc_mean_mm": Entry(SIM_UNCONTROLLED, ("si", "mean_mm"), "{:.3f}"),
+    "unc_hz": Entry(SIM_UNCONTROLLED, ("si", "frequency_Hz"), "{:.3f}"),
+    "unc_eq11_pct": Entry(SIM_UNCONTROLLED, eq11_percent, "{:.2f}"),
+    "sim16_Omega": Entry(SIM_16, ("Omega",), "{:.4f}"),
+    "sim16_ratio": Entry(SIM_16, ("Ac_over_Au",), "{:.3f}"),
+    "sim16_pattern": Entry(SIM_16, ("pattern",)),
+    "sim16_ipc": Entry(SIM_16, ("impacts_per_cycle",), "{:.1f}"),
+    "sim16_below_pct": Entry(SIM_16, below_paper("1.6"), "{:.1f}"),
+    "sim04_Omega": Entry(SIM_04, ("Omega",), "{:.4f}"),
+    "sim04_ratio": Entry(SIM_04, ("Ac_over_Au",), "{:.3f}"),
+    "sim04_class": Entry(SIM_04, ("motion", "class")),
+    "sim04_period": Entry(SIM_04, ("motion", "period_impacts"), "{:d}"),
+    "sim04_pattern": Entry(SIM_04, ("motion", "pattern")),
+    "sim04_lyap": Entry(SIM_04, ("motion", "lyapunov"), "{:+.4f}"),
+    "sim04_lo": Entry(SIM_04, ("motion", "ci", 0), "{:+.4f}"),
+    "sim04_hi": Entry(SIM_04, ("motion", "ci", 1), "{:+.4f}"),
+    "sim04_below_pct": Entry(SIM_04, below_paper("0.4"), "{:.1f}"),
+    # Exact orbits and stability
+    "orb16_Omega": Entry(ORBIT_16, ("Omega",), "{:.6f}"),
+    "orb16_ratio": Entry(ORBIT_16, ("Ac_over_Au",), "{:.3f}"),
+    "orb16_m0": Entry(ORBIT_16, modulus(0), "{:.2f}"),
+    "orb16_m1": Entry(ORBIT_16, modulus(1), "{:.3f}"),
+    "orb16_m2": Entry(ORBIT_16, modulus(2), "{:.3f}"),
+    "orb06_max": Entry(ORBIT["0.6"], largest_modulus, "{:.1f}"),
+    "orb10_max": Entry(ORBIT["1.0"], largest_modulus, "{:.1f}"),
+    "orb20_max": Entry(ORBIT["2.0"], largest_modulus, "{:.2f}"),
+    "orbnat_Omega": Entry(ORBIT_16_NATURAL, ("orbits", 0, "Omega"), "{:.4f}"),
+    "orbnat_max": Entry(ORBIT_16_NATURAL, lambda d: max(_moduli(d["orbits"][0]["multipliers"])), "{:.1f}"),
+    "orbnat_lost_lo": Entry(ORBIT_16_NATURAL, lost_between(0), "{:g}"),
+    "orbnat_lost_hi": Entry(ORBIT_16_NATURAL, lost_between(1), "{:g}"),
+    **{f"cont16_sp{i}_{w}": Entry(CONT_16, special_at(i, w), "{:.7f}" if w == "p" else "{}")
+       for i in range(5) for w in ("kind", "p", "mults")},
+    "cont16_fold_hi": Entry(CONT_16, special_p("fold", 2), "{:.4f}"),
+    "cont16_pd": Entry(CONT_16, special_p("period doubling"), "{:.4f}"),
+    "cont16_stable_d0": Entry(CONT_16, stable_point("p"), "{:.4f}"),
+    "cont16_stable_Omega": Entry(CONT_16, stable_point("Omega"), "{:.4f}"),
+    "cont16_stable_max": Entry(CONT_16, stable_point("max_abs_multiplier"), "{:.3f}"),
+    "contchi_ns": Entry(CONT_CHI, special_p("Neimark-Sacker"), "{:.7f}"),
+    "contchi_pd": Entry(CONT_CHI, special_p("period doubling"), "{:.7f}"),
+    "contrm_folds": Entry(CONT_RM, folds_text),
+    "r3_pd": Entry(CONT_RRRLLL["0.1"], special_p("period doubling"), "{:.7f}"),
+    "r3_graze": Entry(CONT_RRRLLL["0.1"], special_p("grazing"), "{:.7f}"),
+    "r3_fold": Entry(CONT_RRRLLL["0.8"], special_p("fold"), "{:.7f}"),
+    "analytic_fold": Entry(CONT_ANALYTIC, special_p("fold"), "{:.7f}"),
+    "sim_1_01_07_lo": Entry(SIM_1_01_07, ("motion", "ci", 0), "{:+.4f}"),
+    "sim_1_01_07_hi": Entry(SIM_1_01_07, ("motion", "ci", 1), "{:+.4f}"),
+    "starts04_lc_ratio": Entry(STARTS_04, ("attractors", 0, "Ac_over_Au"), "{:.4f}"),
+    "starts04_rest_ratio": Entry(STARTS_04, ("attractors", 1, "Ac_over_Au"), "{:.2f}"),
+    "starts04_rest_ipc": Entry(STARTS_04, ("attractors", 1, "impacts_per_cycle"), "{:.2f}"),
+    "starts04_random_ratio": Entry(STARTS_04, ("attractors", 2, "Ac_over_Au"), "{:.4f}"),
+    "starts04_random_Omega": Entry(STARTS_04, ("attractors", 2, "Omega"), "{:.5f}"),
+    "starts04_random_lo": Entry(STARTS_04, ("attractors", 2, "ci", 0), "{:+.4f}"),
+    "starts04_random_hi": Entry(STARTS_04, ("attractors", 2, "ci", 1), "{:+.4f}"),
+    "orb04r_Omega": Entry(ORBIT_04_RANDOM, ("Omega",), "{:.6f}"),
+    "orb04r_m0": Entry(ORBIT_04_RANDOM, modulus(0), "{:.4f}"),
+    "orb04r_m1": Entry(ORBIT_04_RANDOM, modulus(1), "{:.4f}"),
+    "orb04r_m2": Entry(ORBIT_04_RANDOM, modulus(2), "{:.3f}"),
+    "orb04r_dist": Entry(ORBIT_04_RANDOM, ("simulation", "section_distance"), "{:.4f}"),
+    "orb04_Omega": Entry(ORBIT_04_SIM, ("Omega",), "{:.6f}"),
+    "orb04_ratio": Entry(ORBIT_04_SIM, ("Ac_over_Au",), "{:.3f}"),
+    "orb04_m0": Entry(ORBIT_04_SIM, modulus(0), "{:.3f}"),
+    "orb04_m1": Entry(ORBIT_04_SIM, modulus(1), "{:.3f}"),
+    "orb04_m2": Entry(ORBIT_04_SIM, modulus(2), "{:.3f}"),
+    "orb04_dist": Entry(ORBIT_04_SIM, ("simulation", "section_distance"), "{:.1e}"),
+    "orb08_Omega": Entry(ORBIT_08_SIM, ("Omega",), "{:.6f}"),
+    "orb08_max": Entry(ORBIT_08_SIM, largest_modulus, "{:.3f}"),
+    "orb08_dist": Entry(ORBIT_08_SIM, ("simulation", "section_distance"), "{:.1e}"),
+    # Reproducing the paper (the full run's CSVs)
+    "rep_pp_mm": Entry(REPRODUCE_FULL, csv_cell("table1", {"quantity": "peak-to-peak displacement (mm)"}, "ours"),
+                       "{:.2f}"),
+    "rep_hz": Entry(REPRODUCE_FULL, csv_cell("table1", {"quantity": "peak frequency (Hz)"}, "ours"), "{:.3f}"),
+    "rep_mean_mm": Entry(REPRODUCE_FULL, csv_cell("table1", {"quantity": "shift of mean (mm)"}, "ours"), "{:.3f}"),
+    "rep_008_lo": Entry(REPRODUCE_FULL, bif_range(0.08, "chaotic", end=0), "{:+.2f}"),
+    "rep_008_hi": Entry(REPRODUCE_FULL, bif_range(0.08, "chaotic", end=1), "{:+.2f}"),
+    "rep_008_periodic": Entry(REPRODUCE_FULL, bif_periodic_d0(0.08)),
+    "rep_16_lc": Entry(REPRODUCE_FULL, bif_value(0.08, 1.6, "limit-cycle"), "{:+.3f}"),
+    "rep_16_rest": Entry(REPRODUCE_FULL, bif_value(0.08, 1.6, "rest"), "{:+.3f}"),
+    "rep_015_periodic_lc": Entry(REPRODUCE_FULL, bif_periodic_d0(0.15, "limit-cycle")),
+    "rep_015_rest_every": Entry(REPRODUCE_FULL, bif_all_class(0.15, "rest")),
+    "rep_015_rest_lo": Entry(REPRODUCE_FULL, bif_range(0.15, "chaotic", "rest", 0), "{:+.2f}"),
+    "rep_015_rest_hi": Entry(REPRODUCE_FULL, bif_range(0.15, "chaotic", "rest", 1), "{:+.2f}"),
+    # Identifying friction: the report's synthetic recordings
+    **{f"idsyn_{fs}_{m}_{c}": Entry(REPRODUCE_FULL, csv_cell("identification_synthetic", {"fs_Hz": fs, "method": m}, c),
+                                    "{:.3f}" if c == "fit_error" else "{:.4g}")
+       for fs in (256, 2000) for m in ("paper", "weak_form") for c in ("alpha", "beta", "gamma", "fit_error")},
 }
-SCALE = {"tests_minutes": 1 / 60, "design_rec_mass_g": 1000}  # seconds -> minutes, kg -> g
+SCALE = {"tests_minutes": 1 / 60, "design_rec_mass_g": 1000,  # seconds -> minutes, kg -> g
+         **{k: 1000 for k in ("u168_meas_amp_mm", "u168_sim_amp_mm", "u168_x0_mm")}}  # m -> mm
 
 
 def machine():
@@ -144,6 +474,12 @@ def run_cli(argv, tmp):
         raise SystemExit(f"error: impactdamper {' '.join(argv)} failed ({p.returncode}): {p.stderr.strip()[-400:]}")
     data = json.loads(p.stdout)
     data["wall_s"] = wall
+    if argv[0] == "reproduce":  # the CSVs behind the report, for numbers read from them
+        import csv
+
+        out = Path(argv[argv.index("--out") + 1])
+        data["files"] = {f.stem: list(csv.DictReader(f.open(newline=""))) for f in sorted(out.glob("*.csv"))
+                         if f.stat().st_size < 2_000_000}
     if argv[0] == "sweep":  # the first row of the CSV, for numbers read from a sweep's rows
         import csv
 
@@ -194,10 +530,15 @@ def measure(keys, log=print):
                 results[e.source] = (machine() if kind == "machine" else run_pytest() if kind == "pytest"
                                      else read_json(e.source[1]) if kind == "file" else run_cli(e.source[1:], tmp))
             v = results[e.source]
-            for k in e.path:
-                v = v[k]
+            if callable(e.path):
+                v = e.path(v)
+            else:
+                for k in e.path:
+                    v = v[k]
             if key in SCALE:
-                v = v * SCALE[key]
+                v = float(v) * SCALE[key]
+            elif isinstance(v, str) and e.fmt != "{}":
+                v = float(v)  # a CSV cell
             if e.fmt == "{:d}":
                 v = int(v)
             out[key] = e.fmt.format(v)
@@ -208,6 +549,10 @@ def fill(text, values):
     """Replace the value inside every marker whose key is in `values`."""
     return MARKER.sub(lambda m: f"<!--n:{m.group(1)}-->{values[m.group(1)]}<!--/n-->" if m.group(1) in values
                       else m.group(0), text)
+
+
+def _path_text(path):
+    return getattr(path, "__name__", "computed") if callable(path) else ".".join(map(str, path))
 
 
 def main(argv=None):
@@ -224,7 +569,7 @@ def main(argv=None):
         return 2
     if args.list:
         for k, e in REGISTRY.items():
-            print(f"{k:<24} {'in README' if k in present else 'unused':<10} {' '.join(e.source)} -> {'.'.join(e.path)}")
+            print(f"{k:<24} {'in README' if k in present else 'unused':<10} {' '.join(e.source)} -> {_path_text(e.path)}")
         return 0
     keys = args.only.split(",") if args.only else list(dict.fromkeys(present))
     bad = [k for k in keys if k not in REGISTRY]
