@@ -120,6 +120,15 @@ def special_at(i, what):
     return get
 
 
+def special_ratio(kind):
+    """A_c/A_u at an analytic branch's special point: its a over eq. (11)'s A1 = sqrt(-4 alpha / (3 gamma))."""
+    def get(d):
+        a1 = (-4 * d["params"]["alpha"] / (3 * d["params"]["gamma"])) ** 0.5
+        return special(kind)(d)["a"] / a1
+    get.__name__ = f"special_points[{kind}].a / A1"
+    return get
+
+
 def folds_text(d):
     return ", ".join(f"{s['p']:.7f}" for s in d["special_points"] if s["kind"] == "fold")
 
@@ -258,7 +267,15 @@ CONT_RM = ("cli", "continue", "--what", "analytic", "--d0", "1.6", "--rm", "0.08
            "--to", "0.2")
 CONT_RRRLLL = {to: ("cli", "continue", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8", "--pattern", "RRRLLL", "--guess",
                     "1.876126,1.328438,0.293482", "--to", to) for to in ("0.1", "0.8")}
+CONT_ANALYTIC_DOWN = ("cli", "continue", "--what", "analytic", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8", "--to",
+                      "0.2")
 CONT_ANALYTIC = ("cli", "continue", "--what", "analytic", "--d0", "2.0", "--rm", "0.08", "--chi", "0.8", "--to", "2.4")
+DP5_CASES = {"16": ("1.6", "0.08", "0.8"), "10": ("1.0", "0.1", "0.7"), "20": ("2.0", "0.1", "0.5"),
+             "04": ("0.4", "0.15", "0.8")}
+DP5 = {tag: ("cli", "simulate", "--d0", d0, "--rm", rm, "--chi", chi, "--integrator", "dp5", "--periods", "200")
+       for tag, (d0, rm, chi) in DP5_CASES.items()}
+DP5["04r"] = DP5["04"] + ("--start", "0.6744,-1.133,0.3071,0")
+DP5["10_400"] = DP5["10"][:-2]  # the default 400 periods: the window moved, the integrator kept
 SIM_RIG = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/u168", "&&",
            "identify", "{tmp}/u168/k168Nm_v4300.csv", "--write-rig", "{tmp}/u168/rig.json", "&&",
            "simulate", "--rig", "{tmp}/u168/rig.json")
@@ -398,6 +415,14 @@ REGISTRY = {
     "r3_graze": Entry(CONT_RRRLLL["0.1"], special_p("grazing"), "{:.7f}"),
     "r3_fold": Entry(CONT_RRRLLL["0.8"], special_p("fold"), "{:.7f}"),
     "analytic_fold": Entry(CONT_ANALYTIC, special_p("fold"), "{:.7f}"),
+    "analytic_fold2": Entry(CONT_ANALYTIC, special_p("fold"), "{:.2f}"),
+    "analytic_fold_ratio": Entry(CONT_ANALYTIC, special_ratio("fold"), "{:.3f}"),
+    "analytic_low": Entry(CONT_ANALYTIC_DOWN, special_p("boundary"), "{:.2f}"),
+    "analytic_low_ratio": Entry(CONT_ANALYTIC_DOWN, special_ratio("boundary"), "{:.3f}"),
+    **{f"dp5_{tag}_{w}": Entry(src, ("motion", *path), "{:+.4f}")
+       for tag, src in DP5.items() for w, path in (("lyap", ("lyapunov",)), ("lo", ("ci", 0)), ("hi", ("ci", 1)))},
+    "dp5_04_class": Entry(DP5["04"], ("motion", "class")),
+    "dp5_04r_class": Entry(DP5["04r"], ("motion", "class")),
     "sim_1_01_07_lo": Entry(SIM_1_01_07, ("motion", "ci", 0), "{:+.4f}"),
     "sim_1_01_07_hi": Entry(SIM_1_01_07, ("motion", "ci", 1), "{:+.4f}"),
     "starts04_lc_ratio": Entry(STARTS_04, ("attractors", 0, "Ac_over_Au"), "{:.4f}"),
