@@ -83,6 +83,11 @@ def largest_modulus(d):
     return max(_moduli(d["multipliers"]))
 
 
+def first_orbit_largest_modulus(d):
+    """`orbit --continue`: the largest |multiplier| of the first row."""
+    return max(_moduli(d["orbits"][0]["multipliers"]))
+
+
 def multipliers_text(mults):
     """'2.930, 1.000, 0.153' / '0.500, 0.995 +- 0.101i': complex pairs written once."""
     out, skip = [], False
@@ -276,6 +281,7 @@ DP5 = {tag: ("cli", "simulate", "--d0", d0, "--rm", rm, "--chi", chi, "--integra
        for tag, (d0, rm, chi) in DP5_CASES.items()}
 DP5["04r"] = DP5["04"] + ("--start", "0.6744,-1.133,0.3071,0")
 DP5["10_400"] = DP5["10"][:-2]  # the default 400 periods: the window moved, the integrator kept
+DP5["10_5000"] = DP5["10"] + ("--lyapunov-periods", "5000")
 SIM_RIG = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v4300.mat", "--out", "{tmp}/u168", "&&",
            "identify", "{tmp}/u168/k168Nm_v4300.csv", "--write-rig", "{tmp}/u168/rig.json", "&&",
            "simulate", "--rig", "{tmp}/u168/rig.json")
@@ -398,7 +404,7 @@ REGISTRY = {
     "orb10_max": Entry(ORBIT["1.0"], largest_modulus, "{:.1f}"),
     "orb20_max": Entry(ORBIT["2.0"], largest_modulus, "{:.2f}"),
     "orbnat_Omega": Entry(ORBIT_16_NATURAL, ("orbits", 0, "Omega"), "{:.4f}"),
-    "orbnat_max": Entry(ORBIT_16_NATURAL, lambda d: max(_moduli(d["orbits"][0]["multipliers"])), "{:.1f}"),
+    "orbnat_max": Entry(ORBIT_16_NATURAL, first_orbit_largest_modulus, "{:.1f}"),
     "orbnat_lost_lo": Entry(ORBIT_16_NATURAL, lost_between(0), "{:g}"),
     "orbnat_lost_hi": Entry(ORBIT_16_NATURAL, lost_between(1), "{:g}"),
     **{f"cont16_sp{i}_{w}": Entry(CONT_16, special_at(i, w), "{:.7f}" if w == "p" else "{}")
