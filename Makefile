@@ -30,6 +30,7 @@ bench: $(STAMP)
 		echo "numbalsoda could not be installed (needs gfortran): benchmarking without it"
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
 	$(BIN)/python benchmarks/bench_design.py --out benchmarks/RESULTS_design.md
+	$(BIN)/python benchmarks/bench_diagnose.py --out benchmarks/RESULTS_diagnose.md
 
 # the README's measured numbers (markers <!--n:KEY-->) from one run, the test suite included
 readme: $(STAMP)
@@ -46,8 +47,11 @@ derive: $(STAMP)
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
 
-# the blind catalogue's held-out half (tests/blind_catalogue.py), scored by tests/blind_evaluate.py
+# the blind catalogue (tests/blind_catalogue.py), scored by tests/blind_evaluate.py: the tune half the
+# thresholds were chosen on (seeds 0-124 even) and a held-out half nobody had seen (seeds 1009-1133 odd)
 .PHONY: catalogue
 catalogue: $(STAMP)
-	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout-1008 --half holdout --first-seed 1008
-	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-1008 --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
+	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/tune --half tune --jobs 2
+	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout-1008 --half holdout --first-seed 1008 --jobs 2
+	$(BIN)/python tests/blind_evaluate.py catalogue/tune --jobs 2 --out catalogue/tune-report.md --json catalogue/tune-scores.json
+	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-1008 --jobs 2 --out docs/blind_catalogue.md --json catalogue/holdout-scores.json

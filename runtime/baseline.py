@@ -81,6 +81,7 @@ class Ctx:
     il: tuple | None = None
     detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
     noise: NoiseModel | None = None
+    null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
 
     def flights(self, imp=None, **kw):
         """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""

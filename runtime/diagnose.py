@@ -62,6 +62,12 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
     # per candidate: "nothing larger than this" when the verdict does not name it
     verdict["detection_limits"] = {c["effect"]: c["detection_limit"] for c in cands if c.get("detection_limit")}
+    if ctx.null is not None:  # asked for by the verdict (runtime/null_model.py)
+        from . import null_model
+
+        baseline["null_model"] = {"replicates": ctx.null["replicates"], "impacts": ctx.null["impacts"],
+                                  "friction_law": ctx.null["friction_law"], "notes": ctx.null["notes"],
+                                  "floors": {k: null_model.floor(ctx.null, k) for k in ctx.groups}}
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
            "detection_limits": verdict["detection_limits"],
            "recording": rec.path, "warnings": list(rec.warnings)}

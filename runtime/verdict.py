@@ -7,6 +7,7 @@ import numpy as np
 
 from .baseline import Ctx, _phase
 from .candidates import explain
+from . import null_model
 from .signal import odd, velocity_noise
 
 DELTA_BIC = 10.0  # strong evidence, with the noise known
@@ -26,6 +27,9 @@ MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be na
 # `unexplained` only past this many times a group's MISFIT: below it, clean recordings of the tune half
 # misfit too (faint impacts the detector cannot see, flights across them), so the verdict is `none`
 UNEXPLAINED = 1.0
+# ... and only past this many times the misfit the baseline's own simulations show when diagnosed the
+# same way (runtime/null_model.py; the largest ratio the tune half's 21 clean recordings reach is 2.69)
+NULL_UNEXPLAINED = 3.0
 
 
 def misfit_limits(ctx: Ctx):
@@ -191,6 +195,19 @@ def decide(ctx: Ctx, cands, mismatch):
         return {"effect": "none", "explanation": f"the paper's model fits {within} "
                 f"(largest misfit {wg.misfit:.2f} x noise, in {wg.name}); no candidate is needed",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m"}, None
+    # before calling it unexplained: does the paper's model, simulated like this recording, misfit as much?
+    if ctx.null is None:
+        ctx.null = null_model.null_statistics(ctx)
+    ratios = {nm: g.misfit / max(1.0, null_model.floor(ctx.null, nm))
+              for nm, g in ctx.groups.items() if null_model.floor(ctx.null, nm) is not None}
+    if ratios and max(ratios.values()) <= NULL_UNEXPLAINED:
+        nm = max(ratios, key=ratios.get)
+        g = ctx.groups[nm]
+        return {"effect": "none", "explanation": f"the paper's model misfits ({nm}: {g.misfit:.2f} x noise), but "
+                f"no more than its own simulations of this recording do when diagnosed the same way "
+                f"({null_model.floor(ctx.null, nm):.2f} x noise over {ctx.null['replicates']} replicates; "
+                f"ratio {ratios[nm]:.2f} <= {NULL_UNEXPLAINED}); no candidate is needed",
+                "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": "m"}, None
     structure = _sparse_residual(ctx)
     terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"
     partial = [c for c in cands if c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["cv_gain"] > MIN_CV_GAIN]

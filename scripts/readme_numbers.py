@@ -308,7 +308,8 @@ REGISTRY = {
     "starts04_random_lyap": Entry(STARTS_04, ("attractors", 2, "lyapunov"), "{:+.4f}"),
     "mass_168": Entry(IDENTIFY_168, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
     "mass_1002": Entry(IDENTIFY_1002, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
-    **{f"holdout_{tag}_{what}": Entry(("file", "catalogue/holdout-scores.json"), ("summary", level, key), fmt)
+    **{f"{half}_{tag}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), ("summary", level, key), fmt)
+       for half in ("holdout", "tune")
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -22,6 +23,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 CRASH, TIMEOUT = "(crash)", "(timeout)"
+# each diagnosis on one thread: several run side by side with --jobs, and BLAS threads would fight
+ONE_THREAD = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                  NUMBA_NUM_THREADS="1")
 
 
 def run_one(csv, rig, timeout):
@@ -31,7 +35,7 @@ def run_one(csv, rig, timeout):
         cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), "--rig", str(rig), f"--json={out}"]
         t0 = time.perf_counter()
         try:
-            p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=ONE_THREAD)
         except subprocess.TimeoutExpired:
             return TIMEOUT, None, f"no verdict in {timeout} s", time.perf_counter() - t0
         dt = time.perf_counter() - t0
@@ -81,21 +85,32 @@ def classify(label, verdict):
     return "miss"
 
 
-def evaluate(folder: Path, timeout, subset=None, log=print):
+def evaluate(folder: Path, timeout, subset=None, log=print, jobs=1):
+    """Rows in id order; `jobs` recordings diagnosed at once (each in its own process, one BLAS thread)."""
+    from concurrent.futures import ThreadPoolExecutor
+
     rows = []
     ids = sorted(p.stem for p in (folder / "truth").glob("*.json"))[:subset]
-    for i, rid in enumerate(ids):
-        truth = json.loads((folder / "truth" / f"{rid}.json").read_text())
-        verdict, d, note, dt = run_one(folder / f"{rid}.csv", folder / f"{rid}.json", timeout)
-        row = {"id": rid, "label": truth["label"], "level": truth["noise"]["level"], "sensor": truth["sensor"],
-               "rig": truth["rig"], "strength": truth["strength"], "verdict": verdict, "note": note,
-               "seconds": round(dt, 2)}
-        row["outcome"] = classify(row["label"], verdict)
-        if row["outcome"] == "miss":
-            row["detection_limit"] = detection_limit(d, row["label"])
-        rows.append(row)
-        log(f"[{i + 1}/{len(ids)}] {rid}: {row['label']} -> {verdict} ({row['outcome']}, {dt:.1f} s)")
+    with ThreadPoolExecutor(max(1, jobs)) as pool:
+        runs = pool.map(lambda rid: run_one(folder / f"{rid}.csv", folder / f"{rid}.json", timeout), ids)
+        for i, (rid, res) in enumerate(zip(ids, runs)):
+            rows.append(_row(folder, rid, res))
+            r = rows[-1]
+            log(f"[{i + 1}/{len(ids)}] {rid}: {r['label']} -> {r['verdict']} ({r['outcome']}, {r['seconds']:.1f} s)")
     return rows
+
+
+def _row(folder, rid, res):
+    """One scored row: the truth beside the verdict."""
+    truth = json.loads((folder / "truth" / f"{rid}.json").read_text())
+    verdict, d, note, dt = res
+    row = {"id": rid, "label": truth["label"], "level": truth["noise"]["level"], "sensor": truth["sensor"],
+           "rig": truth["rig"], "strength": truth["strength"], "verdict": verdict, "note": note,
+           "seconds": round(dt, 2)}
+    row["outcome"] = classify(row["label"], verdict)
+    if row["outcome"] == "miss":
+        row["detection_limit"] = detection_limit(d, row["label"])
+    return row
 
 
 def summarize(rows):
@@ -173,6 +188,7 @@ def main(argv=None):
     ap.add_argument("--json", help="rows and summary as JSON")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per recording")
     ap.add_argument("--subset", type=int, help="only the first N recordings")
+    ap.add_argument("--jobs", type=int, default=1, help="recordings diagnosed at once")
     ap.add_argument("--detail", action="store_true",
                     help="name the recordings and their true strengths in the report (not for a held-out half)")
     a = ap.parse_args(argv)
@@ -180,7 +196,7 @@ def main(argv=None):
     if not (folder / "truth").is_dir():
         print(f"error: {folder}: no truth/ folder (make one with tests/blind_catalogue.py)", file=sys.stderr)
         return 2
-    rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True))
+    rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True), jobs=a.jobs)
     cmd = "python tests/blind_evaluate.py " + " ".join(argv if argv is not None else sys.argv[1:])
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(report_md(rows, folder, cmd, a.detail))

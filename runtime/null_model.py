@@ -1,0 +1,167 @@
+"""What a clean recording like this one looks like to `diagnose`: the null model, by simulation.
+
+The calibrated baseline (friction, omega, x0 and the slow offset fitted; rm, chi from the impact
+law where fitted, else the sheet's; the sheet's clearance) is simulated from the recording's own
+state by the event-driven simulator, sampled like the recording (same times, same sensor: an
+accelerometer's replicate is the acceleration averaged over each sample interval, so an impact is
+a pulse), and the recording's measured noise (its spectrum, runtime/signal.NoiseModel) is added.
+Each replicate then goes through the same pipeline (build_context, every candidate's fitter).
+
+What the replicates give is the recording's own floor: the misfit a group shows when nothing is
+missing (faint impacts the detector cannot see, flights across them, the integration's leftovers,
+all at this recording's noise, impact rate and length). `diagnose` asks for it before it calls a
+recording `unexplained` (runtime/verdict.decide): a misfit the paper's model also shows on its own
+simulations is no evidence of missing physics. Optionally (fitters given) the replicates also give
+the gain each candidate finds there by absorbing noise or the pipeline's own errors.
+"""
+from __future__ import annotations
+
+import math
+import numpy as np
+
+from . import integrator as ig
+from .recording import Recording
+from .signal import acceleration_noise
+
+REPLICATES = 3  # simulations per recording; each costs about one pipeline run
+
+
+def _dampers(ctx):
+    """[(source, rm, chi, d0 or None)]: the rig sheet's and the impact law's fit where usable."""
+    rig, c = ctx.rec.rig, ctx.coef
+    if not (rig.has_damper and ctx.half_clearance):
+        return [("none", 0.0, 1.0, None)]
+    d0 = ctx.half_clearance / c["x0"]
+    out = []
+    if ctx.rm > 0 and rig.restitution and 0 < rig.restitution <= 1:
+        out.append(("from the rig sheet", ctx.rm, float(rig.restitution), d0))
+    if ctx.il is not None:
+        p, q = ctx.il[3]
+        if 0 < q and 0 < p[0] * (1 + q) - 1 <= 1:
+            out.append(("fitted", float(q), float(p[0] * (1 + q) - 1), d0))
+    return out or [("none", 0.0, 1.0, None)]
+
+
+def _run(ctx, friction, damper, n, h):
+    c = ctx.coef
+    x0, w = c["x0"], c["omega"]
+    i0 = max(4, int(round(0.25 * 2 * math.pi / w / ctx.dt)))
+    u0, up0 = (ctx.x[i0] - ctx.offset[i0]) / x0, ctx.v[i0] / (x0 * w)
+    _, rm, chi, d0 = damper
+    par = np.array([friction["alpha"], friction["beta"], friction["gamma"], d0 or 1.0, rm, chi])
+    periods = n * h / (2 * math.pi)
+    out = ig.integrate(np.array([u0, up0, u0, up0]), ig.FREE if d0 else ig.NO_DAMPER, (n - 1) * h + 1e-9,
+                       0.0, h, n, par, 1e-9, 1e-11, 0.1, int(60 * periods + 1000), 10**8, 1e-6 if d0 else 0.0)
+    n_imp = int(np.count_nonzero(np.abs(out[2][: int(out[4])]) == 1)) if d0 else 0
+    return out[0], i0, ig.STATUS_TEXT[int(out[8])], n_imp
+
+
+def _simulate(ctx, n, h):
+    """Full state (u, u', u2, u2') of the baseline at n samples h apart (tau), from the recording's
+    state a quarter period in; the sample index it starts at; status; which friction law.
+
+    The friction law and the damper's rm, chi are the fitted ones or the rig sheet's, whichever
+    simulation comes closer to the recording's amplitude and impact count (with a damper, impacts too
+    faint to detect pull the free-flight and impact-law fits off; a null model that does not move like
+    the recording calibrates nothing)."""
+    sheet = ctx.rec.rig.friction
+    laws = [("fitted", ctx.coef)] + ([("from the rig sheet", sheet)] if sheet else [])
+    options = [(f"friction {a}, damper {b[0]}", fr, b) for a, fr in laws for b in _dampers(ctx)]
+    x0 = ctx.coef["x0"]
+    amp_rec = 0.5 * float(np.ptp(ctx.x[len(ctx.x) // 2:] - ctx.offset[len(ctx.x) // 2:]))
+    imp_rec = 0 if ctx.imp is None else len(ctx.imp.t)
+    best = None
+    for name, fr, damper in options:
+        state, i0, status, n_imp = _run(ctx, fr, damper, n, h)
+        u = state[len(state) // 2:, 0]
+        amp = 0.5 * x0 * float(np.ptp(u)) if np.all(np.isfinite(u)) else np.inf
+        err = abs(math.log(max(amp, 1e-30) / max(amp_rec, 1e-30))) + abs(math.log((n_imp + 5) / (imp_rec + 5)))
+        if best is None or err < best[0]:
+            best = (err, state, i0, status, name)
+    return best[1], best[2], best[3], best[4]
+
+
+def replicates(ctx, k=REPLICATES, seed=2024):
+    """k synthetic recordings of the calibrated baseline, sampled and noised like ctx.rec
+    (a list of (Recording, status))."""
+    rec = ctx.rec
+    c = ctx.coef
+    x0, w = c["x0"], c["omega"]
+    rng = np.random.default_rng(seed)
+    accel = rec.displacement is None
+    n = len(ctx.t)
+    if accel:  # velocities half a sample either side of each sample: the average acceleration
+        state, i0, status, law = _simulate(ctx, 2 * (n - 4) + 1, w * ctx.dt / 2)
+        up = state[1::2, 1]
+        a = x0 * w**2 * np.diff(up) / (w * ctx.dt)
+        t = ctx.t[i0 + 1:i0 + 1 + len(a)]  # a[j] is centred on sample i0 + j + 1
+        anoise = getattr(ctx.noise, "accel", None) or acceleration_noise(rec).accel  # measured on the acceleration
+    else:
+        state, i0, status, law = _simulate(ctx, n - 4, w * ctx.dt)
+        t = ctx.t[i0:i0 + len(state)]
+    out = []
+    for _ in range(k):
+        if accel:
+            y = a[: len(t)] + anoise.sample(len(t), rng)
+            r = Recording(time=t - t[0], displacement=None, acceleration=y, rig=rec.rig, path="(null replicate)")
+        else:
+            m = len(t)
+            x = ctx.offset[i0:i0 + m] + x0 * state[:m, 0] + ctx.noise.sample(m, rng)
+            r = Recording(time=t - t[0], displacement=x, acceleration=None, rig=rec.rig, path="(null replicate)")
+        out.append((r, status, law))
+    return out
+
+
+def null_statistics(ctx, fitters=None, effect_ids=(), k=REPLICATES, log=lambda m: None) -> dict:
+    """The pipeline run on k replicates: per group its misfit, per candidate and group the RMS gain
+    it finds there (a clean recording's gain: what absorbing noise and the pipeline's own errors
+    gives), its Delta chi^2 and held-out gain. Replicates that fail are counted, not hidden."""
+    from .baseline import build_context
+
+    groups, cands, impacts, notes = {}, {}, [], []
+    laws = set()
+    for j, (rec, status, law) in enumerate(replicates(ctx, k)):
+        laws.add(law)
+        try:
+            c = build_context(rec)
+        except Exception as exc:  # a replicate the pipeline cannot read is no floor; say so
+            notes.append(f"replicate {j}: {type(exc).__name__}: {exc}"[:160])
+            continue
+        if status != "ok":
+            notes.append(f"replicate {j}: simulation {status}")
+        impacts.append(0 if c.imp is None else int(len(c.imp.t)))
+        for name, g in c.groups.items():
+            groups.setdefault(name, []).append(g.misfit)
+        for eid in effect_ids if fitters else ():
+            try:
+                res = fitters[eid](c)
+            except Exception as exc:
+                notes.append(f"replicate {j}, {eid}: {type(exc).__name__}"[:160])
+                continue
+            gs = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
+                                                                  if res.get("group") is not None else None))
+            if not gs:
+                continue
+            for name, g in gs.items():
+                g0 = c.groups.get(name)
+                if g0 is None or g0.rms <= 0:
+                    continue
+                cands.setdefault(eid, {}).setdefault(name, []).append(
+                    {"gain": float(1 - g.rms / g0.rms), "cv_gain": float(res["cv_gain"]),
+                     "misfit_before": g0.misfit, "misfit_after": g.misfit})
+    log("null model: " + ", ".join(f"{n} misfit {np.median(v):.2f}" for n, v in groups.items())
+        + f" ({len(impacts)} replicates)")
+    return {"replicates": len(impacts), "friction_law": sorted(laws), "groups": groups, "candidates": cands, "impacts": impacts, "notes": notes}
+
+
+def floor(null, group):
+    """The misfit a clean recording like this one shows in `group` (median over replicates; None if
+    no replicate had the group)."""
+    v = (null or {}).get("groups", {}).get(group)
+    return float(np.median(v)) if v else None
+
+
+def null_gain(null, effect, group):
+    """The largest RMS gain `effect` found in `group` on the replicates (0 if none)."""
+    v = (null or {}).get("candidates", {}).get(effect, {}).get(group)
+    return max(0.0, max(d["gain"] for d in v)) if v else 0.0
