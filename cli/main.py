@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -744,5 +745,23 @@ def main(argv=None):
         return 1
 
 
+def run():
+    """The program (console script and `python -m impactdamper`): main() in a process that ends with it.
+
+    Start-up leaves ~10^5 long-lived objects (numba's typing and target registries, scipy), which the
+    collector's full passes would traverse again and again while they load, and once more in the
+    interpreter's final collections at exit. So full passes are rarer (young objects are still collected
+    at the default rate) and, at exit, everything alive is frozen out of the final collections. Together
+    about 0.15 s of a warm `solve` (benchmarks/bench.py, start-up); output and exit status unchanged.
+    Not in main(), which tests call in-process.
+    """
+    gc.set_threshold(gc.get_threshold()[0], 100, 100)
+    try:
+        code = main()
+    finally:
+        gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
