@@ -574,13 +574,15 @@ def build_parser():
     _add_json(p)
     p.set_defaults(func=cmd_derive)
 
-    _subcommand(sub, "limit-cycle", cmd_limit_cycle, "eq. (11): amplitude of the uncontrolled limit cycle",
-                "Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
+    p = _subcommand(sub, "limit-cycle", cmd_limit_cycle, "eq. (11): amplitude of the uncontrolled limit cycle",
+                    "Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
+    p.set_defaults(short_lived=True)  # see run()
 
-    _subcommand(sub, "solve", cmd_solve, "two-impact periodic solution by equivalent linearization",
-                "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
-                "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
-                "found.", damper=True)
+    p = _subcommand(sub, "solve", cmd_solve, "two-impact periodic solution by equivalent linearization",
+                    "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
+                    "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
+                    "found.", damper=True)
+    p.set_defaults(short_lived=True)  # see run()
 
     p = _subcommand(sub, "simulate", cmd_simulate, "event-driven simulation of eq. (13) with impacts",
                     "Integrate the oscillator with the impact damper (DOP853 by default, --integrator dp5 for "
@@ -718,6 +720,8 @@ def main(argv=None):
         print(f"error: {exc}", file=sys.stderr)
         return 2
     args = ap.parse_args(argv)
+    if _PROGRAM and not getattr(args, "short_lived", False):
+        gc.enable()  # run() loads with the collector off; only the short analytic commands finish without it
     try:
         check_outputs(args)
         apply_rig(args)
@@ -745,17 +749,24 @@ def main(argv=None):
         return 1
 
 
+_PROGRAM = False  # True in the process run() started: it ends when main() returns
+
+
 def run():
     """The program (console script and `python -m impactdamper`): main() in a process that ends with it.
 
-    Start-up leaves ~10^5 long-lived objects (numba's typing and target registries, scipy), which the
-    collector's full passes would traverse again and again while they load, and once more in the
-    interpreter's final collections at exit. So full passes are rarer (young objects are still collected
-    at the default rate) and, at exit, everything alive is frozen out of the final collections. Together
-    about 0.15 s of a warm `solve` (benchmarks/bench.py, start-up); output and exit status unchanged.
-    Not in main(), which tests call in-process.
+    Start-up leaves ~10^5 long-lived objects (numba's typing and target registries, scipy) that the
+    collector would traverse again and again while they load, and once more in the interpreter's final
+    collections at exit. So the collector starts off; main() turns it back on after parsing for every
+    command except the short analytic ones (solve, limit-cycle: a few dozen root finds, done without it),
+    with full passes made rarer; at exit everything alive is frozen out of the final collections.
+    Together about 0.17 s of a warm `solve` (benchmarks/bench.py, start-up); output and exit status
+    unchanged. Not in main() itself, which tests call in-process.
     """
+    global _PROGRAM
+    _PROGRAM = True
     gc.set_threshold(gc.get_threshold()[0], 100, 100)
+    gc.disable()
     try:
         code = main()
     finally:
