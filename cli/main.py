@@ -574,15 +574,15 @@ def build_parser():
     _add_json(p)
     p.set_defaults(func=cmd_derive)
 
-    p = _subcommand(sub, "limit-cycle", cmd_limit_cycle, "eq. (11): amplitude of the uncontrolled limit cycle",
-                    "Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
-    p.set_defaults(short_lived=True)  # see run()
+    _subcommand(sub, "limit-cycle", cmd_limit_cycle, "eq. (11): amplitude of the uncontrolled limit cycle",
+                "Averaged limit-cycle amplitude A1 (eq. (11)), non-dimensional and in mm for the paper's rig.")
 
-    p = _subcommand(sub, "solve", cmd_solve, "two-impact periodic solution by equivalent linearization",
-                    "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
-                    "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
-                    "found.", damper=True)
-    p.set_defaults(short_lived=True)  # see run()
+    _subcommand(sub, "solve", cmd_solve, "two-impact periodic solution by equivalent linearization",
+                "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
+                "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
+                "found.", damper=True)
+    for name in ("solve", "limit-cycle"):  # short analytic commands: see run()
+        sub.choices[name].set_defaults(short_lived=True)
 
     p = _subcommand(sub, "simulate", cmd_simulate, "event-driven simulation of eq. (13) with impacts",
                     "Integrate the oscillator with the impact damper (DOP853 by default, --integrator dp5 for "
