@@ -760,8 +760,9 @@ def run():
     collections at exit. So the collector starts off; main() turns it back on after parsing for every
     command except the short analytic ones (solve, limit-cycle: a few dozen root finds, done without it),
     with full passes made rarer; at exit everything alive is frozen out of the final collections.
-    Together about 0.17 s of a warm `solve` (benchmarks/bench.py, start-up); output and exit status
-    unchanged. Not in main() itself, which tests call in-process.
+    Together about a quarter of a warm `solve`'s wall time (0.64 -> 0.49 s, interleaved runs timed as
+    benchmarks/bench.py times start-up); output and exit status unchanged. Not in main() itself, which
+    tests call in-process.
     """
     global _PROGRAM
     _PROGRAM = True
