@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -580,6 +581,8 @@ def build_parser():
                 "Solve the eliminated 3-equation system of section 5.2 for (a, Omega, tau1), recover the other "
                 "unknowns and check the solution is a two-impact motion. Exit status 3 when no valid solution is "
                 "found.", damper=True)
+    for name in ("solve", "limit-cycle"):  # short analytic commands: see run()
+        sub.choices[name].set_defaults(short_lived=True)
 
     p = _subcommand(sub, "simulate", cmd_simulate, "event-driven simulation of eq. (13) with impacts",
                     "Integrate the oscillator with the impact damper (DOP853 by default, --integrator dp5 for "
@@ -717,6 +720,8 @@ def main(argv=None):
         print(f"error: {exc}", file=sys.stderr)
         return 2
     args = ap.parse_args(argv)
+    if _PROGRAM and not getattr(args, "short_lived", False):
+        gc.enable()  # run() loads with the collector off; only the short analytic commands finish without it
     try:
         check_outputs(args)
         apply_rig(args)
@@ -744,5 +749,31 @@ def main(argv=None):
         return 1
 
 
+_PROGRAM = False  # True in the process run() started: it ends when main() returns
+
+
+def run():
+    """The program (console script and `python -m impactdamper`): main() in a process that ends with it.
+
+    Start-up leaves ~10^5 long-lived objects (numba's typing and target registries, scipy) that the
+    collector would traverse again and again while they load, and once more in the interpreter's final
+    collections at exit. So the collector starts off; main() turns it back on after parsing for every
+    command except the short analytic ones (solve, limit-cycle: a few dozen root finds, done without it),
+    with full passes made rarer; at exit everything alive is frozen out of the final collections.
+    Together about a quarter of a warm `solve`'s wall time (0.64 -> 0.49 s, interleaved runs timed as
+    benchmarks/bench.py times start-up); output and exit status unchanged. Not in main() itself, which
+    tests call in-process.
+    """
+    global _PROGRAM
+    _PROGRAM = True
+    gc.set_threshold(gc.get_threshold()[0], 100, 100)
+    gc.disable()
+    try:
+        code = main()
+    finally:
+        gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
