@@ -69,6 +69,10 @@ def main(argv=None):
               + f" (slowest {worst:.1f} s).", ""]
     text = "\n".join(lines)
     Path(a.out).write_text(text)
+    Path(a.out).with_suffix(".json").write_text(json.dumps(
+        {"duration_s": duration, "quick": a.quick, "target_s": target, "slowest_s": worst,
+         "rows": [dict(zip(("recording", "samples", "wall_min_s", "wall_max_s", "verdict", "impacts"), r)) for r in rows]},
+        indent=1) + "\n")
     print(text)
 
 

@@ -313,6 +313,8 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
+    "bench_diagnose_damper_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 0, "wall_min_s"), "{:.1f}"),
+    "bench_diagnose_free_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 1, "wall_min_s"), "{:.1f}"),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
     "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
     "design_rec_material": Entry(DESIGN_PAPER, ("recommended", "material")),
