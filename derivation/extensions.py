@@ -37,22 +37,40 @@ def _features(force, params):
     return [sp.diff(force, p) for p in params]
 
 
+SPRING_ORDERS = range(2, 9)  # Chebyshev orders of the spring's correction (the linear part is the baseline's)
+FRICTION_ORDERS = range(4, 11)  # orders beyond the cubic of eq. (4), which the baseline fits
+CHEB_ARGS = [(u, "displacement"), (up, "velocity"), (w, "relative velocity of the secondary"),
+             (sp.Symbol("centre", real=True), "centre of the scaled variable's range"),
+             (sp.Symbol("half_range", real=True), "half its range: the recording's range maps to [-1, 1]")]
+
+
+def _chebyshev_force(x, orders, name):
+    """f = sum_j a_j T_j(z), z = (x - centre) / half_range: a general smooth law on the recording's range.
+
+    Chebyshev, not monomials: the occupancy of a near-harmonic motion is the arcsine law, the weight
+    under which T_j (j >= 2) are orthogonal to 1 and x (j >= 4: to every cubic), so each coefficient is
+    the part of the law that the baseline's own terms cannot absorb."""
+    centre, half = CHEB_ARGS[3][0], CHEB_ARGS[4][0]
+    z = sp.Symbol("z", real=True)
+    coeffs = [sp.Symbol(f"{name}{j}", real=True) for j in orders]
+    f = sum(a * sp.horner(sp.expand(sp.chebyshevt(j, z))).subs(z, (x - centre) / half) for a, j in zip(coeffs, orders))
+    return f, coeffs, _features(f, coeffs)
+
+
 def friction_higher_order():
-    d4, d5 = sp.symbols("delta4 delta5", real=True)
-    f = d4 * up**4 + d5 * up**5
-    return Effect("friction_higher_order", "friction beyond the cubic Taylor series of eq. (4): terms in u'^4, u'^5",
-                  "free_flight", ((d4, "coefficient of u'^4"), (d5, "coefficient of u'^5")),
-                  {"features": ([(u, "displacement"), (up, "velocity"), (w, "relative velocity of the secondary")],
-                                _features(f, (d4, d5)), "d f / d(delta4, delta5)")})
+    f, coeffs, feats = _chebyshev_force(up, FRICTION_ORDERS, "c")
+    return Effect("friction_higher_order", "friction beyond the cubic Taylor series of eq. (4): a smooth law of the "
+                  "velocity u' (Chebyshev orders 4 and up on the recording's velocity range)", "free_flight",
+                  tuple((a, f"coefficient of T_{j}(z), z the scaled velocity") for a, j in zip(coeffs, FRICTION_ORDERS)),
+                  {"features": (CHEB_ARGS, feats, "d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity")})
 
 
 def spring_nonlinearity():
-    k2, k3 = sp.symbols("kappa2 kappa3", real=True)
-    f = k2 * u**2 + k3 * u**3
-    return Effect("spring_nonlinearity", "a non-linear spring: restoring force u + kappa2 u^2 + kappa3 u^3",
-                  "free_flight", ((k2, "quadratic spring coefficient"), (k3, "cubic spring coefficient")),
-                  {"features": ([(u, "displacement"), (up, "velocity"), (w, "relative velocity of the secondary")],
-                                _features(f, (k2, k3)), "d f / d(kappa2, kappa3)")})
+    f, coeffs, feats = _chebyshev_force(u, SPRING_ORDERS, "k")
+    return Effect("spring_nonlinearity", "a non-linear spring: restoring force u + f(u), f a smooth law of the "
+                  "displacement (Chebyshev orders 2 and up on the recording's range)", "free_flight",
+                  tuple((a, f"coefficient of T_{j}(z), z the scaled displacement") for a, j in zip(coeffs, SPRING_ORDERS)),
+                  {"features": (CHEB_ARGS, feats, "d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement")})
 
 
 def secondary_friction():
@@ -72,15 +90,21 @@ def secondary_friction():
 
 
 def restitution_velocity():
-    chi0, chi1 = sp.symbols("chi0 chi1", real=True)
+    # chi(s) of the impact speed s, fitted nonparametrically: piecewise-linear between nodes at
+    # quantiles of the recording's impact speeds (constant beyond the end nodes), one value per node.
+    # The curve is sum_j chi_j hat_j(s); hat_j rises from node j-1 to node j and falls to node j+1.
+    speed, lo, mid, hi, chi_s = sp.symbols("speed node_before node node_after chi_speed", real=True)
+    hat = sp.Max(0, sp.Min((speed - lo) / (mid - lo), (hi - speed) / (hi - mid), 1))
     pre_p, pre_s = sp.symbols("pre_primary pre_secondary", real=True)
-    chi_v = chi0 - chi1 * sp.Abs(pre_p - pre_s)
-    post_p, post_s = model.impact_map(pre_p, pre_s, restitution=chi_v)
-    return Effect("restitution_velocity", "a coefficient of restitution that falls with impact speed: "
-                  "chi = chi0 - chi1 |approach velocity|", "impact_law",
-                  ((chi0, "restitution at zero impact speed"), (chi1, "fall of restitution per unit impact speed")),
-                  {"impact_map": ([(pre_p, "primary velocity before"), (pre_s, "secondary velocity before"),
-                                   (model.rm, "mass ratio m/M"), (chi0, "chi0"), (chi1, "chi1")],
+    post_p, post_s = model.impact_map(pre_p, pre_s, restitution=chi_s)
+    return Effect("restitution_velocity", "a coefficient of restitution that depends on impact speed: chi(s), "
+                  "a piecewise-linear curve through a few nodes at quantiles of the impact speeds", "impact_law",
+                  ((chi_s, "restitution at this impact's speed, from the curve"),),
+                  {"node_weight": ([(speed, "impact speed (clamped to the end nodes)"), (lo, "previous node"),
+                                    (mid, "this node"), (hi, "next node")], [hat],
+                                   "weight of this node's value at this speed (the weights sum to 1)"),
+                   "impact_map": ([(pre_p, "primary velocity before"), (pre_s, "secondary velocity before"),
+                                   (model.rm, "mass ratio m/M"), (chi_s, "restitution at this impact's speed")],
                                   [post_p, post_s], "(primary, secondary) velocity after")})
 
 

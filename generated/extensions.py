@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 5514256c8fb77e2e. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 7fd0ad0b14bbd4f2. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -63,24 +63,36 @@ def contact_compliance_contact_ramp_after(s, Tc):
 
 
 @numba.njit(cache=True, fastmath=False)
-def restitution_velocity_impact_map(pre_primary, pre_secondary, rm, chi0, chi1):
+def restitution_velocity_node_weight(speed, node_before, node, node_after):
+    """restitution_velocity: weight of this node's value at this speed (the weights sum to 1).
+
+    Arguments, in order:
+        speed: impact speed (clamped to the end nodes)
+        node_before: previous node
+        node: this node
+        node_after: next node
+    Returns: weight of this node's value at this speed (the weights sum to 1)
+    """
+    _t0 = -speed
+    return max(0.0, min(1.0, -(_t0 + node_after)/(node - node_after), -(_t0 + node_before)/(node - node_before)))
+
+
+@numba.njit(cache=True, fastmath=False)
+def restitution_velocity_impact_map(pre_primary, pre_secondary, rm, chi_speed):
     """restitution_velocity: (primary, secondary) velocity after.
 
     Arguments, in order:
         pre_primary: primary velocity before
         pre_secondary: secondary velocity before
         rm: mass ratio m/M
-        chi0: chi0
-        chi1: chi1
+        chi_speed: restitution at this impact's speed
     Returns: (primary, secondary) velocity after
     """
     _t0 = 1.0/(rm + 1.0)
     _t1 = pre_secondary*rm
-    _t2 = chi0*pre_primary
-    _t3 = chi1*abs(pre_primary - pre_secondary)
-    _t4 = _t3*pre_primary
-    _t5 = _t1 + pre_primary
-    return (_t0*(-_t1*_t3 + _t1*chi0 - _t2*rm + _t4*rm + _t5), _t0*(_t2 + _t3*pre_secondary - _t4 + _t5 - chi0*pre_secondary))
+    _t2 = chi_speed*pre_primary
+    _t3 = _t1 + pre_primary
+    return (_t0*(_t1*chi_speed - _t2*rm + _t3), _t0*(_t2 + _t3 - chi_speed*pre_secondary))
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -108,16 +120,27 @@ def stick_slip_release_margin(u, s_static):
 
 
 @numba.njit(cache=True, fastmath=False)
-def spring_nonlinearity_features(u, up, w):
-    """spring_nonlinearity: d f / d(kappa2, kappa3).
+def spring_nonlinearity_features(u, up, w, centre, half_range):
+    """spring_nonlinearity: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement.
 
     Arguments, in order:
         u: displacement
         up: velocity
         w: relative velocity of the secondary
-    Returns: d f / d(kappa2, kappa3)
+        centre: centre of the scaled variable's range
+        half_range: half its range: the recording's range maps to [-1, 1]
+    Returns: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement
     """
-    return (((u)*(u)), ((u)*(u)*(u)))
+    _t0 = (1.0/((half_range)*(half_range)))
+    _t1 = centre - u
+    _t2 = ((_t1)*(_t1))
+    _t3 = _t0*_t2
+    _t4 = 4.0*_t3
+    _t5 = -_t4
+    _t6 = _t1/half_range
+    _t7 = 8.0*_t3
+    _t8 = _t0*((_t1)*(_t1))
+    return (2.0*_t0*_t2 - 1.0, _t6*(_t5 + 3.0), -_t7*(1.0 - _t3) + 1.0, -_t6*(-_t4*(_t5 + 5.0) + 5.0), 2.0*_t0*_t2*(-_t7*(3.0 - 2.0*_t8) + 9.0) - 1.0, _t6*(-_t7*(-2.0*_t3*(7.0 - 4.0*_t8) + 7.0) + 7.0), -32.0*_t3*(-_t3*(-_t4*(2.0 - _t8) + 5.0) + 1.0) + 1.0)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -135,16 +158,30 @@ def clearance_asymmetry_wall_gaps(x1, x2, d0, e):
 
 
 @numba.njit(cache=True, fastmath=False)
-def friction_higher_order_features(u, up, w):
-    """friction_higher_order: d f / d(delta4, delta5).
+def friction_higher_order_features(u, up, w, centre, half_range):
+    """friction_higher_order: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity.
 
     Arguments, in order:
         u: displacement
         up: velocity
         w: relative velocity of the secondary
-    Returns: d f / d(delta4, delta5)
+        centre: centre of the scaled variable's range
+        half_range: half its range: the recording's range maps to [-1, 1]
+    Returns: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity
     """
-    return (((up)*(up)*(up)*(up)), up**5.0)
+    _t0 = (1.0/((half_range)*(half_range)))
+    _t1 = centre - up
+    _t2 = ((_t1)*(_t1))
+    _t3 = _t0*_t2
+    _t4 = 8.0*_t3
+    _t5 = 4.0*_t3
+    _t6 = _t1/half_range
+    _t7 = _t0*((_t1)*(_t1))
+    _t8 = 2.0*_t7
+    _t9 = -_t8
+    _t10 = -4.0*_t7
+    _t11 = 2.0*_t3
+    return (-_t4*(1.0 - _t3) + 1.0, -_t6*(-_t5*(5.0 - _t5) + 5.0), 2.0*_t0*_t2*(-_t4*(_t9 + 3.0) + 9.0) - 1.0, _t6*(-_t4*(-_t11*(_t10 + 7.0) + 7.0) + 7.0), -32.0*_t3*(-_t3*(-_t5*(2.0 - _t7) + 5.0) + 1.0) + 1.0, -_t6*(-_t4*(-_t11*(-_t5*(_t10 + 9.0) + 27.0) + 15.0) + 9.0), 2.0*_t0*_t2*(-_t4*(-_t8*(8.0*_t7*(-_t9 - 5.0) + 35.0) + 25.0) + 25.0) - 1.0)
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -15,6 +15,7 @@ from ..generated import extensions as ext
 from .baseline import Ctx, Group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
 from .signal import lstsq, odd, velocity_noise
+from . import candidate_forms
 from . import track_friction as _track_friction
 
 
@@ -73,35 +74,6 @@ def candidate_free_flight(ctx: Ctx, name, param_names, needs_damper=False):
     errs = np.sqrt(np.abs(np.diag(cov)[-k:]))
     return dict(group=g, k=k, params=dict(zip(param_names, vals)), errors=dict(zip(param_names, errs)),
                 cv_gain=_cv_gain_regression(ctx.wf, extra))
-
-
-def candidate_restitution(ctx: Ctx):
-    if ctx.il is None:
-        return None
-    imp = ctx.imp
-    res = impact_law_residuals(imp, ctx.flights(), ctx.coef["omega"], model="velocity", only=ctx.il[5])
-    r, sig, blk, (p, q), wv, _ = res
-    rm = q
-    chi0, chi1 = p[0] * (1 + rm) - 1, p[1] * (1 + rm)
-    # CV: fit on one block, score on the other
-    gains = []
-    for b in (0, 1):
-        tr = blk[: len(blk) // 2] != b
-        F = np.column_stack([wv, -np.abs(wv) * wv])
-        dv2 = (r[len(r) // 2:] * ctx.coef["omega"]) + F @ p  # measured dv2
-        p_tr, *_ = np.linalg.lstsq(F[tr], dv2[tr], rcond=None)
-        p_b, *_ = np.linalg.lstsq(F[tr][:, :1], dv2[tr], rcond=None)
-        te = ~tr
-        e_c = np.sqrt(np.mean((dv2[te] - F[te] @ p_tr) ** 2))
-        e_b = np.sqrt(np.mean((dv2[te] - F[te][:, :1] @ p_b) ** 2))
-        gains.append(1 - e_c / e_b if e_b > 0 else 0.0)
-    se = math.sqrt(max(float(np.mean(r[len(r) // 2:] ** 2)), 1e-300)) * ctx.coef["omega"]
-    F = np.column_stack([wv, -np.abs(wv) * wv])
-    cov = np.linalg.pinv(F.T @ F) * se**2
-    return dict(group=Group("impact_law", r, sig, len(r), blk), k=1,
-                params={"chi0": chi0, "chi1 (per m/s)": chi1, "rm": rm},
-                errors={"chi0": math.sqrt(cov[0, 0]) * (1 + rm), "chi1 (per m/s)": math.sqrt(cov[1, 1]) * (1 + rm),
-                        "rm": float("nan")}, cv_gain=float(np.mean(gains)))
 
 
 def _impact_law_scan(ctx: Ctx, lo, hi, flights_of, imp=None):
@@ -351,11 +323,11 @@ def candidate_stick_slip(ctx: Ctx):
 FITTERS = {
     "secondary_friction": candidate_secondary_friction,
     "contact_compliance": candidate_compliance,
-    "restitution_velocity": candidate_restitution,
+    "restitution_velocity": candidate_forms.candidate_restitution,
     "stick_slip": candidate_stick_slip,
-    "spring_nonlinearity": lambda c: candidate_free_flight(c, "spring_nonlinearity", ("kappa2", "kappa3")),
+    "spring_nonlinearity": candidate_forms.candidate_spring,  # runtime/candidate_forms.py
     "clearance_asymmetry": candidate_asymmetry,
-    "friction_higher_order": lambda c: candidate_free_flight(c, "friction_higher_order", ("delta4", "delta5")),
+    "friction_higher_order": candidate_forms.candidate_friction,
     "track_friction": lambda c: _track_friction.candidate(c),  # runtime/track_friction.py
 }
 assert set(FITTERS) == set(EFFECT_IDS), "every effect of derivation/extensions.py needs a fitter"

@@ -295,8 +295,9 @@ def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, ou
 def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=None):
     """Residuals (m) of the impact law at impacts with a reconstructed flight before and after.
 
-    flights: (v_start, v_end, ok) of secondary_flights. only: impact indices to use as they are (a
-    nested model is scored on the baseline's impacts); otherwise outliers are trimmed.
+    flights: (v_start, v_end, ok) of secondary_flights. model: "baseline" (one restitution) or a function
+    of the approach velocities giving the columns of the fit (a restitution curve). only: impact indices
+    to use as they are (a nested model is scored on the baseline's impacts); otherwise outliers are trimmed.
     Returns (residuals, sigmas, blocks, fitted parameters, approach velocities, impact indices)."""
     v_start, v_end, ok = flights
     k = np.arange(1, len(imp.t) - 1)
@@ -308,10 +309,10 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=No
     k, wv, dv1, dv2 = k[good], wv[good], dv1[good], dv2[good]
     if len(k) < 6:
         return None
-    if model == "baseline":
+    if callable(model):  # columns of the secondary's jump from the approach velocities (a restitution curve)
+        F2 = model(wv)
+    else:
         F2 = wv[:, None]
-    else:  # restitution falling with impact speed
-        F2 = np.column_stack([wv, -np.abs(wv) * wv])
     # trimmed least squares: a flight across a missed (faint) impact gives an outlier, not a bias
     use = np.ones(len(k), bool) if only is None else np.isin(k, only)
     for _ in range(5 if only is None else 1):

@@ -1,0 +1,228 @@
+"""Candidates in general forms, their size picked from the data (derivation/extensions.py).
+
+- spring_nonlinearity: f(u) = sum_j k_j T_j(z), Chebyshev orders 2..8 of the displacement scaled to the
+  recording's range; friction_higher_order: the same in the velocity, orders 4..10 (the baseline fits
+  everything up to the cubic). The generated kernels `*_features` give the basis; the fit uses its first
+  n columns, n = 1, 2, ... picked by BIC.
+- restitution_velocity: chi(s) of the impact speed s, piecewise-linear through n nodes at quantiles of the
+  impact speeds (n = 2: a straight line between the slowest and fastest impact), n picked by BIC. The
+  generated kernels give each node's weight (`node_weight`) and the velocities after each impact
+  (`impact_map`, with the curve's chi at that impact's speed).
+
+BIC with the residual variance estimated (N ln(RSS / N) + n ln N, N the group's effective count), not the
+known noise: clean recordings misfit above their noise (faint impacts, flights across them), and a
+criterion with the noise taken as known would buy basis functions to fit that. The cross-validated gain
+picks the size on the training half too, so it scores the whole procedure on data it has not seen.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from ..derivation.extensions import FRICTION_ORDERS, SPRING_ORDERS
+from ..generated import extensions as ext
+from .baseline import Z_CAP, Ctx, Group
+from .impacts import impact_law_residuals
+
+MAX_NODES = 5  # restitution curve: at most this many nodes ...
+MIN_IMPACTS_PER_PIECE = 10  # ... and at least this many impacts per piece between nodes
+
+
+@functools.lru_cache(maxsize=None)
+def _feature_loop(name):
+    import numba
+
+    fn = getattr(ext, f"{name}_features")
+
+    @numba.njit(cache=False)
+    def loop(u, up, rel, a, b):
+        n0 = len(fn(u[0], up[0], rel[0], a, b))
+        out = np.empty((len(u), n0))
+        for i in range(len(u)):
+            r = fn(u[i], up[i], rel[i], a, b)
+            for j in range(n0):
+                out[i, j] = r[j]
+        return out
+
+    return loop
+
+
+def _scaled_range(x):
+    lo, hi = float(np.min(x)), float(np.max(x))
+    return 0.5 * (lo + hi), max(0.5 * (hi - lo), 1e-12)
+
+
+def _bic(rss, n_res, n_eff, k):
+    return n_eff * math.log(max(rss / n_res, 1e-300)) + k * math.log(max(n_eff, 2))
+
+
+def _pick_size(wf, F, sigma, rows=None):
+    """Number of leading basis columns (1 .. all) with the lowest BIC on `rows` of the weak form
+    (residuals over noise capped as the verdict caps them: a leftover spike does not buy a column)."""
+    sel = np.ones(len(wf.b), bool) if rows is None else rows
+    best = None
+    for n in range(1, F.shape[1] + 1):
+        _, r, _ = wf.fit(F[:, :n], rows=sel)
+        z2 = np.minimum((r[sel] / sigma[sel]) ** 2, Z_CAP**2)
+        b = _bic(float(np.sum(z2)), int(sel.sum()), sel.sum() / 4.0, n)  # windows overlap four-fold
+        if best is None or b < best[0]:
+            best = (b, n)
+    return best[1]
+
+
+def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
+    """A smooth law of u (or u') in the generated Chebyshev basis, its size picked by BIC."""
+    x0, w = ctx.coef["x0"], ctx.coef["omega"]
+    u = (ctx.x - ctx.offset) / x0
+    up = ctx.v / (x0 * w)
+    rel = np.zeros_like(u) if ctx.v2_samples is None else np.nan_to_num((ctx.v2_samples - ctx.v) / (x0 * w))
+    centre, half = _scaled_range(up if on_velocity else u)
+    raw = _feature_loop(name)(u, up, rel, centre, half)  # T_j(z) at every sample
+    wf = ctx.wf
+    F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
+    g0 = ctx.groups["free_flight"]
+    n = _pick_size(wf, F, g0.sigma)
+    theta, r, A = wf.fit(F[:, :n])
+    g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
+    cov = np.linalg.pinv(A.T @ A) * np.mean((r * wf.norm) ** 2) * 4  # four-fold window overlap
+    a, ca = theta[-n:], cov[-n:, -n:]
+    se = np.sqrt(np.abs(np.diag(ca)))
+    # the fitted law's size: RMS of f over the samples (units k x0), its error by the delta method
+    # (at a = 0, where that is singular, the RMS that the noise alone gives the fitted curve)
+    M = raw[:, :n].T @ raw[:, :n] / len(raw)
+    rms = float(math.sqrt(max(a @ M @ a, 0.0)))
+    grad = M @ a / rms if rms > 0 else None
+    rms_se = float(math.sqrt(abs(grad @ ca @ grad))) if grad is not None else float(math.sqrt(abs(np.trace(M @ ca))))
+    gains = []
+    for b in (0, 1):  # the size picked on the training half, as the whole procedure would
+        tr, te = wf.block != b, wf.block == b
+        nb = _pick_size(wf, F, g0.sigma, tr)
+        _, r_base, _ = wf.fit(rows=tr)
+        _, r_c, _ = wf.fit(F[:, :nb], rows=tr)
+        gains.append(1 - math.sqrt(np.mean(r_c[te] ** 2) / max(np.mean(r_base[te] ** 2), 1e-300)))
+    var = "velocity" if on_velocity else "displacement"
+    params = {"rms_force (units k x0)": rms, "basis_size": n, "order_max": orders[n - 1],
+              f"{var}_centre": centre, f"{var}_half_range": half}
+    errors = {"rms_force (units k x0)": rms_se}
+    for j in range(n):
+        params[f"{prefix}{orders[j]}"] = float(a[j])
+        errors[f"{prefix}{orders[j]}"] = float(se[j])
+    return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)))
+
+
+def candidate_spring(ctx: Ctx):
+    return candidate_basis(ctx, "spring_nonlinearity", False, "k", SPRING_ORDERS)
+
+
+def candidate_friction(ctx: Ctx):
+    return candidate_basis(ctx, "friction_higher_order", True, "c", FRICTION_ORDERS)
+
+
+# --- restitution as a curve of impact speed -------------------------------------------------------
+def node_weights(speed, nodes):
+    """(len(speed), len(nodes)) weights of the piecewise-linear curve's nodes (generated kernel)."""
+    s = np.clip(np.abs(speed), nodes[0], nodes[-1])
+    gap = max(float(nodes[-1] - nodes[0]), 1e-12)
+    ext_nodes = np.concatenate([[nodes[0] - gap], nodes, [nodes[-1] + gap]])  # the end nodes' outer sides
+    H = np.empty((len(s), len(nodes)))
+    for j in range(len(nodes)):
+        for i in range(len(s)):
+            H[i, j] = ext.restitution_velocity_node_weight(s[i], ext_nodes[j], ext_nodes[j + 1], ext_nodes[j + 2])
+    return H
+
+
+def _curve_fit(ctx: Ctx, nodes):
+    """The impact law with restitution chi(s) through `nodes`, on the baseline's impacts."""
+    omega = ctx.coef["omega"]
+    return impact_law_residuals(ctx.imp, ctx.flights(), omega, model=lambda wv: node_weights(wv, nodes) * wv[:, None],
+                                only=ctx.il[5])
+
+
+def _restitution_bic(res, n):
+    r, sig = res[0], res[1]
+    return _bic(float(np.sum(np.minimum((r / sig) ** 2, Z_CAP**2))), len(r), len(r), n)
+
+
+def candidate_restitution(ctx: Ctx):
+    if ctx.il is None:
+        return None
+    wv0 = ctx.il[4]
+    s_all = np.abs(wv0)
+    n_max = int(min(MAX_NODES, 1 + len(s_all) // MIN_IMPACTS_PER_PIECE))
+    if n_max < 2:
+        return None
+    fits = {}
+    for n in range(2, n_max + 1):
+        nodes = np.quantile(s_all, np.linspace(0, 1, n))
+        if np.any(np.diff(nodes) <= 0):
+            break
+        res = _curve_fit(ctx, nodes)
+        if res is not None:
+            fits[n] = (nodes, res)
+    if not fits:
+        return None
+    n = min(fits, key=lambda m: _restitution_bic(fits[m][1], m))
+    nodes, res = fits[n]
+    r, sig, blk, (p, q), wv, k = res
+    # the model: velocities after each impact from the generated impact map, chi from the curve
+    v_start, v_end, _ = ctx.flights()
+    pre_p, pre_s = ctx.imp.v_before[k], v_end[k - 1]
+    H = node_weights(wv, nodes)
+    chi_nodes = p * (1 + q) - 1
+    chi_imp = H @ chi_nodes
+    post = np.array([ext.restitution_velocity_impact_map(a, b, q, c) for a, b, c in zip(pre_p, pre_s, chi_imp)])
+    r = np.concatenate([ctx.imp.dv[k] - (post[:, 0] - pre_p), (v_start[k] - v_end[k - 1]) - (post[:, 1] - pre_s)])
+    r = r / ctx.coef["omega"]
+    # node values' covariance from the weighted jump of the secondary (the dv2 half of the residuals)
+    half = len(r) // 2
+    F = H * wv[:, None]
+    wts = 1 / (sig[half:] * ctx.coef["omega"])
+    cov_p = np.linalg.pinv((F * wts[:, None]).T @ (F * wts[:, None])) * max(float(np.mean((r[half:] / sig[half:]) ** 2)), 1.0)
+    cov_chi = cov_p * (1 + q) ** 2
+    # a straight-line summary of the curve over the impacts (chi0 at zero speed, its fall per m/s)
+    s = np.abs(wv)
+    S = np.column_stack([np.ones_like(s), -s])
+    L = np.linalg.pinv(S) @ H  # line coefficients, linear in the node values
+    line, cov_line = L @ chi_nodes, L @ cov_chi @ L.T
+    dv2 = v_start[k] - v_end[k - 1]
+    gains = []
+    for b in (0, 1):  # nodes and their number chosen on the training half only, scored on the other
+        tr = blk[:half] != b
+        gains.append(_restitution_cv(wv, dv2, sig[half:], tr))
+    params = {"chi0": float(line[0]), "chi1 (per m/s)": float(line[1]), "rm": q, "nodes": n}
+    errors = {"chi0": math.sqrt(cov_line[0, 0]), "chi1 (per m/s)": math.sqrt(cov_line[1, 1]), "rm": float("nan")}
+    for j in range(n):
+        params[f"speed_node{j + 1} (m/s)"] = float(nodes[j])
+        params[f"chi_node{j + 1}"] = float(chi_nodes[j])
+        errors[f"chi_node{j + 1}"] = float(math.sqrt(cov_chi[j, j]))
+    return dict(group=Group("impact_law", r, sig, len(r), blk), k=n - 1, params=params, errors=errors,
+                cv_gain=float(np.mean(gains)))
+
+
+def _weighted_curve(wv, dv2, sig2, rows, n):
+    """(nodes, node parameters, capped z^2 at every impact) of an n-node curve fitted at `rows` only."""
+    nodes = np.quantile(np.abs(wv[rows]), np.linspace(0, 1, n))
+    F = node_weights(wv, nodes) * wv[:, None]
+    W = 1 / sig2
+    p = np.linalg.lstsq(F[rows] * W[rows, None], dv2[rows] * W[rows], rcond=None)[0]
+    return nodes, p, np.minimum(((dv2 - F @ p) * W) ** 2, Z_CAP**2)
+
+
+def _restitution_cv(wv, dv2, sig2, tr):
+    """Held-out gain of the curve over one restitution, on the secondary's jumps (weighted, capped)."""
+    te = ~tr
+    n_tr = int(tr.sum())
+    W = 1 / sig2
+    p0 = np.linalg.lstsq(wv[tr, None] * W[tr, None], dv2[tr] * W[tr], rcond=None)[0]
+    z2_base = np.minimum(((dv2 - wv * p0[0]) * W) ** 2, Z_CAP**2)
+    best = None
+    for n in range(2, int(min(MAX_NODES, 1 + n_tr // MIN_IMPACTS_PER_PIECE)) + 1):
+        _, _, z2 = _weighted_curve(wv, dv2, sig2, tr, n)
+        bic = _bic(float(np.sum(z2[tr])), n_tr, n_tr, n)
+        if best is None or bic < best[0]:
+            best = (bic, z2)
+    if best is None or te.sum() == 0:
+        return 0.0
+    return float(1 - math.sqrt(np.mean(best[1][te]) / max(np.mean(z2_base[te]), 1e-300)))
