@@ -1,0 +1,140 @@
+"""Candidates in general forms (runtime/candidate_forms.py) recover laws that are not in their basis.
+
+The recordings come from a simulation written here (solve_ivp, SI, the paper's rig): a spring with a
+tanh^2 term and a Stribeck (exponential) friction term with nothing up to the cubic at the belt
+speed, the forms of the blind catalogue's design (docs/blind_catalogue_design.md), not Chebyshev
+polynomials. The fitted force curve is compared with the injected one after removing from both what the
+baseline itself fits (a constant and linear part for the spring, everything up to the cubic for the
+friction), over the recording's own samples.
+"""
+import math
+
+import numpy as np
+import pytest
+from numpy.polynomial import chebyshev
+from scipy.integrate import solve_ivp
+
+from diagnose_catalogue import PAPER, write
+from synthetic import cubic_friction
+
+from impactdamper.runtime.diagnose import diagnose
+from impactdamper.runtime.recording import load_recording
+
+NOISE = 1e-5  # m: 0.04 % of the 25 mm amplitude
+M, K, X0, V0 = PAPER["M"], PAPER["k"], PAPER["x0"], PAPER["V0"]
+OMEGA = math.sqrt(K / M)
+A1 = math.sqrt(-4 * PAPER["alpha"] / (3 * PAPER["gamma"]))  # eq. (11): the limit cycle's amplitude / x0
+SPRING_C, SPRING_L = 0.2, A1 * X0  # k x c tanh^2(x / L)
+# eps k x0 (exp(-s/w) - its cubic Taylor at V0) / its largest over the motion's slip (w in m/s); stronger
+# than the blind design's 0.02-0.06 of its largest over 1.3 x the slip range, whose part beyond the cubic
+# is at this recording's noise level (the motion's slip stays well inside where the remainder peaks)
+STRIBECK_EPS, STRIBECK_W = 0.1, 0.4
+
+
+def spring_extra(x):
+    return K * x * SPRING_C * np.tanh(x / SPRING_L) ** 2
+
+
+def stribeck_extra(s):
+    """exp(-s/w) minus its Taylor cubic at V0, scaled to eps k x0 at its largest over the slip V0 +- A1 x0 omega."""
+    def raw(s):
+        d = (s - V0) / STRIBECK_W
+        return np.exp(-s / STRIBECK_W) - math.exp(-V0 / STRIBECK_W) * (1 - d + d**2 / 2 - d**3 / 6)
+
+    span = np.linspace(V0 - A1 * X0 * OMEGA, V0 + A1 * X0 * OMEGA, 401)
+    return STRIBECK_EPS * K * X0 * raw(s) / np.max(np.abs(raw(span)))
+
+
+def simulate(effect, duration=8.0, fs=2000.0, seed=1):
+    F = cubic_friction(**PAPER)
+
+    def rhs(t, y):
+        X, V = y
+        f = F(V0 - V) + (stribeck_extra(V0 - V) if effect == "friction" else 0.0)
+        spring = K * X + (spring_extra(X - X0) if effect == "spring" else 0.0)
+        return [V, (f - spring) / M]
+
+    t = np.arange(int(duration * fs)) / fs
+    # start on the limit cycle's amplitude: the recording's range is the steady motion's
+    sol = solve_ivp(rhs, (0, t[-1]), [X0 * (1 + A1), 0.0], t_eval=t, method="DOP853", rtol=1e-10, atol=1e-13)
+    X, V = sol.y
+    Xn = X + NOISE * np.random.default_rng(seed).standard_normal(len(X))
+    return t, X, V, Xn
+
+
+def _without(curve, cols):
+    """The part of `curve` (over samples) outside the span of `cols`: what the baseline cannot absorb."""
+    A = np.column_stack(cols)
+    return curve - A @ np.linalg.lstsq(A, curve, rcond=None)[0]
+
+
+def _run(tmp_path, effect):
+    t, X, V, Xn = simulate(effect)
+    d = diagnose(load_recording(write(tmp_path, effect, t, Xn, PAPER)))
+    cands = {c["effect"]: c for c in d["candidates"]}
+    return X, V, d, cands
+
+
+def _fitted_curve(params, prefix, z):
+    n = int(params["basis_size"])
+    orders = [int(k[len(prefix):]) for k in params if k.startswith(prefix) and k[len(prefix):].isdigit()]
+    assert len(orders) == n
+    c = np.zeros(max(orders) + 1)
+    for j in orders:
+        c[j] = params[f"{prefix}{j}"]
+    return chebyshev.chebval(z, c)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return {e: _run(tmp_path_factory.mktemp(e), e) for e in ("clean", "spring", "friction")}
+
+
+def test_tanh_squared_spring_is_recovered(runs):
+    X, V, d, cands = runs["spring"]
+    assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]
+    c = cands["spring_nonlinearity"]
+    p = c["params"]
+    x0, w = d["baseline"]["params"]["x0"], d["baseline"]["params"]["omega"]
+    x = X - X0  # from the equilibrium, where the recording's offset sits
+    z = (x / x0 - p["displacement_centre"]) / p["displacement_half_range"]
+    fitted = w**2 * x0 * _fitted_curve(p, "k", z)  # force per unit mass, m/s^2
+    injected = spring_extra(x) / M
+    fit_r, inj_r = _without(fitted, [np.ones_like(x), x]), _without(injected, [np.ones_like(x), x])
+    rms_inj = float(np.sqrt(np.mean(inj_r**2)))
+    # the fitted curve's noise (the fitter's standard error, per unit mass) is far below the law itself,
+    # so the tolerance is the basis's truncation: a tenth of the law
+    se = c["errors"]["rms_force (units k x0)"] * w**2 * x0
+    assert se < 0.02 * rms_inj
+    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 0.1 * rms_inj + 3 * se
+    assert p["basis_size"] >= 2  # tanh^2 x is not one Chebyshev term
+
+
+def test_stribeck_friction_is_recovered(runs):
+    X, V, d, cands = runs["friction"]
+    assert d["verdict"]["effect"] == "friction_higher_order", d["verdict"]
+    c = cands["friction_higher_order"]
+    p = c["params"]
+    x0, w = d["baseline"]["params"]["x0"], d["baseline"]["params"]["omega"]
+    z = (V / (x0 * w) - p["velocity_centre"]) / p["velocity_half_range"]
+    # eq. (6): u'' + u + h(u') + f(u') = 0, so the extra friction force per unit mass is -omega^2 x0 f
+    fitted = -(w**2) * x0 * _fitted_curve(p, "c", z)
+    injected = stribeck_extra(V0 - V) / M
+    cubic = [V**j for j in range(4)]
+    fit_r, inj_r = _without(fitted, cubic), _without(injected, cubic)
+    rms_inj = float(np.sqrt(np.mean(inj_r**2)))
+    se = c["errors"]["rms_force (units k x0)"] * w**2 * x0
+    assert se < 0.05 * rms_inj
+    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 0.1 * rms_inj + 3 * se
+
+
+def test_clean_recording_picks_the_smallest_basis_and_gains_little(runs):
+    _, _, d, cands = runs["clean"]
+    assert d["verdict"]["effect"] == "none", d["verdict"]
+    for eid in ("spring_nonlinearity", "friction_higher_order"):
+        c = cands[eid]
+        assert c["params"]["basis_size"] == 1, (eid, c["params"])
+        assert not c["accepted"]
+        assert abs(c["gain"]) < 0.02 and c["cv_gain"] < 0.02, (eid, c["gain"], c["cv_gain"])
+        # the detection limit of the law's size is reported, from its standard error
+        assert 0 < c["detection_limit"]["rms_force (units k x0)"] < 0.05
