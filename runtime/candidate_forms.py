@@ -73,7 +73,18 @@ def _pick_size(wf, F, sigma, rows=None):
 
 
 def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
-    """A smooth law of u (or u') in the generated Chebyshev basis, its size picked by BIC."""
+    """A smooth law of u (or u') in the generated Chebyshev basis, its size picked by BIC.
+
+    Not while the mass sticks: there X'' = 0 and the spring balances static friction, which a general law
+    of u can mimic (on the stick-slip run k168Nm_v42 a 7-term spring explains more than stick_slip does);
+    a law of the motion is read while the mass slides."""
+    from .candidates import MIN_STICK_FRACTION, stick_phases
+
+    stuck = float(stick_phases(ctx)[0].mean())
+    if stuck >= MIN_STICK_FRACTION:
+        return dict(group=None, k=1, params={"stick_fraction": stuck}, errors={}, cv_gain=0.0,
+                    note=f"the mass moves with the belt in {stuck * 100:.0f} % of the samples: a law of the sliding "
+                    "motion is not read across stick phases (stick_slip's to explain)")
     x0, w = ctx.coef["x0"], ctx.coef["omega"]
     u = (ctx.x - ctx.offset) / x0
     up = ctx.v / (x0 * w)

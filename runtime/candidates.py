@@ -198,6 +198,9 @@ def candidate_compliance(ctx: Ctx):
                 cv_gain=float(np.mean(gains)))
 
 
+MIN_STICK_FRACTION = 0.02  # sustained sticking in at least this share of the samples: a stick-slip motion
+
+
 def stick_phases(ctx: Ctx, V0=None):
     """Samples where the mass moves with the belt for a sustained time: (mask, belt speed used, velocity).
 
@@ -217,7 +220,7 @@ def stick_phases(ctx: Ctx, V0=None):
     v = savgol_filter(ctx.x, n_w, 2, deriv=1, delta=dt)
     sigma_v = velocity_noise(sx, n_w, dt)
     tol = max(5 * sigma_v, 0.02 * abs(V0))
-    near = np.abs(v - V0) < tol
+    near = np.abs(ext.stick_slip_slip_velocity(v, V0)) < tol  # the generated slip velocity (linear: m/s too)
     # sustained: runs at least one window long; a window reads the belt speed only when it lies
     # mostly inside the stick, so each run is trimmed by a quarter window at both ends
     mask = np.zeros_like(near)
@@ -284,7 +287,7 @@ def candidate_stick_slip(ctx: Ctx):
     V_fit, V_err, _ = fitted if fitted is not None else (sheet, float("nan"), None)
     mask, V0, v_s = stick_phases(ctx, V0=V_fit)
     frac = float(mask.mean())
-    if frac < 0.02:
+    if frac < MIN_STICK_FRACTION:
         return dict(group=None, k=2, params={"stick_fraction": frac}, errors={}, cv_gain=0.0,
                     note=f"the mass moves with the belt in only {frac * 100:.1f} % of the samples")
     wf = ctx.wf

@@ -226,7 +226,9 @@ def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None,
     Returns (v_start, v_end, ok)."""
     hR = half_clearance * clearance_scale + e
     hL = half_clearance * clearance_scale - e
-    pos = imp.x + np.where(imp.wall > 0, hR, -hL)
+    # where the secondary touches each wall: the generated gaps (linear, so in metres too) at x2 = 0
+    right, left = ext.clearance_asymmetry_wall_gaps(imp.x, np.zeros_like(imp.x), half_clearance * clearance_scale, e)
+    pos = np.where(imp.wall > 0, right, -left)
     dtk = np.diff(imp.t)
     acc = decel * imp.wall[:-1]  # leaving the right wall it moves left relative to the primary: drag pushes right
     v0 = (np.diff(pos) - 0.5 * acc * dtk**2) / dtk
