@@ -138,3 +138,65 @@ def test_clean_recording_picks_the_smallest_basis_and_gains_little(runs):
         assert abs(c["gain"]) < 0.02 and c["cv_gain"] < 0.02, (eid, c["gain"], c["cv_gain"])
         # the detection limit of the law's size is reported, from its standard error
         assert 0 < c["detection_limit"]["rms_force (units k x0)"] < 0.05
+
+
+# --- restitution as a curve of impact speed --------------------------------------------------------
+DAMPER = dict(m=0.056, d=0.024, chi=0.75)  # rm = 0.1, d0 = 1.2
+POWER_P, V_REF = 0.3, 0.4  # e(v) = chi (v / V_REF)^-p, the blind design's power law (v in m/s)
+
+
+def restitution_of(v):
+    return min(0.98, DAMPER["chi"] * (abs(v) / V_REF) ** -POWER_P)
+
+
+def simulate_damper(duration=8.0, fs=2000.0, seed=2):
+    """Primary and loose mass between two walls (rigid impacts, momentum kept, e(v) of the impact speed)."""
+    F = cubic_friction(**PAPER)
+    m, half = DAMPER["m"], DAMPER["d"] / 2
+
+    def rhs(t, y):
+        return [y[1], (F(V0 - y[1]) - K * y[0]) / M, y[3], 0.0]
+
+    def right(t, y):
+        return half - (y[2] - y[0])
+
+    def left(t, y):
+        return half + (y[2] - y[0])
+
+    right.terminal = left.terminal = True
+    right.direction = left.direction = -1
+    t_eval = np.arange(int(duration * fs)) / fs
+    out = np.empty(len(t_eval))
+    t, y = 0.0, np.array([X0 * (1 + A1), 0.0, X0 * (1 + A1), 0.0])
+    while t < t_eval[-1] - 1e-12:
+        sol = solve_ivp(rhs, (t, t_eval[-1]), y, events=[right, left], method="DOP853", rtol=1e-10, atol=1e-13,
+                        dense_output=True)
+        sel = (t_eval >= t) & (t_eval <= sol.t[-1])
+        out[sel] = sol.sol(t_eval[sel])[0]
+        t, y = sol.t[-1], sol.y[:, -1].copy()
+        if sol.status == 1:  # an impact: momentum kept, relative velocity reversed times e(v)
+            V, V2 = y[1], y[3]
+            e = restitution_of(V - V2)
+            P = M * V + m * V2
+            y[1] = (P - m * e * (V - V2)) / (M + m)
+            y[3] = y[1] + e * (V - V2)
+    return t_eval, out + NOISE / 3 * np.random.default_rng(seed).standard_normal(len(out))
+
+
+def test_power_law_restitution_is_recovered(tmp_path):
+    t, X = simulate_damper()
+    d = diagnose(load_recording(write(tmp_path, "damper", t, X, PAPER, DAMPER)))
+    c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
+    p = c["params"]
+    n = int(p["nodes"])
+    nodes = np.array([p[f"speed_node{j + 1} (m/s)"] for j in range(n)])
+    chi = np.array([p[f"chi_node{j + 1}"] for j in range(n)])
+    se = np.array([c["errors"][f"chi_node{j + 1}"] for j in range(n)])
+    s = np.linspace(nodes[0], nodes[-1], 200)
+    truth = np.array([restitution_of(v) for v in s])
+    # what n straight pieces through these nodes can do at best, plus the noise of the node values
+    best = np.interp(s, nodes, [restitution_of(v) for v in nodes])
+    tol = np.max(np.abs(best - truth)) + 4 * np.max(se)
+    assert np.max(np.abs(np.interp(s, nodes, chi) - truth)) < tol, (nodes, chi, se)
+    assert tol < 0.3 * (truth.max() - truth.min())  # the check is tighter than the law's own variation
+    assert c["cv_gain"] > 0.05 and c["delta_bic"] > 10
