@@ -16,7 +16,6 @@ picks the size on the training half too, so it scores the whole procedure on dat
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -28,25 +27,6 @@ from .impacts import impact_law_residuals
 
 MAX_NODES = 5  # restitution curve: at most this many nodes ...
 MIN_IMPACTS_PER_PIECE = 10  # ... and at least this many impacts per piece between nodes
-
-
-@functools.lru_cache(maxsize=None)
-def _feature_loop(name):
-    import numba
-
-    fn = getattr(ext, f"{name}_features")
-
-    @numba.njit(cache=False)
-    def loop(u, up, rel, a, b):
-        n0 = len(fn(u[0], up[0], rel[0], a, b))
-        out = np.empty((len(u), n0))
-        for i in range(len(u)):
-            r = fn(u[i], up[i], rel[i], a, b)
-            for j in range(n0):
-                out[i, j] = r[j]
-        return out
-
-    return loop
 
 
 def _scaled_range(x):
@@ -90,7 +70,8 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
     up = ctx.v / (x0 * w)
     rel = np.zeros_like(u) if ctx.v2_samples is None else np.nan_to_num((ctx.v2_samples - ctx.v) / (x0 * w))
     centre, half = _scaled_range(up if on_velocity else u)
-    raw = _feature_loop(name)(u, up, rel, centre, half)  # T_j(z) at every sample
+    # T_j(z) at every sample: the kernel is arithmetic only, so numba compiles (and caches) it for arrays
+    raw = np.column_stack(getattr(ext, f"{name}_features")(u, up, rel, centre, half))
     wf = ctx.wf
     F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
     g0 = ctx.groups["free_flight"]
