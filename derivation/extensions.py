@@ -44,33 +44,43 @@ CHEB_ARGS = [(u, "displacement"), (up, "velocity"), (w, "relative velocity of th
              (sp.Symbol("half_range", real=True), "half its range: the recording's range maps to [-1, 1]")]
 
 
-def _chebyshev_force(x, orders, name):
-    """f = sum_j a_j T_j(z), z = (x - centre) / half_range: a general smooth law on the recording's range.
+def _chebyshev_force(x, orders, name, keep):
+    """f = sum_j a_j g_j(z), z = (x - centre) / half_range: a general smooth law on the recording's range.
 
-    Chebyshev, not monomials: the occupancy of a near-harmonic motion is the arcsine law, the weight
-    under which T_j (j >= 2) are orthogonal to 1 and x (j >= 4: to every cubic), so each coefficient is
-    the part of the law that the baseline's own terms cannot absorb."""
+    g_j is the Chebyshev T_j less its Taylor polynomial of degree `keep` at x = 0 (the equilibrium, or
+    zero velocity): each g_j leaves what the baseline fits alone (the spring's equilibrium and
+    stiffness, the friction's cubic series), so the fit cannot trade a linear part of the law against
+    the displacement itself (with u in the basis the weak form is degenerate: on the blind tune half
+    such a 'spring' explained 99.9 % of accelerometer recordings with a force 100 times k x0). The g_j
+    of orders keep+1..P span exactly the polynomials x^(keep+1)..x^P; Chebyshev on the recording's
+    range keeps their columns well conditioned."""
     centre, half = CHEB_ARGS[3][0], CHEB_ARGS[4][0]
     z = sp.Symbol("z", real=True)
+    z0 = -centre / half  # x = 0
     coeffs = [sp.Symbol(f"{name}{j}", real=True) for j in orders]
-    f = sum(a * sp.horner(sp.expand(sp.chebyshevt(j, z))).subs(z, (x - centre) / half) for a, j in zip(coeffs, orders))
+    f = 0
+    for a, j in zip(coeffs, orders):
+        T = sp.expand(sp.chebyshevt(j, z))
+        taylor = sum(sp.diff(T, z, m).subs(z, z0) * (z - z0) ** m / sp.factorial(m) for m in range(keep + 1))
+        f += a * (sp.horner(T) - taylor).subs(z, (x - centre) / half)
     return f, coeffs, _features(f, coeffs)
 
 
 def friction_higher_order():
-    f, coeffs, feats = _chebyshev_force(up, FRICTION_ORDERS, "c")
+    f, coeffs, feats = _chebyshev_force(up, FRICTION_ORDERS, "c", 3)
     return Effect("friction_higher_order", "friction beyond the cubic Taylor series of eq. (4): a smooth law of the "
-                  "velocity u' (Chebyshev orders 4 and up on the recording's velocity range)", "free_flight",
-                  tuple((a, f"coefficient of T_{j}(z), z the scaled velocity") for a, j in zip(coeffs, FRICTION_ORDERS)),
-                  {"features": (CHEB_ARGS, feats, "d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity")})
+                  "velocity u' with nothing up to the cubic at u' = 0 (Chebyshev orders 4 and up on the recording's "
+                  "velocity range)", "free_flight",
+                  tuple((a, f"coefficient of g_{j}(z), z the scaled velocity") for a, j in zip(coeffs, FRICTION_ORDERS)),
+                  {"features": (CHEB_ARGS, feats, "d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity less their cubics at u' = 0")})
 
 
 def spring_nonlinearity():
-    f, coeffs, feats = _chebyshev_force(u, SPRING_ORDERS, "k")
+    f, coeffs, feats = _chebyshev_force(u, SPRING_ORDERS, "k", 1)
     return Effect("spring_nonlinearity", "a non-linear spring: restoring force u + f(u), f a smooth law of the "
-                  "displacement (Chebyshev orders 2 and up on the recording's range)", "free_flight",
-                  tuple((a, f"coefficient of T_{j}(z), z the scaled displacement") for a, j in zip(coeffs, SPRING_ORDERS)),
-                  {"features": (CHEB_ARGS, feats, "d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement")})
+                  "displacement with f(0) = f'(0) = 0 (Chebyshev orders 2 and up on the recording's range)", "free_flight",
+                  tuple((a, f"coefficient of g_{j}(z), z the scaled displacement") for a, j in zip(coeffs, SPRING_ORDERS)),
+                  {"features": (CHEB_ARGS, feats, "d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement less their tangents at u = 0")})
 
 
 def secondary_friction():

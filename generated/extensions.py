@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 7fd0ad0b14bbd4f2. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 4b3b6cf53d4cd533. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -121,7 +121,7 @@ def stick_slip_release_margin(u, s_static):
 
 @numba.njit(cache=True, fastmath=False)
 def spring_nonlinearity_features(u, up, w, centre, half_range):
-    """spring_nonlinearity: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement.
+    """spring_nonlinearity: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement less their tangents at u = 0.
 
     Arguments, in order:
         u: displacement
@@ -129,18 +129,38 @@ def spring_nonlinearity_features(u, up, w, centre, half_range):
         w: relative velocity of the secondary
         centre: centre of the scaled variable's range
         half_range: half its range: the recording's range maps to [-1, 1]
-    Returns: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement
+    Returns: d f / d(k2 .. k8): T_2 .. T_8 of the scaled displacement less their tangents at u = 0
     """
-    _t0 = (1.0/((half_range)*(half_range)))
-    _t1 = centre - u
-    _t2 = ((_t1)*(_t1))
-    _t3 = _t0*_t2
-    _t4 = 4.0*_t3
-    _t5 = -_t4
-    _t6 = _t1/half_range
-    _t7 = 8.0*_t3
-    _t8 = _t0*((_t1)*(_t1))
-    return (2.0*_t0*_t2 - 1.0, _t6*(_t5 + 3.0), -_t7*(1.0 - _t3) + 1.0, -_t6*(-_t4*(_t5 + 5.0) + 5.0), 2.0*_t0*_t2*(-_t7*(3.0 - 2.0*_t8) + 9.0) - 1.0, _t6*(-_t7*(-2.0*_t3*(7.0 - 4.0*_t8) + 7.0) + 7.0), -32.0*_t3*(-_t3*(-_t4*(2.0 - _t8) + 5.0) + 1.0) + 1.0)
+    _t0 = centre*u
+    _t1 = ((centre)*(centre))
+    _t2 = -_t1
+    _t3 = centre - u
+    _t4 = ((_t3)*(_t3))
+    _t5 = (1.0/((half_range)*(half_range)))
+    _t6 = 2.0*_t5
+    _t7 = 1.0/half_range
+    _t8 = ((centre)*(centre)*(centre))
+    _t9 = 4.0*_t5
+    _t10 = _t4*_t9
+    _t11 = ((centre)*(centre)*(centre)*(centre))
+    _t12 = _t11*_t5
+    _t13 = ((_t3)*(_t3))*_t5
+    _t14 = -_t13
+    _t15 = 8.0*_t5
+    _t16 = _t5*_t8
+    _t17 = centre**5.0
+    _t18 = (1.0/((half_range)*(half_range)*(half_range)*(half_range)))
+    _t19 = _t1*_t5
+    _t20 = 16.0*_t18
+    _t21 = _t11*_t20
+    _t22 = 4.0*_t13
+    _t23 = -_t22
+    _t24 = centre**6.0
+    _t25 = _t15*_t4
+    _t26 = half_range**(-6.0)
+    _t27 = 64.0*_t26
+    _t28 = _t11*_t18
+    return (_t6*(2.0*_t0 + _t2 + _t4), _t7*(_t3*(3.0 - _t10) + _t8*_t9 - 3.0*centre - 3.0*u*(_t1*_t9 - 1.0)), _t15*(-_t12 - _t2 - _t4*(_t14 + 1.0) + 2.0*centre*u*(_t1*_t6 - 1.0)), _t7*(-20.0*_t16 + 16.0*_t17*_t18 - _t3*(-_t10*(_t23 + 5.0) + 5.0) + 5.0*centre - 5.0*u*(-12.0*_t19 + _t21 + 1.0)), _t6*(6.0*_t0*(-16.0*_t19 + _t21 + 3.0) - 9.0*_t1 + 24.0*_t12 - _t20*_t24 + _t4*(-_t25*(3.0 - 2.0*_t13) + 9.0)), _t7*(56.0*_t16 - 112.0*_t17*_t18 + _t27*centre**7.0 + _t3*(-_t25*(-_t4*_t6*(_t23 + 7.0) + 7.0) + 7.0) - 7.0*centre - 7.0*u*(24.0*_t19 + _t24*_t27 - 80.0*_t28 - 1.0)), 32.0*_t5*(-5.0*_t12 + 8.0*_t18*_t24 - _t2 - 4.0*_t26*centre**8.0 - _t4*(-_t13*(_t22*(-_t14 - 2.0) + 5.0) + 1.0) + 2.0*centre*u*(10.0*_t19 + 16.0*_t24*_t26 - 24.0*_t28 - 1.0)))
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -159,7 +179,7 @@ def clearance_asymmetry_wall_gaps(x1, x2, d0, e):
 
 @numba.njit(cache=True, fastmath=False)
 def friction_higher_order_features(u, up, w, centre, half_range):
-    """friction_higher_order: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity.
+    """friction_higher_order: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity less their cubics at u' = 0.
 
     Arguments, in order:
         u: displacement
@@ -167,21 +187,55 @@ def friction_higher_order_features(u, up, w, centre, half_range):
         w: relative velocity of the secondary
         centre: centre of the scaled variable's range
         half_range: half its range: the recording's range maps to [-1, 1]
-    Returns: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity
+    Returns: d f / d(c4 .. c10): T_4 .. T_10 of the scaled velocity less their cubics at u' = 0
     """
-    _t0 = (1.0/((half_range)*(half_range)))
-    _t1 = centre - up
-    _t2 = ((_t1)*(_t1))
-    _t3 = _t0*_t2
-    _t4 = 8.0*_t3
-    _t5 = 4.0*_t3
-    _t6 = _t1/half_range
-    _t7 = _t0*((_t1)*(_t1))
-    _t8 = 2.0*_t7
-    _t9 = -_t8
-    _t10 = -4.0*_t7
-    _t11 = 2.0*_t3
-    return (-_t4*(1.0 - _t3) + 1.0, -_t6*(-_t5*(5.0 - _t5) + 5.0), 2.0*_t0*_t2*(-_t4*(_t9 + 3.0) + 9.0) - 1.0, _t6*(-_t4*(-_t11*(_t10 + 7.0) + 7.0) + 7.0), -32.0*_t3*(-_t3*(-_t5*(2.0 - _t7) + 5.0) + 1.0) + 1.0, -_t6*(-_t4*(-_t11*(-_t5*(_t10 + 9.0) + 27.0) + 15.0) + 9.0), 2.0*_t0*_t2*(-_t4*(-_t8*(8.0*_t7*(-_t9 - 5.0) + 35.0) + 25.0) + 25.0) - 1.0)
+    _t0 = ((centre)*(centre))
+    _t1 = -_t0
+    _t3 = (1.0/((half_range)*(half_range)))
+    _t2 = ((centre)*(centre)*(centre)*(centre))
+    _t4 = _t2*_t3
+    _t5 = ((up)*(up)*(up))
+    _t6 = ((up)*(up))
+    _t7 = _t0*_t3
+    _t8 = centre - up
+    _t9 = ((_t8)*(_t8))
+    _t10 = _t3*((_t8)*(_t8))
+    _t11 = -_t10
+    _t12 = 8.0*_t3
+    _t13 = 1.0/half_range
+    _t14 = _t3*((centre)*(centre)*(centre))
+    _t15 = centre**5.0
+    _t16 = (1.0/((half_range)*(half_range)*(half_range)*(half_range)))
+    _t17 = 8.0*_t7
+    _t18 = _t3*_t5
+    _t19 = 16.0*_t16
+    _t20 = _t19*_t2
+    _t21 = 4.0*_t10
+    _t22 = -_t21
+    _t23 = centre**6.0
+    _t24 = 10.0*_t7
+    _t25 = 32.0*_t3
+    _t26 = _t5*centre
+    _t27 = centre*up
+    _t28 = _t16*_t2
+    _t29 = 80.0*_t28
+    _t30 = 2.0*_t10
+    _t31 = -_t30
+    _t32 = _t12*_t9
+    _t33 = 2.0*_t3
+    _t34 = centre**7.0
+    _t35 = half_range**(-6.0)
+    _t36 = 64.0*_t35
+    _t37 = -20.0*_t7
+    _t38 = 24.0*_t28
+    _t39 = centre**8.0
+    _t40 = _t35*_t39
+    _t41 = -40.0*_t7
+    _t42 = _t23*_t35
+    _t43 = half_range**(-8.0)
+    _t44 = 256.0*_t43
+    _t45 = _t39*_t44
+    return (_t12*(-_t1 + 4.0*_t3*_t5*centre - _t4 - _t6*(6.0*_t7 - 1.0) - _t9*(_t11 + 1.0) + 2.0*centre*up*(2.0*_t7 - 1.0)), _t13*(-20.0*_t14 + 16.0*_t15*_t16 - 20.0*_t18*(_t17 - 1.0) + 20.0*_t3*_t6*centre*(_t17 - 3.0) - _t8*(-4.0*_t3*_t9*(_t22 + 5.0) + 5.0) + 5.0*centre - 5.0*up*(_t20 - 12.0*_t7 + 1.0)), _t33*(-9.0*_t0 - _t19*_t23 + _t25*_t26*(_t24 - 3.0) + 6.0*_t27*(_t20 - 16.0*_t7 + 3.0) + 24.0*_t4 - 3.0*_t6*(_t29 - 48.0*_t7 + 3.0) + _t9*(-_t32*(_t31 + 3.0) + 9.0)), _t13*(56.0*_t14 - 112.0*_t15*_t16 - 56.0*_t18*(40.0*_t28 + _t37 + 1.0) + 56.0*_t3*_t6*centre*(_t37 + _t38 + 3.0) + _t34*_t36 + _t8*(-_t32*(-_t33*_t9*(_t22 + 7.0) + 7.0) + 7.0) - 7.0*centre - 7.0*up*(_t23*_t36 - _t29 + 24.0*_t7 - 1.0)), _t25*(-_t1 + 8.0*_t16*_t23 + 4.0*_t3*_t5*centre*(56.0*_t28 + _t41 + 5.0) - 5.0*_t4 - 4.0*_t40 - _t6*(-120.0*_t28 + 112.0*_t42 + 30.0*_t7 - 1.0) - _t9*(-_t10*(_t21*(-_t11 - 2.0) + 5.0) + 1.0) + 2.0*centre*up*(_t24 - _t38 + 16.0*_t42 - 1.0)), _t13*(-120.0*_t14 + 432.0*_t15*_t16 - 24.0*_t18*(-840.0*_t28 + 896.0*_t42 + 180.0*_t7 - 5.0) + 72.0*_t3*_t6*centre*(-168.0*_t28 + 128.0*_t42 + 60.0*_t7 - 5.0) - 576.0*_t34*_t35 + 256.0*_t43*centre**9.0 - _t8*(-_t32*(-_t30*(_t21*(-_t22 - 9.0) + 27.0) + 15.0) + 9.0) + 9.0*centre - 9.0*up*(240.0*_t28 + _t41 - 448.0*_t42 + _t45 + 1.0)), _t33*(-25.0*_t0 - 560.0*_t16*_t23 + 160.0*_t26*_t3*(-224.0*_t28 + 192.0*_t42 + 70.0*_t7 - 5.0) + 10.0*_t27*(336.0*_t28 - 512.0*_t42 + _t45 - 80.0*_t7 + 5.0) + 200.0*_t4 + 640.0*_t40 - _t44*centre**10.0 - 5.0*_t6*(1680.0*_t28 + 2304.0*_t39*_t43 - 3584.0*_t42 - 240.0*_t7 + 5.0) + _t9*(-_t32*(-_t30*(8.0*_t10*(-_t31 - 5.0) + 35.0) + 25.0) + 25.0)))
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -1,9 +1,10 @@
 """Candidates in general forms, their size picked from the data (derivation/extensions.py).
 
-- spring_nonlinearity: f(u) = sum_j k_j T_j(z), Chebyshev orders 2..8 of the displacement scaled to the
-  recording's range; friction_higher_order: the same in the velocity, orders 4..10 (the baseline fits
-  everything up to the cubic). The generated kernels `*_features` give the basis; the fit uses its first
-  n columns, n = 1, 2, ... picked by BIC.
+- spring_nonlinearity: f(u) = sum_j k_j g_j(z), g_j the Chebyshev T_j (orders 2..8) of the displacement
+  scaled to the recording's range, less its tangent at u = 0 (the equilibrium and stiffness stay the
+  baseline's); friction_higher_order: the same in the velocity, orders 4..10 less their cubic Taylor
+  polynomial at u' = 0 (the baseline fits everything up to the cubic). The generated kernels
+  `*_features` give the basis; the fit uses its first n columns, n = 1, 2, ... picked by BIC.
 - restitution_velocity: chi(s) of the impact speed s, piecewise-linear through n nodes at quantiles of the
   impact speeds (n = 2: a straight line between the slowest and fastest impact), n picked by BIC. The
   generated kernels give each node's weight (`node_weight`) and the velocities after each impact
@@ -52,7 +53,7 @@ def _pick_size(wf, F, sigma, rows=None):
     return best[1]
 
 
-def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
+def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     """A smooth law of u (or u') in the generated Chebyshev basis, its size picked by BIC.
 
     Not while the mass sticks: there X'' = 0 and the spring balances static friction, which a general law
@@ -81,9 +82,13 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
     cov = np.linalg.pinv(A.T @ A) * np.mean((r * wf.norm) ** 2) * 4  # four-fold window overlap
     a, ca = theta[-n:], cov[-n:, -n:]
     se = np.sqrt(np.abs(np.diag(ca)))
-    # the fitted law's size: RMS of f over the samples (units k x0), its error by the delta method
-    # (at a = 0, where that is singular, the RMS that the noise alone gives the fitted curve)
-    M = raw[:, :n].T @ raw[:, :n] / len(raw)
+    # the fitted law's size: RMS over the samples (units k x0) of its part that the baseline's own terms
+    # (powers of the variable up to `keep`) cannot take up, its error by the delta method (at a = 0,
+    # where that is singular, the RMS that the noise alone gives the fitted curve)
+    x = up if on_velocity else u
+    B = np.column_stack([x**m for m in range(keep + 1)])
+    Q = raw[:, :n] - B @ np.linalg.lstsq(B, raw[:, :n], rcond=None)[0]
+    M = Q.T @ Q / len(Q)
     rms = float(math.sqrt(max(a @ M @ a, 0.0)))
     grad = M @ a / rms if rms > 0 else None
     rms_se = float(math.sqrt(abs(grad @ ca @ grad))) if grad is not None else float(math.sqrt(abs(np.trace(M @ ca))))
@@ -95,7 +100,9 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
         _, r_c, _ = wf.fit(F[:, :nb], rows=tr)
         gains.append(1 - math.sqrt(np.mean(r_c[te] ** 2) / max(np.mean(r_base[te] ** 2), 1e-300)))
     var = "velocity" if on_velocity else "displacement"
+    # the law's unit k x0 is the refitted model's: k = M omega^2 with omega from its own X'' coefficient
     params = {"rms_force (units k x0)": rms, "basis_size": n, "order_max": orders[n - 1],
+              "omega_refit_rad_per_s": float(1 / math.sqrt(theta[wf.nh])) if theta[wf.nh] > 0 else float("nan"),
               f"{var}_centre": centre, f"{var}_half_range": half}
     errors = {"rms_force (units k x0)": rms_se}
     for j in range(n):
@@ -105,11 +112,11 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders):
 
 
 def candidate_spring(ctx: Ctx):
-    return candidate_basis(ctx, "spring_nonlinearity", False, "k", SPRING_ORDERS)
+    return candidate_basis(ctx, "spring_nonlinearity", False, "k", SPRING_ORDERS, 1)
 
 
 def candidate_friction(ctx: Ctx):
-    return candidate_basis(ctx, "friction_higher_order", True, "c", FRICTION_ORDERS)
+    return candidate_basis(ctx, "friction_higher_order", True, "c", FRICTION_ORDERS, 3)
 
 
 # --- restitution as a curve of impact speed -------------------------------------------------------

@@ -5,7 +5,8 @@ tanh^2 term and a Stribeck (exponential) friction term with nothing up to the cu
 speed, the forms of the blind catalogue's design (docs/blind_catalogue_design.md), not Chebyshev
 polynomials. The fitted force curve is compared with the injected one after removing from both what the
 baseline itself fits (a constant and linear part for the spring, everything up to the cubic for the
-friction), over the recording's own samples.
+friction), over the recording's own samples; the candidate's basis is rebuilt here from numpy's
+Chebyshev series, not from the generated kernel.
 """
 import math
 
@@ -68,6 +69,12 @@ def _without(curve, cols):
     return curve - A @ np.linalg.lstsq(A, curve, rcond=None)[0]
 
 
+def _best_error(curve, x, first, n, baseline_cols):
+    """RMS error of the best fit of `curve` by the baseline's columns and n powers x^first .. (over samples)."""
+    scale = np.max(np.abs(x))
+    return float(np.sqrt(np.mean(_without(curve, baseline_cols + [(x / scale) ** (first + j) for j in range(n)]) ** 2)))
+
+
 def _run(tmp_path, effect):
     t, X, V, Xn = simulate(effect)
     d = diagnose(load_recording(write(tmp_path, effect, t, Xn, PAPER)))
@@ -75,14 +82,20 @@ def _run(tmp_path, effect):
     return X, V, d, cands
 
 
-def _fitted_curve(params, prefix, z):
+def _fitted_curve(params, prefix, x, var, keep):
+    """sum_j a_j g_j, g_j = T_j((x - centre) / half) less its Taylor polynomial of degree `keep` at x = 0
+    (the basis as derivation/extensions.py states it), built here from numpy's Chebyshev series."""
     n = int(params["basis_size"])
     orders = [int(k[len(prefix):]) for k in params if k.startswith(prefix) and k[len(prefix):].isdigit()]
     assert len(orders) == n
-    c = np.zeros(max(orders) + 1)
+    c, h = params[f"{var}_centre"], params[f"{var}_half_range"]
+    z, z0 = (x - c) / h, -c / h
+    out = np.zeros_like(x)
     for j in orders:
-        c[j] = params[f"{prefix}{j}"]
-    return chebyshev.chebval(z, c)
+        T = chebyshev.Chebyshev.basis(j)
+        taylor = sum(T.deriv(m)(z0) * (z - z0) ** m / math.factorial(m) if m else T(z0) for m in range(keep + 1))
+        out += params[f"{prefix}{j}"] * (T(z) - taylor)
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -95,18 +108,19 @@ def test_tanh_squared_spring_is_recovered(runs):
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]
     c = cands["spring_nonlinearity"]
     p = c["params"]
-    x0, w = d["baseline"]["params"]["x0"], d["baseline"]["params"]["omega"]
+    x0, w = d["baseline"]["params"]["x0"], p["omega_refit_rad_per_s"]  # the unit k x0 of the refitted model
     x = X - X0  # from the equilibrium, where the recording's offset sits
-    z = (x / x0 - p["displacement_centre"]) / p["displacement_half_range"]
-    fitted = w**2 * x0 * _fitted_curve(p, "k", z)  # force per unit mass, m/s^2
+    fitted = w**2 * x0 * _fitted_curve(p, "k", x / x0, "displacement", 1)  # force per unit mass, m/s^2
     injected = spring_extra(x) / M
     fit_r, inj_r = _without(fitted, [np.ones_like(x), x]), _without(injected, [np.ones_like(x), x])
     rms_inj = float(np.sqrt(np.mean(inj_r**2)))
-    # the fitted curve's noise (the fitter's standard error, per unit mass) is far below the law itself,
-    # so the tolerance is the basis's truncation: a tenth of the law
+    # tolerance: what the chosen number of basis functions (powers x^2 .. of the span) can do at best
+    # (a least-squares fit of the injected law here), plus three standard errors of the fitted curve
     se = c["errors"]["rms_force (units k x0)"] * w**2 * x0
-    assert se < 0.02 * rms_inj
-    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 0.1 * rms_inj + 3 * se
+    assert se < 0.03 * rms_inj
+    best = _best_error(injected, x, 2, int(p["basis_size"]), [np.ones_like(x), x])
+    assert best < 0.15 * rms_inj  # the basis can represent the law
+    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 1.5 * best + 3 * se
     assert p["basis_size"] >= 2  # tanh^2 x is not one Chebyshev term
 
 
@@ -115,17 +129,19 @@ def test_stribeck_friction_is_recovered(runs):
     assert d["verdict"]["effect"] == "friction_higher_order", d["verdict"]
     c = cands["friction_higher_order"]
     p = c["params"]
-    x0, w = d["baseline"]["params"]["x0"], d["baseline"]["params"]["omega"]
-    z = (V / (x0 * w) - p["velocity_centre"]) / p["velocity_half_range"]
+    x0, w = d["baseline"]["params"]["x0"], p["omega_refit_rad_per_s"]
+    w_base = d["baseline"]["params"]["omega"]  # u' = X' / (x0 omega) is the baseline's scaled velocity
     # eq. (6): u'' + u + h(u') + f(u') = 0, so the extra friction force per unit mass is -omega^2 x0 f
-    fitted = -(w**2) * x0 * _fitted_curve(p, "c", z)
+    fitted = -(w**2) * x0 * _fitted_curve(p, "c", V / (x0 * w_base), "velocity", 3)
     injected = stribeck_extra(V0 - V) / M
     cubic = [V**j for j in range(4)]
     fit_r, inj_r = _without(fitted, cubic), _without(injected, cubic)
     rms_inj = float(np.sqrt(np.mean(inj_r**2)))
     se = c["errors"]["rms_force (units k x0)"] * w**2 * x0
-    assert se < 0.05 * rms_inj
-    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 0.1 * rms_inj + 3 * se
+    assert se < 0.03 * rms_inj
+    best = _best_error(injected, V, 4, int(p["basis_size"]), cubic)
+    assert best < 0.15 * rms_inj
+    assert np.sqrt(np.mean((fit_r - inj_r) ** 2)) < 1.5 * best + 3 * se
 
 
 def test_clean_recording_picks_the_smallest_basis_and_gains_little(runs):
