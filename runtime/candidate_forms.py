@@ -66,6 +66,12 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
         return dict(group=None, k=1, params={"stick_fraction": stuck}, errors={}, cv_gain=0.0,
                     note=f"the mass moves with the belt in {stuck * 100:.0f} % of the samples: a law of the sliding "
                     "motion is not read across stick phases (stick_slip's to explain)")
+    if ctx.rec.rig.has_damper and ctx.imp is None:
+        # the free flights run across impacts too faint to detect, which a general law of u takes up (blind
+        # tune half, bc106: a 6-term 'spring' explained a damper's undetected impacts at 1 % noise)
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
+                    note="a damper on the rig sheet but no impact detected: the free flights run across impacts "
+                    "that a general law of the motion would take up")
     x0, w = ctx.coef["x0"], ctx.coef["omega"]
     u = (ctx.x - ctx.offset) / x0
     up = ctx.v / (x0 * w)
