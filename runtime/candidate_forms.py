@@ -59,9 +59,10 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     Not while the mass sticks: there X'' = 0 and the spring balances static friction, which a general law
     of u can mimic (on the stick-slip run k168Nm_v42 a 7-term spring explains more than stick_slip does);
     a law of the motion is read while the mass slides."""
-    from .candidates import MIN_STICK_FRACTION, stick_phases
+    from .candidates import MIN_STICK_FRACTION, fit_belt_speed, stick_phases
 
-    stuck = float(stick_phases(ctx)[0].mean())
+    fitted = fit_belt_speed(ctx)  # the belt speed from the stick phases, as stick_slip reads it (not the sheet's)
+    stuck = float(stick_phases(ctx, V0=fitted[0] if fitted is not None else None)[0].mean())
     if stuck >= MIN_STICK_FRACTION:
         return dict(group=None, k=1, params={"stick_fraction": stuck}, errors={}, cv_gain=0.0,
                     note=f"the mass moves with the belt in {stuck * 100:.0f} % of the samples: a law of the sliding "
