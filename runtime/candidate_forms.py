@@ -61,8 +61,12 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     a law of the motion is read while the mass slides."""
     from .candidates import MIN_STICK_FRACTION, fit_belt_speed, stick_phases
 
-    fitted = fit_belt_speed(ctx)  # the belt speed from the stick phases, as stick_slip reads it (not the sheet's)
-    stuck = float(stick_phases(ctx, V0=fitted[0] if fitted is not None else None)[0].mean())
+    # stuck at the sheet's belt speed or at the one fitted from the recording (a sheet can be off), the
+    # latter only in the sheet's direction (a fitted speed against the belt's is no stick phase)
+    stuck = float(stick_phases(ctx)[0].mean())
+    fitted, sheet = fit_belt_speed(ctx), ctx.rec.rig.belt_speed_m_per_s
+    if fitted is not None and (not sheet or fitted[0] * sheet > 0):
+        stuck = max(stuck, float(stick_phases(ctx, V0=fitted[0])[0].mean()))
     if stuck >= MIN_STICK_FRACTION:
         return dict(group=None, k=1, params={"stick_fraction": stuck}, errors={}, cv_gain=0.0,
                     note=f"the mass moves with the belt in {stuck * 100:.0f} % of the samples: a law of the sliding "
