@@ -79,6 +79,14 @@ def modulus(i, key="multipliers"):
     return get
 
 
+def _named_right(clean):
+    def count(scores):
+        return sum(r["outcome"] == "right" and (r["label"] == "none") == clean for r in scores["rows"])
+
+    count.__name__ = "clean recordings called none" if clean else "effects named right"
+    return count
+
+
 def largest_modulus(d):
     return max(_moduli(d["multipliers"]))
 
@@ -313,6 +321,8 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
+    **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
+       for half in ("holdout", "tune") for what in ("clean_right", "effects_right")},
     "bench_diagnose_damper_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 0, "wall_min_s"), "{:.1f}"),
     "bench_diagnose_free_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 1, "wall_min_s"), "{:.1f}"),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
