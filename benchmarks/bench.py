@@ -19,6 +19,7 @@ Writes benchmarks/RESULTS.md (or --out). Everything is measured in this run on t
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -453,7 +454,15 @@ def main():
     rep["load_end"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     text = render(rep, args.quick)
     Path(args.out).write_text(text)
+    # the same numbers as JSON, for the README's markers (scripts/readme_numbers.py)
+    rep["quick"] = args.quick
+    Path(args.out).with_suffix(".json").write_text(json.dumps(rep, indent=1, default=_plain) + "\n")
     print(text)
+
+
+def _plain(v):
+    """numpy scalars and arrays, tuples as JSON."""
+    return v.tolist() if hasattr(v, "tolist") else str(v)
 
 
 if __name__ == "__main__":

@@ -42,6 +42,7 @@ class Entry:
     fmt: str = "{}"
 
 
+BENCH = ("file", "benchmarks/RESULTS.json")  # written by `make bench` (benchmarks/bench.py)
 SWEEP_GRID = ("cli", "sweep", "--method", "numeric", "--d0", "0.2:2.4:0.05", "--rm", "0.08,0.1,0.12,0.15",
               "--chi", "0.5,0.6,0.7,0.8", "--out", "{tmp}/grid.csv", "--quiet")
 MANY_IMPACTS_SWEEP = ("cli", "sweep", "--d0", "0.01", "--rm", "0.1", "--chi", "0.95", "--out", "{tmp}/many.csv",
@@ -85,6 +86,32 @@ def _named_right(clean):
 
     count.__name__ = "clean recordings called none" if clean else "effects named right"
     return count
+
+
+def _bench_method(key, field):
+    def get(rep):
+        return next(m for m in rep["cases"]["methods"] if m["key"] == key)[field]
+
+    get.__name__ = f"cases.methods[{key}].{field}"
+    return get
+
+
+def _bench_solves_per_s(kind):
+    def get(rep):
+        a = rep["analytic"]
+        return a["n"] / a["t_cont" if kind == "cont" else "t_solve"]
+
+    get.__name__ = f"analytic n / t_{kind}"
+    return get
+
+
+def _bench_lane_speedup(width):
+    def get(rep):
+        ns = rep["lanes"]["ns"]
+        return ns["scalar"] / ns[str(width)]
+
+    get.__name__ = f"lanes scalar / width {width}"
+    return get
 
 
 def largest_modulus(d):
@@ -323,6 +350,16 @@ REGISTRY = {
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune") for what in ("clean_right", "effects_right")},
+    **{f"bench_{key}_{field}": Entry(BENCH, _bench_method(key, field), fmt)
+       for key in ("ours", "dp5eq", "c", "nbl", "lsoda", "ivp")
+       for field, fmt in (("ms", "{:.2f}"), ("ratio", "{:.2f}"), ("rtol", "{:g}"))},
+    "bench_grid_s": Entry(BENCH, ("grid", "t"), "{:.2f}"),
+    "bench_analytic_cont": Entry(BENCH, _bench_solves_per_s("cont"), "{:,.0f}"),
+    "bench_analytic_solve": Entry(BENCH, _bench_solves_per_s("solve"), "{:,.0f}"),
+    "bench_solve_warm_s": Entry(BENCH, ("startup", "cmds", "solve", 1), "{:.2f}"),
+    "bench_solve_cold_s": Entry(BENCH, ("startup", "cmds", "solve", 0), "{:.1f}"),
+    "bench_numba_import_s": Entry(BENCH, ("startup", "numba_import"), "{:.2f}"),
+    **{f"bench_lane_{w}": Entry(BENCH, _bench_lane_speedup(w), "{:.1f}") for w in (4, 8, 16)},
     "bench_diagnose_damper_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 0, "wall_min_s"), "{:.1f}"),
     "bench_diagnose_free_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 1, "wall_min_s"), "{:.1f}"),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
