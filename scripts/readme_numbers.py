@@ -352,7 +352,8 @@ REGISTRY = {
        for half in ("holdout", "tune") for what in ("clean_right", "effects_right")},
     **{f"bench_{key}_{field}": Entry(BENCH, _bench_method(key, field), fmt)
        for key in ("ours", "dp5eq", "c", "nbl", "lsoda", "ivp")
-       for field, fmt in (("ms", "{:.2f}"), ("ratio", "{:.2f}"), ("rtol", "{:g}"))},
+       for field, fmt in (("ms", "{:.2f}"), ("ratio", "{:.2f}"), ("rtol", "{:g}"))
+       if not (key == "ours" and field == "ratio")},  # ours is the unit
     "bench_grid_s": Entry(BENCH, ("grid", "t"), "{:.2f}"),
     "bench_analytic_cont": Entry(BENCH, _bench_solves_per_s("cont"), "{:,.0f}"),
     "bench_analytic_solve": Entry(BENCH, _bench_solves_per_s("solve"), "{:,.0f}"),
