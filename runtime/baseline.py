@@ -83,6 +83,15 @@ class Ctx:
     noise: NoiseModel | None = None
     null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
 
+    def impact_law_rm_chi(self):
+        """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
+        (rm <= 0, chi outside (0, 1])."""
+        if self.il is None:
+            return None
+        p, q = self.il[3]
+        chi = p[0] * (1 + q) - 1
+        return (float(q), float(chi)) if 0 < q and 0 < chi <= 1 else None
+
     def flights(self, imp=None, **kw):
         """secondary_flights of `imp` (default: the baseline's impacts), checked against the signal."""
         return secondary_flights(self.imp if imp is None else imp, self.half_clearance,

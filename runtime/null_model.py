@@ -5,14 +5,13 @@ law where fitted, else the sheet's; the sheet's clearance) is simulated from the
 state by the event-driven simulator, sampled like the recording (same times, same sensor: an
 accelerometer's replicate is the acceleration averaged over each sample interval, so an impact is
 a pulse), and the recording's measured noise (its spectrum, runtime/signal.NoiseModel) is added.
-Each replicate then goes through the same pipeline (build_context, every candidate's fitter).
+Each replicate then goes through the same calibration (runtime/baseline.build_context).
 
 What the replicates give is the recording's own floor: the misfit a group shows when nothing is
 missing (faint impacts the detector cannot see, flights across them, the integration's leftovers,
 all at this recording's noise, impact rate and length). `diagnose` asks for it before it calls a
 recording `unexplained` (runtime/verdict.decide): a misfit the paper's model also shows on its own
-simulations is no evidence of missing physics. Optionally (fitters given) the replicates also give
-the gain each candidate finds there by absorbing noise or the pipeline's own errors.
+simulations is no evidence of missing physics.
 """
 from __future__ import annotations
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from . import integrator as ig
 from .recording import Recording
-from .signal import acceleration_noise
+from .simulation_check import integrate_model
 
 REPLICATES = 3  # simulations per recording; each costs about one pipeline run
 
@@ -35,10 +34,8 @@ def _dampers(ctx):
     out = []
     if ctx.rm > 0 and rig.restitution and 0 < rig.restitution <= 1:
         out.append(("from the rig sheet", ctx.rm, float(rig.restitution), d0))
-    if ctx.il is not None:
-        p, q = ctx.il[3]
-        if 0 < q and 0 < p[0] * (1 + q) - 1 <= 1:
-            out.append(("fitted", float(q), float(p[0] * (1 + q) - 1), d0))
+    if ctx.impact_law_rm_chi() is not None:
+        out.append(("fitted", *ctx.impact_law_rm_chi(), d0))
     return out or [("none", 0.0, 1.0, None)]
 
 
@@ -48,10 +45,9 @@ def _run(ctx, friction, damper, n, h):
     i0 = max(4, int(round(0.25 * 2 * math.pi / w / ctx.dt)))
     u0, up0 = (ctx.x[i0] - ctx.offset[i0]) / x0, ctx.v[i0] / (x0 * w)
     _, rm, chi, d0 = damper
-    par = np.array([friction["alpha"], friction["beta"], friction["gamma"], d0 or 1.0, rm, chi])
     periods = n * h / (2 * math.pi)
-    out = ig.integrate(np.array([u0, up0, u0, up0]), ig.FREE if d0 else ig.NO_DAMPER, (n - 1) * h + 1e-9,
-                       0.0, h, n, par, 1e-9, 1e-11, 0.1, int(60 * periods + 1000), 10**8, 1e-6 if d0 else 0.0)
+    out = integrate_model([u0, up0, u0, up0], n, h, friction["alpha"], friction["beta"], friction["gamma"],
+                          (d0, rm, chi) if d0 else None, int(60 * periods + 1000))
     n_imp = int(np.count_nonzero(np.abs(out[2][: int(out[4])]) == 1)) if d0 else 0
     return out[0], i0, ig.STATUS_TEXT[int(out[8])], n_imp
 
@@ -83,7 +79,7 @@ def _simulate(ctx, n, h):
 
 def replicates(ctx, k=REPLICATES, seed=2024):
     """k synthetic recordings of the calibrated baseline, sampled and noised like ctx.rec
-    (a list of (Recording, status))."""
+    (a list of (Recording, simulation status, which friction law and damper))."""
     rec = ctx.rec
     c = ctx.coef
     x0, w = c["x0"], c["omega"]
@@ -95,7 +91,7 @@ def replicates(ctx, k=REPLICATES, seed=2024):
         up = state[1::2, 1]
         a = x0 * w**2 * np.diff(up) / (w * ctx.dt)
         t = ctx.t[i0 + 1:i0 + 1 + len(a)]  # a[j] is centred on sample i0 + j + 1
-        anoise = getattr(ctx.noise, "accel", None) or acceleration_noise(rec).accel  # measured on the acceleration
+        anoise = ctx.noise.accel  # measured on the acceleration (signal.PropagatedNoise)
     else:
         state, i0, status, law = _simulate(ctx, n - 4, w * ctx.dt)
         t = ctx.t[i0:i0 + len(state)]
@@ -112,13 +108,12 @@ def replicates(ctx, k=REPLICATES, seed=2024):
     return out
 
 
-def null_statistics(ctx, fitters=None, effect_ids=(), k=REPLICATES, log=lambda m: None) -> dict:
-    """The pipeline run on k replicates: per group its misfit, per candidate and group the RMS gain
-    it finds there (a clean recording's gain: what absorbing noise and the pipeline's own errors
-    gives), its Delta chi^2 and held-out gain. Replicates that fail are counted, not hidden."""
+def null_statistics(ctx, k=REPLICATES, log=lambda m: None) -> dict:
+    """Each group's misfit on k replicates calibrated the same way. Replicates that fail are counted in
+    `notes`, not hidden."""
     from .baseline import build_context
 
-    groups, cands, impacts, notes = {}, {}, [], []
+    groups, impacts, notes = {}, [], []
     laws = set()
     for j, (rec, status, law) in enumerate(replicates(ctx, k)):
         laws.add(law)
@@ -132,26 +127,10 @@ def null_statistics(ctx, fitters=None, effect_ids=(), k=REPLICATES, log=lambda m
         impacts.append(0 if c.imp is None else int(len(c.imp.t)))
         for name, g in c.groups.items():
             groups.setdefault(name, []).append(g.misfit)
-        for eid in effect_ids if fitters else ():
-            try:
-                res = fitters[eid](c)
-            except Exception as exc:
-                notes.append(f"replicate {j}, {eid}: {type(exc).__name__}"[:160])
-                continue
-            gs = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
-                                                                  if res.get("group") is not None else None))
-            if not gs:
-                continue
-            for name, g in gs.items():
-                g0 = c.groups.get(name)
-                if g0 is None or g0.rms <= 0:
-                    continue
-                cands.setdefault(eid, {}).setdefault(name, []).append(
-                    {"gain": float(1 - g.rms / g0.rms), "cv_gain": float(res["cv_gain"]),
-                     "misfit_before": g0.misfit, "misfit_after": g.misfit})
     log("null model: " + ", ".join(f"{n} misfit {np.median(v):.2f}" for n, v in groups.items())
         + f" ({len(impacts)} replicates)")
-    return {"replicates": len(impacts), "friction_law": sorted(laws), "groups": groups, "candidates": cands, "impacts": impacts, "notes": notes}
+    return {"replicates": len(impacts), "friction_law": sorted(laws), "groups": groups, "impacts": impacts,
+            "notes": notes}
 
 
 def floor(null, group):
@@ -159,9 +138,3 @@ def floor(null, group):
     no replicate had the group)."""
     v = (null or {}).get("groups", {}).get(group)
     return float(np.median(v)) if v else None
-
-
-def null_gain(null, effect, group):
-    """The largest RMS gain `effect` found in `group` on the replicates (0 if none)."""
-    v = (null or {}).get("candidates", {}).get(effect, {}).get(group)
-    return max(0.0, max(d["gain"] for d in v)) if v else 0.0

@@ -72,11 +72,18 @@ def simulate_track(u0, up0, n, dtau, alpha, beta, gamma, v_belt, knots, levels, 
     return out
 
 
+def integrate_model(y0, n, dtau, alpha, beta, gamma, damper=None, max_events=1):
+    """The project's event-driven simulator on the calibrated model from state y0 = (u, u', u2, u2'):
+    ig.integrate's raw output at n samples dtau apart. damper: (d0, rm, chi), or None for rm = 0."""
+    d0, rm, chi = damper if damper is not None else (1.0, 0.0, 1.0)
+    par = np.array([alpha, beta, gamma, d0, rm, chi])
+    return ig.integrate(np.asarray(y0, float), ig.FREE if damper is not None else ig.NO_DAMPER, (n - 1) * dtau + 1e-9,
+                        0.0, dtau, n, par, 1e-9, 1e-11, 0.1, max_events, 10**8, 1e-6 if damper is not None else 0.0)
+
+
 def simulate_baseline(u0, up0, n, dtau, alpha, beta, gamma):
     """The project's event-driven simulator with rm = 0 (no damper): u at n samples dtau apart."""
-    par = np.array([alpha, beta, gamma, 1.0, 0.0, 1.0])
-    out = ig.integrate(np.array([u0, up0, 0.0, 0.0]), ig.NO_DAMPER, (n - 1) * dtau + 1e-9, 0.0, dtau, n, par,
-                       1e-9, 1e-11, 0.1, 1, 10**8, 0.0)
+    out = integrate_model([u0, up0, 0.0, 0.0], n, dtau, alpha, beta, gamma)
     return out[0][:, 0], ig.STATUS_TEXT[int(out[8])]
 
 
@@ -290,10 +297,8 @@ def for_diagnosis(ctx, verdict, plots_dir=None, augment=True, fmt="png") -> dict
 def simulate_damper(u0, up0, n, dtau, alpha, beta, gamma, d0, rm, chi):
     """The event-driven simulator with the damper, the secondary released centred and moving with the
     primary: (u samples, impact times (tau), walls, status)."""
-    par = np.array([alpha, beta, gamma, d0, rm, chi])
     periods = n * dtau / (2 * math.pi)
-    out = ig.integrate(np.array([u0, up0, u0, up0]), ig.FREE, (n - 1) * dtau + 1e-9, 0.0, dtau, n, par, 1e-9, 1e-11,
-                       0.1, int(50 * periods + 1000), 10**8, 1e-6)
+    out = integrate_model([u0, up0, u0, up0], n, dtau, alpha, beta, gamma, (d0, rm, chi), int(50 * periods + 1000))
     return out[0][:, 0], out[1], out[2], ig.STATUS_TEXT[int(out[8])]
 
 
@@ -306,10 +311,8 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     c = ctx.coef
     x0, w = c["x0"], c["omega"]
     rm, chi, src = ctx.rm, rig.restitution, "sheet"
-    if ctx.il is not None:
-        p, q = ctx.il[3]
-        if 0 < q and 0 < p[0] * (1 + q) - 1 <= 1:
-            rm, chi, src = float(q), float(p[0] * (1 + q) - 1), "fitted (impact law)"
+    if ctx.impact_law_rm_chi() is not None:
+        (rm, chi), src = ctx.impact_law_rm_chi(), "fitted (impact law)"
     if not (rm > 0 and chi and 0 < chi <= 1 and ctx.half_clearance):
         return {"status": "not done", "note": "no usable rm, chi or clearance for the damper simulation"}
     d0 = ctx.half_clearance / x0

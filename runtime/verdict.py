@@ -198,14 +198,14 @@ def decide(ctx: Ctx, cands, mismatch):
     # before calling it unexplained: does the paper's model, simulated like this recording, misfit as much?
     if ctx.null is None:
         ctx.null = null_model.null_statistics(ctx)
-    ratios = {nm: g.misfit / max(1.0, null_model.floor(ctx.null, nm))
-              for nm, g in ctx.groups.items() if null_model.floor(ctx.null, nm) is not None}
+    floors = {nm: null_model.floor(ctx.null, nm) for nm in ctx.groups}
+    ratios = {nm: g.misfit / max(1.0, floors[nm]) for nm, g in ctx.groups.items() if floors[nm] is not None}
     if ratios and max(ratios.values()) <= NULL_UNEXPLAINED:
         nm = max(ratios, key=ratios.get)
         g = ctx.groups[nm]
         return {"effect": "none", "explanation": f"the paper's model misfits ({nm}: {g.misfit:.2f} x noise), but "
                 f"no more than its own simulations of this recording do when diagnosed the same way "
-                f"({null_model.floor(ctx.null, nm):.2f} x noise over {ctx.null['replicates']} replicates; "
+                f"({floors[nm]:.2f} x noise over {ctx.null['replicates']} replicates; "
                 f"ratio {ratios[nm]:.2f} <= {NULL_UNEXPLAINED}); no candidate is needed",
                 "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": "m"}, None
     structure = _sparse_residual(ctx)

@@ -51,7 +51,7 @@ def test_replicates_are_seeded(clean):
 
 def test_clean_recording_misfits_like_its_replicates(clean):
     ctx, _ = clean
-    null = null_model.null_statistics(ctx, {}, [], k=2)
+    null = null_model.null_statistics(ctx, k=2)
     assert null["replicates"] == 2 and not null["notes"]
     imp = ctx.imp is not None and len(ctx.imp.t)
     assert all(abs(n / imp - 1) < 0.35 for n in null["impacts"])  # the same impact rate, within chaos
@@ -63,6 +63,6 @@ def test_clean_recording_misfits_like_its_replicates(clean):
 def test_missing_drag_misfits_beyond_the_floor(tmp_path):
     # a strong viscous drag of the loose mass on its guide: the paper's model has none
     ctx = _ctx(tmp_path, "drag", effect="secondary_friction", magnitude=0.4)
-    null = null_model.null_statistics(ctx, {}, [], k=2)
+    null = null_model.null_statistics(ctx, k=2)
     worst = max(ctx.groups[n].misfit / null_model.floor(null, n) for n in ctx.groups)
     assert worst > 2.0
