@@ -20,35 +20,13 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import butter, lfilter
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from synthetic import jumping_flight  # noqa: E402  (the test-only motion, written apart from runtime/)
+
 from impactdamper.runtime.impacts import detect_impacts
 from impactdamper.runtime.signal import estimate_noise
 
 OMEGA, A, FS = 36.9, 0.02, 2000.0
-
-
-def flight_with_jumps(seconds, dv, rng):
-    """Harmonic motion about 0 with velocity jumps of +-dv (alternating walls): (t, x, jump indices)."""
-    dt = 1 / FS
-    t = np.arange(int(seconds * FS)) * dt
-    period = 2 * math.pi / OMEGA
-    times, s = [], 0.1
-    while s < seconds - 0.1:
-        times.append(s)
-        s += period * rng.uniform(0.25, 0.45)
-    x = np.empty_like(t)
-    x0, v0, t0, k = A, 0.0, 0.0, 0
-    sign = 1.0
-    for i, ti in enumerate(t):
-        while k < len(times) and ti >= times[k]:  # advance the state to the jump, jump
-            s = times[k] - t0
-            x0, v0 = x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s), \
-                -x0 * OMEGA * math.sin(OMEGA * s) + v0 * math.cos(OMEGA * s)
-            v0 += sign * dv
-            sign = -sign
-            t0, k = times[k], k + 1
-        s = ti - t0
-        x[i] = x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s)
-    return t, x, np.searchsorted(t, times)
 
 
 def noise(n, sigma, kind, rng):
@@ -68,11 +46,11 @@ def run(seconds=4.0, seed=1):
         for level in (0.001, 0.003, 0.01):
             sigma = level * A
             unit = sigma * math.sqrt(12 / n_gap**3) * FS  # sigma_x sqrt(12/N^3) / dt
-            t, x, _ = flight_with_jumps(seconds, 0.0, rng)
+            t, x, _ = jumping_flight(seconds, 0.0, rng, OMEGA, A, FS)
             xn = x + noise(len(x), sigma, kind, rng)
             false_peaks, _, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
             for mult in (8, 16, 32, 64, 128, 256):
-                t, x, jumps = flight_with_jumps(seconds, mult * unit, rng)
+                t, x, jumps = jumping_flight(seconds, mult * unit, rng, OMEGA, A, FS)
                 xn = x + noise(len(x), sigma, kind, rng)
                 peaks, _, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
                 found = sum(bool(len(peaks)) and np.min(np.abs(peaks - j)) <= 3 for j in jumps)

@@ -26,6 +26,28 @@ def cubic_friction(M, k, x0, V0, alpha, beta, gamma, **_):
     return F
 
 
+def jumping_flight(seconds, dv, rng, omega, amplitude, fs):
+    """Harmonic motion (omega, from x = amplitude at rest) whose velocity jumps by +-dv (alternating walls)
+    every 0.25-0.45 periods, like a damper's impacts: (t, x, jump samples)."""
+    t = np.arange(int(seconds * fs)) / fs
+    period = 2 * math.pi / omega
+    times, s = [], 0.1
+    while s < seconds - 0.1:
+        times.append(s)
+        s += period * rng.uniform(0.25, 0.45)
+    x = np.empty_like(t)
+    x0, v0, t0, k, sign = amplitude, 0.0, 0.0, 0, 1.0
+    for i, ti in enumerate(t):
+        while k < len(times) and ti >= times[k]:  # advance the state to the jump, jump
+            s = times[k] - t0
+            x0, v0 = (x0 * math.cos(omega * s) + v0 / omega * math.sin(omega * s),
+                      -x0 * omega * math.sin(omega * s) + v0 * math.cos(omega * s) + sign * dv)
+            sign, t0, k = -sign, times[k], k + 1
+        s = ti - t0
+        x[i] = x0 * math.cos(omega * s) + v0 / omega * math.sin(omega * s)
+    return t, x, np.searchsorted(t, times)
+
+
 def simulate_recording(duration, fs, rig=PAPER, X_start=None, V_start=0.0, noise=2e-5, spikes=0, spike_size=5e-3,
                        friction=None, seed=0):
     """(t, X) sampled at fs Hz; starts at X_start (default: 1 % of x0 off equilibrium), from rest."""

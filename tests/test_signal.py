@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from diagnose_catalogue import PAPER, simulate, write
 from scipy.signal import butter, lfilter
+from synthetic import jumping_flight
 
 from impactdamper.runtime.diagnose import diagnose
 from impactdamper.runtime.impacts import detect_impacts
@@ -40,38 +41,17 @@ def test_noise_level_and_correlation(kind):
     assert (nm.kind == "white") == (kind == "white")
 
 
-def _jumping_flight(seconds, dv, rng):
-    """Harmonic motion whose velocity jumps by +-dv every 0.25-0.45 periods: (t, x, jump samples)."""
-    t = np.arange(int(seconds * FS)) / FS
-    period = 2 * math.pi / OMEGA
-    times, s = [], 0.1
-    while s < seconds - 0.1:
-        times.append(s)
-        s += period * rng.uniform(0.25, 0.45)
-    x = np.empty_like(t)
-    x0, v0, t0, k, sign = A, 0.0, 0.0, 0, 1.0
-    for i, ti in enumerate(t):
-        while k < len(times) and ti >= times[k]:
-            s = times[k] - t0
-            x0, v0 = (x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s),
-                      -x0 * OMEGA * math.sin(OMEGA * s) + v0 * math.cos(OMEGA * s) + sign * dv)
-            sign, t0, k = -sign, times[k], k + 1
-        s = ti - t0
-        x[i] = x0 * math.cos(OMEGA * s) + v0 / OMEGA * math.sin(OMEGA * s)
-    return t, x, np.searchsorted(t, times)
-
-
 def test_velocity_jumps_found_and_no_false_ones():
     rng = np.random.default_rng(7)
     period = 2 * math.pi / OMEGA
     sigma = 0.003 * A  # 0.3 % of the amplitude
-    t, x, jumps = _jumping_flight(4.0, 0.1, rng)  # 14 % of the peak velocity: a damper impact
+    t, x, jumps = jumping_flight(4.0, 0.1, rng, OMEGA, A, FS)  # 14 % of the peak velocity: a damper impact
     xn = x + sigma * rng.standard_normal(len(x))
     peaks, walls, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
     hit = [np.min(np.abs(peaks - j)) <= 3 for j in jumps]
     assert np.mean(hit) > 0.9
     assert len(peaks) <= len(jumps) + 1
-    t, x, _ = _jumping_flight(4.0, 0.0, rng)
+    t, x, _ = jumping_flight(4.0, 0.0, rng, OMEGA, A, FS)
     xn = x + sigma * rng.standard_normal(len(x))
     assert len(detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))[0]) <= 1
 
