@@ -52,7 +52,7 @@ def run(seconds=4.0, seed=1):
             for mult in (8, 16, 32, 64, 128, 256):
                 t, x, jumps = jumping_flight(seconds, mult * unit, rng, OMEGA, A, FS)
                 xn = x + noise(len(x), sigma, kind, rng)
-                peaks, _, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
+                peaks, _, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS, kinks=True))
                 found = sum(bool(len(peaks)) and np.min(np.abs(peaks - j)) <= 3 for j in jumps)
                 rows.append(dict(kind=kind, level=level, mult=mult, dv=mult * unit, rate=found / len(jumps),
                                  false_per_s=len(false_peaks) / seconds))

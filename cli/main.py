@@ -465,9 +465,13 @@ def cmd_diagnose(args):
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
     lines.append("where: " + d["mismatch"]["summary"])
-    if v["effect"] in ("none", "unexplained") and d.get("detection_limits"):
+    lims = d.get("detection_limits") or {}
+    undetermined = {lim["not determinable"] for lim in lims.values() if "not determinable" in lim}
+    if v["effect"] in ("none", "unexplained") and undetermined:  # runtime/diagnose.lost_in_noise
+        lines.append("  detection limits " + "; ".join(sorted(undetermined)))
+    elif v["effect"] in ("none", "unexplained") and lims:
         lines.append("  nothing larger than: " + "; ".join(
-            f"{e}: " + ", ".join(f"{k} {x:.2g}" for k, x in lim.items()) for e, lim in d["detection_limits"].items()))
+            f"{e}: " + ", ".join(f"{k} {x:.2g}" for k, x in lim.items()) for e, lim in lims.items()))
     sc = d.get("simulation_check", {})  # runtime/simulation_check.py
     lines.append("simulation check: " + (sc["summary"] if sc.get("status") == "ok" else sc.get("note", "not run")))
     if sc.get("status") == "ok":

@@ -82,6 +82,7 @@ class Ctx:
     detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
     noise: NoiseModel | None = None
     null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
+    visibility: dict | None = None  # runtime/null_model.impact_visibility (rigs with a damper)
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -161,7 +162,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     period = 2 * math.pi / omega_rig
     x, spikes = despike(x, omega_rig, dt)
     accel = rec.displacement is None
-    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes))
+    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes),
+                                                                 kinks=rec.rig.has_damper)
     sigma_x = max(noise.sigma, 1e-15)
     log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
     v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)

@@ -62,10 +62,11 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     from .candidates import MIN_STICK_FRACTION, fit_belt_speed, stick_phases
 
     # stuck at the sheet's belt speed or at the one fitted from the recording (a sheet can be off), the
-    # latter only in the sheet's direction (a fitted speed against the belt's is no stick phase)
+    # latter only in the sheet's direction and within a factor 2 of it (a speed against the belt's, or far
+    # below it, is a plateau of the motion's own velocity near its peak, not a stick phase)
     stuck = float(stick_phases(ctx)[0].mean())
     fitted, sheet = fit_belt_speed(ctx), ctx.rec.rig.belt_speed_m_per_s
-    if fitted is not None and (not sheet or fitted[0] * sheet > 0):
+    if fitted is not None and (not sheet or 0.5 < fitted[0] / sheet < 2.0):
         stuck = max(stuck, float(stick_phases(ctx, V0=fitted[0])[0].mean()))
     if stuck >= MIN_STICK_FRACTION:
         return dict(group=None, k=1, params={"stick_fraction": stuck}, errors={}, cv_gain=0.0,
@@ -212,27 +213,31 @@ def candidate_restitution(ctx: Ctx):
 
 
 def _weighted_curve(wv, dv2, sig2, rows, n):
-    """(nodes, node parameters, capped z^2 at every impact) of an n-node curve fitted at `rows` only."""
+    """(nodes, node parameters, capped z^2, squared residual, at every impact) of an n-node curve fitted
+    at `rows` only."""
     nodes = np.quantile(np.abs(wv[rows]), np.linspace(0, 1, n))
     F = node_weights(wv, nodes) * wv[:, None]
     W = 1 / sig2
     p = np.linalg.lstsq(F[rows] * W[rows, None], dv2[rows] * W[rows], rcond=None)[0]
-    return nodes, p, np.minimum(((dv2 - F @ p) * W) ** 2, Z_CAP**2)
+    r = dv2 - F @ p
+    return nodes, p, np.minimum((r * W) ** 2, Z_CAP**2), r**2
 
 
 def _restitution_cv(wv, dv2, sig2, tr):
-    """Held-out gain of the curve over one restitution, on the secondary's jumps (weighted, capped)."""
+    """Held-out gain of the curve over one restitution, on the secondary's jumps: fitted (weighted) and
+    sized (BIC) on the training impacts, its RMS gain on the others, as the in-sample gain is measured
+    (unweighted: the weights fall with impact speed, where a speed-dependent restitution shows most)."""
     te = ~tr
     n_tr = int(tr.sum())
     W = 1 / sig2
     p0 = np.linalg.lstsq(wv[tr, None] * W[tr, None], dv2[tr] * W[tr], rcond=None)[0]
-    z2_base = np.minimum(((dv2 - wv * p0[0]) * W) ** 2, Z_CAP**2)
+    r2_base = (dv2 - wv * p0[0]) ** 2
     best = None
     for n in range(2, int(min(MAX_NODES, 1 + n_tr // MIN_IMPACTS_PER_PIECE)) + 1):
-        _, _, z2 = _weighted_curve(wv, dv2, sig2, tr, n)
+        _, _, z2, r2 = _weighted_curve(wv, dv2, sig2, tr, n)
         bic = _bic(float(np.sum(z2[tr])), n_tr, n_tr, n)
         if best is None or bic < best[0]:
-            best = (bic, z2)
+            best = (bic, r2)
     if best is None or te.sum() == 0:
         return 0.0
-    return float(1 - math.sqrt(np.mean(best[1][te]) / max(np.mean(z2_base[te]), 1e-300)))
+    return float(1 - math.sqrt(np.mean(best[1][te]) / max(np.mean(r2_base[te]), 1e-300)))

@@ -76,19 +76,40 @@ def candidate_free_flight(ctx: Ctx, name, param_names, needs_damper=False):
                 cv_gain=_cv_gain_regression(ctx.wf, extra))
 
 
+NO_LAW = "too few impacts with a reconstructed flight on both sides to refit the impact law"
+
+
 def _impact_law_scan(ctx: Ctx, lo, hi, flights_of, imp=None):
     """Minimise the impact-law chi^2 over one parameter q of the secondary's reconstruction.
 
-    Returns (q, refitted group, q's standard error, cross-validated gain)."""
+    Returns (q, refitted group, q's standard error, cross-validated gain); the group None when too few
+    impacts have a flight on both sides."""
     from scipy.optimize import minimize_scalar
 
     omega = ctx.coef["omega"]
+    same = imp is None or imp is ctx.imp
     imp = ctx.imp if imp is None else imp
+    # every q is scored on the same flights and impacts (the baseline's, or those of q's reference
+    # value for re-fitted impacts): a q that marks flights invalid or trims impacts must not gain by
+    # dropping residuals
+    ref = 0.0 if lo <= 0.0 <= hi else 1.0
+    # with the same standard errors: theirs grow with the reconstructed flights' speeds, and a q that
+    # inflates them must not gain either (the residuals of every q are in the same order)
+    if same and ctx.il is not None:
+        ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
+    else:
+        fl0 = flights_of(ref)
+        res0 = impact_law_residuals(imp, fl0, omega)
+        if res0 is None:
+            return ref, None, float("nan"), 0.0
+        ok0, only0, sig0 = fl0[2], res0[5], res0[1]
 
     def chi2(q, blk=None):
-        res = impact_law_residuals(imp, flights_of(q), omega)
-        if res is None:
+        v_start, v_end, _ = flights_of(q)
+        res = impact_law_residuals(imp, (v_start, v_end, ok0), omega, only=only0)
+        if res is None or len(res[0]) != len(sig0):
             return 1e300, None
+        res = (res[0], sig0) + tuple(res[2:])
         sel = slice(None) if blk is None else res[2] == blk
         return float(np.sum((res[0][sel] / res[1][sel]) ** 2)), res
 
@@ -98,6 +119,8 @@ def _impact_law_scan(ctx: Ctx, lo, hi, flights_of, imp=None):
     opt = minimize_scalar(lambda q: chi2(q)[0], bounds=(grid[max(0, j - 1)], grid[min(20, j + 1)]), method="bounded")
     q = float(opt.x)
     c0, res = chi2(q)
+    if res is None:
+        return ref, None, float("nan"), 0.0
     h = (hi - lo) * 1e-3
     curv = (chi2(q + h)[0] - 2 * c0 + chi2(q - h)[0]) / h**2
     err = math.sqrt(2 / curv) if curv > 0 else float("nan")
@@ -117,6 +140,8 @@ def candidate_asymmetry(ctx: Ctx):
     if ctx.il is None:
         return None
     q, g, err, cv = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(clearance_scale=scale))
+    if g is None:
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0, note=NO_LAW)
     # the baseline is scale 1: the scan's CV baseline must be scale 1 too
     d = 2 * ctx.half_clearance
     return dict(group=g, k=1, params={"clearance_m": q * d, "clearance_over_sheet": q},
@@ -142,6 +167,8 @@ def candidate_secondary_friction(ctx: Ctx):
         return vs, ve, base[2]
 
     q, g, err, cv = _impact_law_scan(ctx, 0.0, 1.0, flights)
+    if g is None:
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0, note=NO_LAW)
     params, errors = {"mu": q, "mu_drag": q * to_nd}, {"mu": err, "mu_drag": err * to_nd}
     groups = {"impact_law": g}
     # the guide is part of the primary: between impacts it feels the reaction of the same drag
@@ -192,9 +219,10 @@ def candidate_compliance(ctx: Ctx):
         # a compliant wall is met when the contact starts, not at the kink's centre: the walls the
         # secondary's flights reach are where the contact begins; refit them with the contact model
         q, g_il, _, _ = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(im, clearance_scale=scale), imp=im)
-        groups["impact_law"] = g_il
-        params["contact_clearance_over_sheet"] = q
-    return dict(groups=groups, k=2 if ctx.il is not None else 1, params=params, errors=errors,
+        if g_il is not None:
+            groups["impact_law"] = g_il
+            params["contact_clearance_over_sheet"] = q
+    return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
                 cv_gain=float(np.mean(gains)))
 
 

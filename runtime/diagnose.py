@@ -31,11 +31,14 @@ from ..derivation.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
-from .verdict import decide, localize, score_candidate
+from .verdict import decide, impacts_lost, localize, score_candidate
 
 
 def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="png") -> dict:
+    from . import null_model
+
     ctx = build_context(rec, log)
+    ctx.visibility = null_model.impact_visibility(ctx)
     base = {k: dict(rms=g.rms, misfit=g.misfit, n=len(g.r)) for k, g in ctx.groups.items()}
     log("baseline: " + ", ".join(f"{k} misfit {v['misfit']:.2f}" for k, v in base.items()))
     mismatch = localize(ctx)
@@ -57,14 +60,14 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         c.pop("_group", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
+    if ctx.visibility is not None:
+        baseline["impact_visibility"] = ctx.visibility
     if ctx.il is not None:
         p, q = ctx.il[3]
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
     # per candidate: "nothing larger than this" when the verdict does not name it
     verdict["detection_limits"] = {c["effect"]: c["detection_limit"] for c in cands if c.get("detection_limit")}
     if ctx.null is not None:  # asked for by the verdict (runtime/null_model.py)
-        from . import null_model
-
         baseline["null_model"] = {"replicates": ctx.null["replicates"], "impacts": ctx.null["impacts"],
                                   "friction_law": ctx.null["friction_law"], "notes": ctx.null["notes"],
                                   "floors": {k: null_model.floor(ctx.null, k) for k in ctx.groups}}
@@ -76,6 +79,27 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     out["simulation_check"] = simulation_check.for_diagnosis(
         ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands),
         fmt=plots_format)
+    lost_in_noise(out)
     if rec.rig.source is not None:
         out["source"] = rec.rig.source
     return out
+
+
+def lost_in_noise(out):
+    """With most of the model's impacts below this recording's noise (null_model.impact_visibility),
+    the flights and the impact law are reconstructed across impacts nobody can see: a Fisher-information
+    limit from those fits would claim a sensitivity the recording does not have. Each candidate's
+    detection limit then says so instead of giving a number."""
+    if out["verdict"].get("noise_level_undetermined"):
+        why = "not determinable: the noise's level is only a lower bound (band-limited below the measurable band)"
+        out["verdict"]["detection_limits"] = out["detection_limits"] = {
+            c["effect"]: {"not determinable": why} for c in out["candidates"] if c.get("applicable")}
+        return
+    vis = out["baseline"].get("impact_visibility")
+    if not impacts_lost(vis):
+        return
+    why = (f"not determinable: only {vis['visible']} of the {vis['impacts']} impacts of the baseline's simulation "
+           f"({vis['model']}) would rise above this recording's noise (median jump {vis['median_z']:.2g} x its standard "
+           f"error; {vis['detected']} detected), so flights and impacts cannot be reconstructed")
+    limits = {c["effect"]: {"not determinable": why} for c in out["candidates"] if c.get("applicable")}
+    out["verdict"]["detection_limits"] = out["detection_limits"] = limits

@@ -94,6 +94,36 @@ def glr_threshold(n, N, p_false=0.01):
     return float(norm.isf(p_false / 2 / max(1.0, n / N)))
 
 
+def visibility(times, dv, period, dt, noise, n) -> dict:
+    """How many of a model's impacts (times in s from the recording's start, primary velocity jumps
+    in m/s) this recording's noise lets a velocity-jump test see at all: each jump over its standard
+    error on the samples up to its neighbours (at most the detector's longest window each side),
+    and the chance that, with the noise added, it passes the detector's threshold at that window.
+    Impacts well below it are lost in the noise, whatever the method. `visible` is the expected
+    number seen."""
+    omega = 2 * math.pi / period
+    times, dv = np.asarray(times, float), np.asarray(dv, float)
+    keep = np.isfinite(times) & np.isfinite(dv)
+    times, dv = times[keep], dv[keep]
+    idx = np.round(times / dt).astype(int)
+    if len(idx) == 0:
+        return {"impacts": 0, "visible": 0, "visible_fraction": float("nan"), "median_z": float("nan")}
+    big = 10**9
+    gaps = np.minimum(np.diff(np.r_[-big, idx]), np.diff(np.r_[idx, big]))
+    from scipy.stats import norm
+
+    n_max = jump_scales(period, dt)[-1]
+    sd, z, seen = {}, [], 0.0
+    for g, d in zip(gaps, np.abs(dv)):
+        N = int(min(max(g, 4), n_max))
+        if N not in sd:
+            sd[N] = math.sqrt(noise.var(jump_filter(N, omega, dt)))
+        z.append(d / sd[N] if sd[N] > 0 else 0.0)
+        seen += float(norm.sf(glr_threshold(n, N) - z[-1]))  # the chance its noisy z passes the threshold
+    return {"impacts": int(len(idx)), "visible": int(round(seen)), "visible_fraction": float(seen / len(idx)),
+            "median_z": float(np.median(z))}
+
+
 def detect_impacts(t, x, period, noise, p_false=0.01, scale=1.0):
     """Impacts as velocity jumps of the primary: (sample indices, walls +1/-1, half-width for local fits).
 
@@ -331,7 +361,6 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=No
     p, q = theta
     pred2 = F2 @ p
     r = np.concatenate([(dv1 + q * pred2), (dv2 - pred2)]) / omega
-    s_dv1 = imp.dv_sigma[k]
     # the flights' velocities come from the wall positions at impacts k-1, k, k+1: each position's
     # error is the noise and the impact time's error times the relative speed (the time's error at
     # least a third of a sample: below that the local fit's model error dominates)
@@ -340,9 +369,18 @@ def impact_law_residuals(imp: Impacts, flights, omega, model="baseline", only=No
         sx = imp.x_sigma[j] if imp.x_sigma is not None else imp.sigma_x
         return np.sqrt(sx**2 + (np.abs(wv) * ts) ** 2)
 
+    # both residuals, linear in those positions and in the primary's velocity before (v_end[k-1] =
+    # (pos_k - pos_k-1) / dt_prev, v_start[k] = (pos_k+1 - pos_k) / dt_next, approach wv = v_before -
+    # v_end[k-1]), propagated with the law's slope a = d pred2 / d wv: the momentum residual carries the
+    # flights' error through q a (for an accelerometer, whose jump dv1 is measured far more precisely,
+    # that error is nearly all of it)
+    a = pred2 / np.where(np.abs(wv) > 1e-12, wv, 1e-12)
     dt_prev, dt_next = imp.t[k] - imp.t[k - 1], imp.t[k + 1] - imp.t[k]
-    s_dv2 = np.sqrt((s_pos(k + 1) / dt_next) ** 2 + (s_pos(k) * (1 / dt_next + 1 / dt_prev)) ** 2
-                    + (s_pos(k - 1) / dt_prev) ** 2)
+    s_vb = imp.dv_sigma[k] / math.sqrt(2)  # a one-sided velocity's error, the jump's over sqrt 2
+    sp_prev, sp_k, sp_next = s_pos(k - 1), s_pos(k), s_pos(k + 1)
+    s_dv1 = np.sqrt(imp.dv_sigma[k] ** 2 + (q * a) ** 2 * ((sp_k**2 + sp_prev**2) / dt_prev**2 + s_vb**2))
+    s_dv2 = np.sqrt((sp_next / dt_next) ** 2 + (sp_k * (1 / dt_next + (1 - a) / dt_prev)) ** 2
+                    + (sp_prev * (1 - a) / dt_prev) ** 2 + (a * s_vb) ** 2)
     sig = np.concatenate([s_dv1, s_dv2]) / omega * imp.law_scale
     span = imp.t[-1] - imp.t[0] + 1e-300
     blk = np.concatenate([((imp.t[k] - imp.t[0]) / span * 8).astype(int) % 2] * 2)

@@ -48,13 +48,19 @@ def _run(ctx, friction, damper, n, h):
     periods = n * h / (2 * math.pi)
     out = integrate_model([u0, up0, u0, up0], n, h, friction["alpha"], friction["beta"], friction["gamma"],
                           (d0, rm, chi) if d0 else None, int(60 * periods + 1000))
-    n_imp = int(np.count_nonzero(np.abs(out[2][: int(out[4])]) == 1)) if d0 else 0
-    return out[0], i0, ig.STATUS_TEXT[int(out[8])], n_imp
+    hit = np.abs(out[2][: int(out[4])]) == 1
+    n_imp = int(np.count_nonzero(hit)) if d0 else 0
+    # the impacts: times (s from the recording's start) and the primary's velocity jumps (m/s), by
+    # momentum and restitution rm (1 + chi) / (1 + rm) of the closing speed
+    events = ((out[1][: int(out[4])][hit] / w + ctx.t[i0] - ctx.t[0],
+               rm * (1 + chi) / (1 + rm) * np.abs(out[3][: int(out[4])][hit]) * x0 * w) if d0 else None)
+    return out[0], i0, ig.STATUS_TEXT[int(out[8])], n_imp, events
 
 
 def _simulate(ctx, n, h):
     """Full state (u, u', u2, u2') of the baseline at n samples h apart (tau), from the recording's
-    state a quarter period in; the sample index it starts at; status; which friction law.
+    state a quarter period in; the sample index it starts at; status; which friction law; its impacts
+    (times in s, primary velocity jumps in m/s; None without a damper).
 
     The friction law and the damper's rm, chi are the fitted ones or the rig sheet's, whichever
     simulation comes closer to the recording's amplitude and impact count (with a damper, impacts too
@@ -68,13 +74,13 @@ def _simulate(ctx, n, h):
     imp_rec = 0 if ctx.imp is None else len(ctx.imp.t)
     best = None
     for name, fr, damper in options:
-        state, i0, status, n_imp = _run(ctx, fr, damper, n, h)
+        state, i0, status, n_imp, events = _run(ctx, fr, damper, n, h)
         u = state[len(state) // 2:, 0]
         amp = 0.5 * x0 * float(np.ptp(u)) if np.all(np.isfinite(u)) else np.inf
         err = abs(math.log(max(amp, 1e-30) / max(amp_rec, 1e-30))) + abs(math.log((n_imp + 5) / (imp_rec + 5)))
         if best is None or err < best[0]:
-            best = (err, state, i0, status, name)
-    return best[1], best[2], best[3], best[4]
+            best = (err, state, i0, status, name, events)
+    return best[1:]
 
 
 def replicates(ctx, k=REPLICATES, seed=2024):
@@ -87,13 +93,13 @@ def replicates(ctx, k=REPLICATES, seed=2024):
     accel = rec.displacement is None
     n = len(ctx.t)
     if accel:  # velocities half a sample either side of each sample: the average acceleration
-        state, i0, status, law = _simulate(ctx, 2 * (n - 4) + 1, w * ctx.dt / 2)
+        state, i0, status, law, _ = _simulate(ctx, 2 * (n - 4) + 1, w * ctx.dt / 2)
         up = state[1::2, 1]
         a = x0 * w**2 * np.diff(up) / (w * ctx.dt)
         t = ctx.t[i0 + 1:i0 + 1 + len(a)]  # a[j] is centred on sample i0 + j + 1
         anoise = ctx.noise.accel  # measured on the acceleration (signal.PropagatedNoise)
     else:
-        state, i0, status, law = _simulate(ctx, n - 4, w * ctx.dt)
+        state, i0, status, law, _ = _simulate(ctx, n - 4, w * ctx.dt)
         t = ctx.t[i0:i0 + len(state)]
     out = []
     for _ in range(k):
@@ -138,3 +144,20 @@ def floor(null, group):
     no replicate had the group)."""
     v = (null or {}).get("groups", {}).get(group)
     return float(np.median(v)) if v else None
+
+
+def impact_visibility(ctx) -> dict | None:
+    """Which impacts a clean recording like this one would let any detector see: the baseline simulated
+    as for the replicates (the friction law and damper that move like the recording), its impacts'
+    jumps against this recording's noise (runtime/impacts.visibility). None without a damper."""
+    if not (ctx.rec.rig.has_damper and ctx.half_clearance) or ctx.noise is None:
+        return None
+    from .impacts import visibility
+
+    w = ctx.coef["omega"]
+    _, _, status, law, events = _simulate(ctx, len(ctx.t) - 4, w * ctx.dt)
+    if events is None:
+        return None
+    vis = visibility(events[0], events[1], 2 * math.pi / ctx.omega_rig, ctx.dt, ctx.noise, len(ctx.t))
+    vis.update(detected=0 if ctx.imp is None else int(len(ctx.imp.t)), model=law, simulation=status)
+    return vis

@@ -148,6 +148,9 @@ class NoiseModel:
     rho: np.ndarray
     quantum: float = 0.0  # quantization step (m), 0 when the samples are not on a grid
     spikes: int = 0
+    # the spectrum still falls steeply where the motion hides it (a sensor's low-pass knee below the
+    # measurable band): sigma is then a lower bound, not a measurement (noise_shape)
+    lower_bound: bool = False
 
     @property
     def tau(self):
@@ -180,7 +183,7 @@ class NoiseModel:
     def as_dict(self):
         return {"sigma_m": self.sigma, "kind": self.kind, "correlation_samples": self.tau,
                 "quantum_m": self.quantum, "spikes_removed": self.spikes,
-                "rho": [float(r) for r in self.rho[:8]]}
+                "rho": [float(r) for r in self.rho[:8]], "sigma_is_lower_bound": self.lower_bound}
 
 
 class PropagatedNoise(NoiseModel):
@@ -196,7 +199,7 @@ class PropagatedNoise(NoiseModel):
         self.samples = [integrate_twice(t, accel.sample(len(t), rng), period) for _ in range(realizations)]
         dt = float(t[1] - t[0])
         local = estimate_noise(self.samples[0], 40 * dt, dt)  # its short-scale part, for local fits
-        super().__init__(local.sigma, local.rho, 0.0, accel.spikes)
+        super().__init__(local.sigma, local.rho, 0.0, accel.spikes, lower_bound=accel.lower_bound)
 
     def var(self, w):
         w = np.asarray(w, float)
@@ -250,9 +253,55 @@ def _quantum(x):
     return q if np.mean(frac < 0.02) > 0.95 and len(np.unique(np.round(x / q))) < 0.5 * len(x) else 0.0
 
 
-def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None):
+STEEP = -3.0  # log-log slope of the noise spectrum at the measured band's start: steeper, a hidden knee
+MAX_SHAPE_ERROR = 0.3  # RMS of log-spectrum misfit: above it no shape describes the band, continue flat
+MAX_PHI = 0.95  # AR(1) shapes up to this: a larger phi puts most of the variance where nothing is measured
+
+
+def noise_shape(f, Pn, ok):
+    """The noise spectrum on f (cycles per sample) from its measured part Pn[ok]: the best, in log
+    spectrum, of white, AR(1) (phi <= MAX_PHI) and Butterworth low-pass (orders 1-3, digital:
+    bilinear frequency warping), each with a white floor (a quantizer's); None when none fits to
+    MAX_SHAPE_ERROR. Sensors are band-limited in these ways (an AR(1) is a first-order analogue
+    low-pass sampled); continuing a low-pass's measured tail flat below the band underestimates its
+    variance several times. Returns (spectrum or None, whether the best shape lies at the edge of the
+    family: its level below the band then is a lower bound)."""
+    ok = ok & (Pn > 1e-4 * np.max(Pn[ok]))  # measured, not the floor of rounding
+    if ok.sum() < 8:
+        return None, False
+    y = np.log(Pn[ok])
+    th = 2 * np.pi * f
+    tan = np.tan(np.minimum(th, np.pi - 1e-9) / 2)
+    shapes = [np.ones_like(f)]
+    shapes += [1.0 / (1 - 2 * phi * np.cos(th) + phi**2) for phi in np.linspace(0.02, MAX_PHI, 49)]
+    # a knee far below the measured band would leave its level undetermined (any lower knee with a
+    # higher level fits the same tail): knees from a third of the band's lowest frequency up
+    f_lo = float(f[np.argmax(ok)])
+    shapes += [1.0 / (1 + (tan / math.tan(math.pi * fc)) ** (2 * n)) for n in (1, 2, 3)
+               for fc in np.geomspace(max(0.005, f_lo / 3), 0.45, 60)]
+    best, best_err, edge = None, MAX_SHAPE_ERROR, False
+    n_ar = 49
+    for j, S in enumerate(shapes):
+        S = S / S[ok].max()
+        for floor in (0.0, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3):
+            ls = np.log(S[ok] + floor)
+            c = float(np.mean(y - ls))
+            err = float(np.sqrt(np.mean((y - ls - c) ** 2)))
+            if err < best_err - 1e-12:
+                # at the edge: the largest phi, or a low-pass knee at the lowest allowed (of any order)
+                at_edge = j == n_ar or (j > n_ar and (j - n_ar - 1) % 60 == 0)
+                best, best_err, edge = (S + floor) * math.exp(c), err, at_edge
+    return best, edge
+
+
+def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None, kinks=False):
     """The noise's autocorrelation from the residual of a local cubic fit over a sixteenth of a period
     (the motion's curvature is followed to far below any sensor's noise there), robust to impacts.
+
+    kinks: the signal may hold velocity jumps not in `exclude` (a damper's impacts, before they are
+    detected). Their residual falls off like a low-pass sensor's spectrum, so no spectral shape is
+    continued below the band then (noise_shape), only its level: an impact taken for noise would raise
+    the noise estimate and hide the impacts that would correct it.
 
     The fit's own imprint on the residual, r = (1 - S) e, is inverted: the residual's autocovariance
     is the noise's convolved with the autocorrelation of the filter (1 - S), a linear system in the
@@ -278,8 +327,8 @@ def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None):
     # the shape of the spectrum from their products
     level = (1.4826 * float(np.median(np.abs(r[good] - np.median(r[good]))))) ** 2
     # spectra on a grid: the residual's (a tapered autocovariance), the filter's gain |1 - S|^2; the
-    # noise's is their ratio where the filter passes it, and continued flat below (where the fit
-    # takes the noise for motion, it cannot be told from it)
+    # noise's is their ratio where the filter passes it; below, where the fit takes the noise for
+    # motion, the sensor's spectral shape fitted where it is measured (noise_shape), else flat
     f = np.linspace(0, 0.5, 257)
     lags = np.arange(L + 1)
     taper = 0.5 * (1 + np.cos(np.pi * lags / (L + 1)))
@@ -289,7 +338,13 @@ def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None):
     ok = gain > 0.5
     Pn = np.where(ok, Pr / np.maximum(gain, 1e-12), 0.0)
     first = int(np.argmax(ok))
-    Pn[:first] = Pn[first]
+    shape, edge = (None, False) if kinks else noise_shape(f, Pn, ok)
+    # still falling steeply where the band starts (log-log slope under STEEP: a low-pass sensor's tail,
+    # its knee hidden under the motion): the variance below cannot be measured, only bounded from below
+    meas = np.flatnonzero(ok & (Pn > 0))[:12]
+    steep = (not kinks and len(meas) >= 4
+             and float(np.polyfit(np.log(f[meas]), np.log(Pn[meas]), 1)[0]) < STEEP)
+    Pn[:first] = shape[:first] if shape is not None else Pn[first]
     # back to an autocovariance, scaled so the residual it implies has the measured spread
     df = f[1] - f[0]
     wts = np.full(len(f), 2 * df)
@@ -305,7 +360,7 @@ def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None):
     q = _quantum(x)
     if q > 0 and sigma < q / math.sqrt(12):  # a quantizer's noise at least, white
         sigma = q / math.sqrt(12)
-    return NoiseModel(sigma, rho, q, spikes)
+    return NoiseModel(sigma, rho, q, spikes, lower_bound=bool(steep or (edge and shape is not None)))
 
 
 def velocity_noise(sigma_x, n, dt):

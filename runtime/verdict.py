@@ -14,22 +14,33 @@ DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
 MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
 # Misfit (x noise) a group must exceed before an effect may be named there or the verdict is
-# `unexplained`: 10 % above the largest that the clean recordings of the blind catalogue's tune half
-# reach (tests/blind_catalogue.py, 21 clean of 63; chosen there only). Clean recordings misfit well
-# beyond 1 x noise: impacts too faint to detect at 0.3-1 % noise, flights reconstructed across them,
-# and for accelerometers the integration's leftovers.
+# `unexplained`: 10 % above the largest that the clean recordings of the blind catalogue's two tune
+# halves reach (tests/blind_catalogue.py, seeds 0-124 and 2016-2140 even: 42 clean of 126; chosen there
+# only), over the clean recordings that reach this rule (not those whose noise level is a lower bound or
+# whose impacts are lost in the noise: decide says `none` for them first). Clean recordings misfit
+# beyond 1 x noise: impacts too faint to detect, flights reconstructed across them, and for
+# accelerometers the integration's leftovers. (impact_shape: no clean recording's exceeds 0.96.)
 MISFIT_BY_SENSOR = {
-    "displacement": {"free_flight": 3.45, "impact_shape": 1.5, "impact_law": 9.2},
-    "acceleration": {"free_flight": 14.6, "impact_shape": 1.5, "impact_law": 18.0},
+    "displacement": {"free_flight": 2.64, "impact_shape": 1.5, "impact_law": 1.85},
+    "acceleration": {"free_flight": 2.43, "impact_shape": 1.5, "impact_law": 2.68},
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
 MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
+AMBIGUOUS = 0.8  # a second accepted impact-law effect with more than this share of the best's Delta BIC: no name
 # `unexplained` only past this many times a group's MISFIT: below it, clean recordings of the tune half
 # misfit too (faint impacts the detector cannot see, flights across them), so the verdict is `none`
 UNEXPLAINED = 1.0
 # ... and only past this many times the misfit the baseline's own simulations show when diagnosed the
 # same way (runtime/null_model.py; the largest ratio the tune half's 21 clean recordings reach is 2.69)
 NULL_UNEXPLAINED = 3.0
+
+
+MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise: flights cannot be rebuilt
+
+
+def impacts_lost(vis) -> bool:
+    """Most of the baseline's simulated impacts below this recording's noise (null_model.impact_visibility)."""
+    return bool(vis and vis.get("impacts") and vis["visible_fraction"] < MIN_VISIBLE)
 
 
 def misfit_limits(ctx: Ctx):
@@ -177,7 +188,37 @@ def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
     wg = worst_group(ctx)
-    ok = [c for c in cands if c.get("accepted")]
+    if getattr(ctx.noise, "lower_bound", False):
+        # every misfit is measured in units of a noise level that is only a lower bound: neither an
+        # effect nor `unexplained` can be told from noise the estimate misses
+        return {"effect": "none", "explanation": "no verdict beyond noise is possible: the noise is band-limited "
+                "below the band the motion leaves measurable, so its level (sigma "
+                f"{ctx.noise.sigma:.3g} m) is a lower bound and every misfit an upper one (largest "
+                f"{wg.misfit:.2f} x that level, in {wg.name})", "group": wg.name, "rms_before": wg.rms,
+                "rms_after": wg.rms, "units": "m", "noise_level_undetermined": True}, None
+    if impacts_lost(ctx.visibility):
+        # the free flights run across impacts nobody can see and the impact law has only the loudest:
+        # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
+        # the blind tune halves at 1 % noise gain 40-65 % with a 'spring'), so no effect can be told
+        v = ctx.visibility
+        return {"effect": "none", "explanation": f"no effect can be told here: only {v['visible']} of the "
+                f"{v['impacts']} impacts of the baseline's simulation would rise above this recording's noise "
+                f"(median jump {v['median_z']:.2g} x its standard error), so the flights between impacts cannot be "
+                f"rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most (in {wg.name})",
+                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impacts_lost": True}, None
+    ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
+    # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
+    # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
+    if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"
+            and ok[1]["delta_bic"] > AMBIGUOUS * ok[0]["delta_bic"]):
+        # two physics explain the same misfit about as well (on the tune halves: restitution and clearance,
+        # Delta BIC within 10 %, on a compliant contact and on a wrong clearance; tests/test_diagnose.py's
+        # 8 ms contact is explained by contact_compliance with 1.5 x clearance's): naming one would be a guess
+        ok = [c for c in ok if c["group"] == "impact_law" and c["delta_bic"] > AMBIGUOUS * ok[0]["delta_bic"]]
+        names = " and ".join(c["effect"] for c in ok)
+        return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
+                f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
+                "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "ambiguous": [c["effect"] for c in ok]}, None
     if ok:
         best = max(ok, key=lambda c: c["delta_bic"])
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "

@@ -47,10 +47,10 @@ MIN_IMPACT_RATE = 4.0  # per second, with a damper (fewer: the damper has quench
 MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 
 
-# The held-out half scored in the README (`make catalogue`): seeds from here were generated and scored
-# once, after the methods were frozen; the first catalogue's held-out half (seeds 1-125) had been
-# looked at while the methods were developed.
-FRESH_FIRST_SEED = 1008
+# The held-out half scored in the README (`make catalogue`): seeds from here (odd) were generated and
+# scored once, after the methods were frozen; its even seeds are the second tune half. The earlier
+# held-out halves (seeds 1-125, 1009-1133) had been looked at while the methods were developed.
+FRESH_FIRST_SEED = 2016
 
 
 def seeds(half, first=0):

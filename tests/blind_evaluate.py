@@ -110,7 +110,33 @@ def _row(folder, rid, res):
     row["outcome"] = classify(row["label"], verdict)
     if row["outcome"] == "miss":
         row["detection_limit"] = detection_limit(d, row["label"])
+    vis = ((d or {}).get("baseline") or {}).get("impact_visibility")
+    if vis:  # how many of the model's impacts this recording's noise lets any detector see
+        row["impacts_visible_fraction"] = vis.get("visible_fraction")
+        row["impacts_median_z"] = vis.get("median_z")
+        row["impacts_detected"] = vis.get("detected")
+        row["impacts_simulated"] = vis.get("impacts")
     return row
+
+
+def visibility_table(rows):
+    """Per noise level and sensor, over the damper recordings: the share of the baseline's simulated
+    impacts whose jumps this recording's noise would let a detector see (median over recordings)."""
+    import statistics
+
+    L = ["| noise | sensor | damper recordings | impacts visible (median share) | median jump / its standard error |",
+         "| --- | --- | --- | --- | --- |"]
+    out = {}
+    for lev in sorted({r["level"] for r in rows}):
+        for sensor in sorted({r["sensor"] for r in rows}):
+            rs = [r for r in rows if r["level"] == lev and r["sensor"] == sensor
+                  and r.get("impacts_visible_fraction") is not None]
+            if rs:
+                f = statistics.median(r["impacts_visible_fraction"] for r in rs)
+                z = statistics.median(r["impacts_median_z"] for r in rs)
+                out[f"{lev * 100:g} % {sensor}"] = {"n": len(rs), "visible_fraction": f, "median_z": z}
+                L.append(f"| {lev * 100:g} % | {sensor} | {len(rs)} | {f * 100:.0f} % | {z:.3g} |")
+    return L, out
 
 
 def summarize(rows):
@@ -161,6 +187,13 @@ def report_md(rows, folder, cmd, detail=False):
             cnt = Counter(r["verdict"] for r in rs if r["label"] == lab)
             if sum(cnt.values()):
                 L.append(f"| {lab} | " + " | ".join(str(cnt.get(v, "")) for v in verdicts) + " |")
+    vis_lines, _ = visibility_table(rows)
+    if len(vis_lines) > 2:
+        L += ["", "## Impacts the noise lets any detector see", "",
+              "Per damper recording, the baseline simulated like it (runtime/null_model.impact_visibility): each "
+              "impact's velocity jump over its standard error at this recording's noise, and the chance it passes "
+              "the detector's threshold. Where most are invisible, diagnose says its detection limits are not "
+              "determinable.", ""] + vis_lines
     bad = sorted((r for r in rows if r["outcome"] != "right"), key=lambda r: (r["level"], r["label"], r["verdict"]))
     if bad:
         # without --detail no ids or strengths: the held-out half's truth stays out of the committed report
@@ -201,7 +234,8 @@ def main(argv=None):
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(report_md(rows, folder, cmd, a.detail))
     if a.json:  # every row, ids and strengths included
-        Path(a.json).write_text(json.dumps({"summary": summarize(rows), "rows": rows}, indent=1) + "\n")
+        Path(a.json).write_text(json.dumps({"summary": summarize(rows), "impact_visibility": visibility_table(rows)[1],
+                                            "rows": rows}, indent=1) + "\n")
     print(json.dumps(summarize(rows)["all"]), file=sys.stderr)
     return 0
 

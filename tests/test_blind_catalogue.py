@@ -141,6 +141,12 @@ def test_evaluator_scores_outcomes_and_counts_a_crash(tmp_path):
     (tmp_path / "bad.json").write_text('{"primary_mass_kg": 0.56, "spring_stiffness_N_per_m": 763.0}')
     verdict, d, note, _ = be.run_one(tmp_path / "bad.csv", tmp_path / "bad.json", timeout=120)
     assert verdict == be.CRASH and d is None and "exit 2" in note
+    # impact visibility: medians per noise level and sensor over damper recordings only
+    rows = [{"level": 0.01, "sensor": "displacement", "impacts_visible_fraction": f, "impacts_median_z": z}
+            for f, z in ((0.1, 2.0), (0.3, 3.0), (0.2, 2.5))] + [{"level": 0.01, "sensor": "displacement"}]
+    lines, table = be.visibility_table(rows)
+    assert table == {"1 % displacement": {"n": 3, "visible_fraction": 0.2, "median_z": 2.5}}
+    assert lines[-1] == "| 1 % | displacement | 3 | 20 % | 2.5 |"
 
 
 def test_compliant_contact_lasts_the_hertz_time_and_rebounds_with_the_restitution():

@@ -72,9 +72,10 @@ def results(tmp_path_factory):
     return out
 
 
-# the thresholds are chosen on the blind catalogue's tune half (runtime/verdict.py): the impact law must
-# misfit more than clean recordings there (9.2 x noise); these two effects leave it at 7-8 x: now missed
-BLIND_THRESHOLD_MISSES = {"restitution falls 0.15 per m/s", "restitution falls 0.4 per m/s, other rig"}
+# the thresholds are chosen on the blind catalogue's tune halves (runtime/verdict.py); since the impact
+# law's errors are propagated through the flights (runtime/impacts.impact_law_residuals), clean recordings
+# misfit less there and these catalogue effects are all above the limit
+BLIND_THRESHOLD_MISSES = set()
 
 
 def _param(case):
@@ -106,6 +107,10 @@ def test_fitted_parameters_are_close_to_the_concealed_ones(results):
     p = next(c for c in d["candidates"] if c["effect"] == "clearance_asymmetry")["params"]
     assert p["clearance_m"] == pytest.approx(0.024, rel=0.03)
     d, _ = results["clean, damper"]
+    # the sheet's clearance is the true one: every q of the clearance scan is scored on the same impacts
+    # with the same errors, so none gains by trimming or by inflating them (it drifted to the scan's edge)
+    p = next(c for c in d["candidates"] if c["effect"] == "clearance_asymmetry")["params"]
+    assert p["clearance_over_sheet"] == pytest.approx(1.0, abs=0.03)
     assert d["baseline"]["params"]["chi"] == pytest.approx(0.75, abs=0.02)
     assert d["baseline"]["params"]["rm"] == pytest.approx(0.1, rel=0.05)
 

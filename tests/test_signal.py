@@ -12,7 +12,7 @@ from scipy.signal import butter, lfilter
 from synthetic import jumping_flight
 
 from impactdamper.runtime.diagnose import diagnose
-from impactdamper.runtime.impacts import detect_impacts
+from impactdamper.runtime.impacts import detect_impacts, visibility
 from impactdamper.runtime.recording import load_recording
 from impactdamper.runtime.signal import estimate_noise
 
@@ -41,19 +41,60 @@ def test_noise_level_and_correlation(kind):
     assert (nm.kind == "white") == (kind == "white")
 
 
+@pytest.mark.parametrize("kind", ["ar1 0.9", "low-pass 120 Hz", "low-pass 120 Hz, quantized"])
+def test_noise_below_the_smoothers_band(kind):
+    """Noise whose spectrum falls inside the motion's band (where no local fit can tell it from motion):
+    its variance from the spectral shape measured above it, not a flat continuation (which gives
+    0.55-0.75 of the true sigma for these)."""
+    t, x = _sine(20000)
+    e = np.random.default_rng(5).standard_normal(len(t))
+    b, a = ([1.0], [1.0, -0.9]) if kind.startswith("ar1") else butter(2, 120 / (FS / 2))
+    e = lfilter(b, a, e)
+    e *= 40e-6 / e.std()
+    y = x + e
+    if "quantized" in kind:
+        q = 2.2 * A / 2**11  # an 11-bit converter over 1.1 x the range
+        y = np.round(y / q) * q
+    nm = estimate_noise(y, 2 * math.pi / OMEGA, 1 / FS)
+    true = float(np.std(y - x))
+    assert nm.sigma == pytest.approx(true, rel=0.25)
+
+
 def test_velocity_jumps_found_and_no_false_ones():
     rng = np.random.default_rng(7)
     period = 2 * math.pi / OMEGA
     sigma = 0.003 * A  # 0.3 % of the amplitude
     t, x, jumps = jumping_flight(4.0, 0.1, rng, OMEGA, A, FS)  # 14 % of the peak velocity: a damper impact
     xn = x + sigma * rng.standard_normal(len(x))
-    peaks, walls, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))
+    peaks, walls, _ = detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS, kinks=True))
     hit = [np.min(np.abs(peaks - j)) <= 3 for j in jumps]
     assert np.mean(hit) > 0.9
     assert len(peaks) <= len(jumps) + 1
     t, x, _ = jumping_flight(4.0, 0.0, rng, OMEGA, A, FS)
     xn = x + sigma * rng.standard_normal(len(x))
     assert len(detect_impacts(t, xn, period, estimate_noise(xn, period, 1 / FS))[0]) <= 1
+
+
+@pytest.mark.parametrize("level", [0.003, 0.01])
+def test_impact_visibility_bounds_what_the_detector_finds(level):
+    """impacts.visibility (each jump over its standard error, from the noise model alone) against the
+    detector run on the noisy motion: the detector finds about as many as are expected visible.
+    At 1 % noise a damper-sized jump (0.1 m/s, 14 % of the peak velocity) is mostly invisible."""
+    rng = np.random.default_rng(11)
+    period = 2 * math.pi / OMEGA
+    t, x, jumps = jumping_flight(4.0, 0.1, rng, OMEGA, A, FS)
+    xn = x + level * A * rng.standard_normal(len(x))
+    noise = estimate_noise(xn, period, 1 / FS, kinks=True)
+    peaks, _, _ = detect_impacts(t, xn, period, noise)
+    found = np.mean([len(peaks) > 0 and np.min(np.abs(peaks - j)) <= 3 for j in jumps])
+    vis = visibility(t[jumps], np.full(len(jumps), 0.1), period, 1 / FS, noise, len(t))
+    assert vis["impacts"] == len(jumps)
+    assert found <= vis["visible_fraction"] + 0.2
+    assert found >= vis["visible_fraction"] - 0.2
+    if level == 0.003:
+        assert vis["visible_fraction"] > 0.9
+    else:
+        assert vis["visible_fraction"] < 0.5
 
 
 def test_belt_speed_is_fitted_not_read(tmp_path):
