@@ -88,6 +88,14 @@ def _named_right(clean):
     return count
 
 
+def _visibility(row, key, scale):
+    def get(scores):
+        return scores["impact_visibility"][row][key] * scale
+
+    get.__name__ = f"impact_visibility[{row}].{key}"
+    return get
+
+
 def _bench_method(key, field):
     def get(rep):
         return next(m for m in rep["cases"]["methods"] if m["key"] == key)[field]
@@ -344,12 +352,18 @@ REGISTRY = {
     "mass_168": Entry(IDENTIFY_168, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
     "mass_1002": Entry(IDENTIFY_1002, ("effective_mass", "ratio_to_sheet"), "{:.2f}"),
     **{f"{half}_{tag}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), ("summary", level, key), fmt)
-       for half in ("holdout", "tune")
+       for half in ("holdout", "tune", "tune2")
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
-       for half in ("holdout", "tune") for what in ("clean_right", "effects_right")},
+       for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},
+    # how many of the model's impacts each noise level lets any detector see (tests/blind_evaluate.visibility_table)
+    **{f"holdout_vis_{tag}_{field}": Entry(("file", "catalogue/holdout-scores.json"),
+                                           _visibility(f"{level} displacement", key, scale), fmt)
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"))
+       for field, key, scale, fmt in (("pct", "visible_fraction", 100, "{:.0f}"), ("z", "median_z", 1, "{:.2g}"))
+       if field == "pct" or tag == "1"},
     **{f"bench_{key}_{field}": Entry(BENCH, _bench_method(key, field), fmt)
        for key in ("ours", "dp5eq", "c", "nbl", "lsoda", "ivp")
        for field, fmt in (("ms", "{:.2f}"), ("ratio", "{:.2f}"), ("rtol", "{:g}"))
