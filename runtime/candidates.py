@@ -222,8 +222,10 @@ def candidate_compliance(ctx: Ctx):
         if g_il is not None:
             groups["impact_law"] = g_il
             params["contact_clearance_over_sheet"] = q
+    # a compliant contact shows in the shape of each impact; the walls it moves in the impact law are what
+    # a different clearance also moves (on the blind tune halves it took up a speed-dependent restitution)
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
-                cv_gain=float(np.mean(gains)))
+                signature="impact_shape", cv_gain=float(np.mean(gains)))
 
 
 MIN_STICK_FRACTION = 0.02  # sustained sticking in at least this share of the samples: a stick-slip motion

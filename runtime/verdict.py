@@ -26,6 +26,7 @@ MISFIT_BY_SENSOR = {
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
 MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
+MIN_FOUND = 0.8  # impacts found / impacts visible in the baseline's simulation, below which no free-flight law is named
 AMBIGUOUS = 0.8  # a second accepted impact-law effect with more than this share of the best's Delta BIC: no name
 # `unexplained` only past this many times a group's MISFIT: below it, clean recordings of the tune half
 # misfit too (faint impacts the detector cannot see, flights across them), so the verdict is `none`
@@ -166,6 +167,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
 
     bad = [nm for nm in groups if ctx.groups[nm].misfit > lim[nm]]
     main = max(bad, key=share) if bad else max(groups, key=lambda nm: ctx.groups[nm].misfit / lim[nm])
+    if res.get("signature") in groups:  # the group where the effect itself shows; the others follow from it
+        main = res["signature"]
     g, g0 = groups[main], ctx.groups[main]
     explained = share(main)
     gain = 1 - g.rms / g0.rms if g0.rms > 0 else 0.0
@@ -207,6 +210,17 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most (in {wg.name})",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impacts_lost": True}, None
     ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
+    v = ctx.visibility
+    if v and v.get("visible") and v["detected"] < MIN_FOUND * v["visible"]:
+        # fewer impacts found than the noise lets a detector see: the free flights may run across the
+        # missing ones, which a law of the motion would take up (blind tune half 2: a wrong clearance
+        # named a 'spring', 244 of 335 visible impacts found)
+        for c in ok:
+            if c["group"] == "free_flight":
+                c["accepted"] = False
+                c["note"] = (f"not named: {v['detected']} impacts found of about {v['visible']} the noise lets a "
+                             "detector see, so the free flights may cross missing ones")
+        ok = [c for c in ok if c["accepted"]]
     # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
     # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
     if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"
