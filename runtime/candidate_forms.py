@@ -4,7 +4,9 @@
   scaled to the recording's range, less its tangent at u = 0 (the equilibrium and stiffness stay the
   baseline's); friction_higher_order: the same in the velocity, orders 4..10 less their cubic Taylor
   polynomial at u' = 0 (the baseline fits everything up to the cubic). The generated kernels
-  `*_features` give the basis; the fit uses its first n columns, n = 1, 2, ... picked by BIC.
+  `*_features` give the basis; the fit uses its first n columns, n = 1, 2, ... picked by BIC, each made
+  orthogonal over the recording to the baseline's own terms in that variable (1, u; 1, u', u'^2, u'^3),
+  so a law cannot pass a stiffness or damping off as a non-linearity.
 - restitution_velocity: chi(s) of the impact speed s, piecewise-linear through n nodes at quantiles of the
   impact speeds (n = 2: a straight line between the slowest and fastest impact), n picked by BIC. The
   generated kernels give each node's weight (`node_weight`) and the velocities after each impact
@@ -85,6 +87,13 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     centre, half = _scaled_range(up if on_velocity else u)
     # T_j(z) at every sample: the kernel is arithmetic only, so numba compiles (and caches) it for arrays
     raw = np.column_stack(getattr(ext, f"{name}_features")(u, up, rel, centre, half))
+    # less what the baseline's own terms (powers of the variable up to `keep`) take up over this recording:
+    # the tangent at 0 alone leaves a basis whose mean slope over the motion's range is a stiffness (or a
+    # damping) the baseline already fits, and the fit then trades it against the inertia (on the blind
+    # tune halves a 6-term 'spring' refitted omega 1.2-4 x on clean recordings)
+    x = up if on_velocity else u
+    B = np.column_stack([x**m for m in range(keep + 1)])
+    raw = raw - B @ np.linalg.lstsq(B, raw, rcond=None)[0]
     wf = ctx.wf
     F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
     g0 = ctx.groups["free_flight"]
@@ -97,9 +106,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     # the fitted law's size: RMS over the samples (units k x0) of its part that the baseline's own terms
     # (powers of the variable up to `keep`) cannot take up, its error by the delta method (at a = 0,
     # where that is singular, the RMS that the noise alone gives the fitted curve)
-    x = up if on_velocity else u
-    B = np.column_stack([x**m for m in range(keep + 1)])
-    Q = raw[:, :n] - B @ np.linalg.lstsq(B, raw[:, :n], rcond=None)[0]
+    Q = raw[:, :n]  # orthogonal to the baseline's terms already
     M = Q.T @ Q / len(Q)
     rms = float(math.sqrt(max(a @ M @ a, 0.0)))
     grad = M @ a / rms if rms > 0 else None
