@@ -83,6 +83,7 @@ class Ctx:
     noise: NoiseModel | None = None
     null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
     visibility: dict | None = None  # runtime/null_model.impact_visibility (rigs with a damper)
+    simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical

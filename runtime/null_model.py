@@ -65,7 +65,9 @@ def _simulate(ctx, n, h):
     The friction law and the damper's rm, chi are the fitted ones or the rig sheet's, whichever
     simulation comes closer to the recording's amplitude and impact count (with a damper, impacts too
     faint to detect pull the free-flight and impact-law fits off; a null model that does not move like
-    the recording calibrates nothing)."""
+    the recording calibrates nothing). Run once per (n, h): the visibility and the replicates share it."""
+    if (n, h) in ctx.simulations:
+        return ctx.simulations[n, h]
     sheet = ctx.rec.rig.friction
     laws = [("fitted", ctx.coef)] + ([("from the rig sheet", sheet)] if sheet else [])
     options = [(f"friction {a}, damper {b[0]}", fr, b) for a, fr in laws for b in _dampers(ctx)]
@@ -80,6 +82,7 @@ def _simulate(ctx, n, h):
         err = abs(math.log(max(amp, 1e-30) / max(amp_rec, 1e-30))) + abs(math.log((n_imp + 5) / (imp_rec + 5)))
         if best is None or err < best[0]:
             best = (err, state, i0, status, name, events)
+    ctx.simulations[n, h] = best[1:]
     return best[1:]
 
 

@@ -272,24 +272,24 @@ def noise_shape(f, Pn, ok):
     y = np.log(Pn[ok])
     th = 2 * np.pi * f
     tan = np.tan(np.minimum(th, np.pi - 1e-9) / 2)
-    shapes = [np.ones_like(f)]
-    shapes += [1.0 / (1 - 2 * phi * np.cos(th) + phi**2) for phi in np.linspace(0.02, MAX_PHI, 49)]
+    # (shape, at the family's edge): the largest phi, or a low-pass knee at the lowest allowed
+    phis = np.linspace(0.02, MAX_PHI, 49)
+    shapes = [(np.ones_like(f), False)]
+    shapes += [(1.0 / (1 - 2 * phi * np.cos(th) + phi**2), phi == phis[-1]) for phi in phis]
     # a knee far below the measured band would leave its level undetermined (any lower knee with a
     # higher level fits the same tail): knees from a third of the band's lowest frequency up
     f_lo = float(f[np.argmax(ok)])
-    shapes += [1.0 / (1 + (tan / math.tan(math.pi * fc)) ** (2 * n)) for n in (1, 2, 3)
-               for fc in np.geomspace(max(0.005, f_lo / 3), 0.45, 60)]
+    knees = np.geomspace(max(0.005, f_lo / 3), 0.45, 60)
+    shapes += [(1.0 / (1 + (tan / math.tan(math.pi * fc)) ** (2 * n)), fc == knees[0]) for n in (1, 2, 3)
+               for fc in knees]
     best, best_err, edge = None, MAX_SHAPE_ERROR, False
-    n_ar = 49
-    for j, S in enumerate(shapes):
+    for S, at_edge in shapes:
         S = S / S[ok].max()
         for floor in (0.0, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3):
             ls = np.log(S[ok] + floor)
             c = float(np.mean(y - ls))
             err = float(np.sqrt(np.mean((y - ls - c) ** 2)))
             if err < best_err - 1e-12:
-                # at the edge: the largest phi, or a low-pass knee at the lowest allowed (of any order)
-                at_edge = j == n_ar or (j > n_ar and (j - n_ar - 1) % 60 == 0)
                 best, best_err, edge = (S + floor) * math.exp(c), err, at_edge
     return best, edge
 

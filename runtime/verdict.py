@@ -234,7 +234,7 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
                 "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "ambiguous": [c["effect"] for c in ok]}, None
     if ok:
-        best = max(ok, key=lambda c: c["delta_bic"])
+        best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
                  f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
                  f"the baseline misfits most at {mismatch['summary']}.")
