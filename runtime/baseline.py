@@ -17,7 +17,8 @@ from scipy.signal import savgol_filter
 
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
 from .recording import Recording
-from .signal import NoiseModel, WeakForm, acceleration_noise, despike, displacement_signal, estimate_noise, odd
+from .signal import (NoiseModel, WeakForm, acceleration_noise, accelerometer_velocity, despike, displacement_signal,
+                     estimate_noise, odd)
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
@@ -107,7 +108,7 @@ def _phase(t, x, omega):
     return np.angle(hilbert(xc))
 
 
-def _free_flight_sigma(t, x, omega, keep, support, knots, smooth, noise, r0, realizations=3):
+def _free_flight_sigma(t, x, v, omega, keep, support, knots, smooth, noise, r0, realizations=3):
     """The free-flight residual's noise, by simulation: the recording plus a fresh realization of
     its noise, fitted the same way; the change of the residuals is the noise's imprint (velocities,
     offset and all: no formula to get wrong)."""
@@ -116,8 +117,12 @@ def _free_flight_sigma(t, x, omega, keep, support, knots, smooth, noise, r0, rea
     n_sg = odd(2 * math.pi / omega / 8 / dt)
     d = []
     for _ in range(realizations):
-        xe = x + noise.sample(len(x), rng)
-        ve = savgol_filter(xe, n_sg, 3, deriv=1, delta=dt)
+        if hasattr(noise, "sample_with_velocity"):  # an accelerometer's: its velocity is integrated too
+            nx, nv = noise.sample_with_velocity(len(x), rng)
+            xe, ve = x + nx, v + nv
+        else:
+            xe = x + noise.sample(len(x), rng)
+            ve = savgol_filter(xe, n_sg, 3, deriv=1, delta=dt)
         _, r, _ = WeakForm(t, xe, ve, omega, keep_mask=keep, support_periods=support, knots=knots,
                            smooth_offset=smooth).fit()
         d.append(r - r0)
@@ -167,7 +172,8 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
                                                                  kinks=rec.rig.has_damper)
     sigma_x = max(noise.sigma, 1e-15)
     log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
-    v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    # an accelerometer's velocity is its first integral, sharp at impacts; a displacement's is smoothed
+    v = accelerometer_velocity(rec) if accel else savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
     if rec.rig.has_damper:
         half = rec.rig.clearance_m / 2
@@ -186,10 +192,14 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
+            # margin beyond the test function's half-width: the smoothed velocity's spread of a jump
+            # (a displacement's), or the impulse's sample either side (an accelerometer's exact one)
+            margin = 2 if accel else W
+            ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period) if accel else np.zeros(len(t), bool)
             for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
-                near = np.zeros(len(t), bool)
+                near = ends.copy()
                 for i in found:
-                    near[max(0, i - wf_half - W):i + wf_half + W] = True
+                    near[max(0, i - wf_half - margin):i + wf_half + margin + 1] = True
                 keep = ~near
                 if keep.sum() > 30 * wf_half:
                     break
@@ -207,12 +217,10 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     if accel:  # the slow part's spline fit leaves the ends of an integrated recording less exact
         ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period)
         keep = ~ends if keep is None else keep & ~ends
-        if keep.sum() < 30 * max(4, int(round(support * period / 2 / dt))):
-            keep = ~ends
     knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
     wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
     theta, r, _ = wf.fit()
-    wf.sigma_noise = _free_flight_sigma(t, x, omega_rig, keep, support, knots, accel, noise, r)
+    wf.sigma_noise = _free_flight_sigma(t, x, v, omega_rig, keep, support, knots, accel, noise, r)
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}

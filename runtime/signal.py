@@ -99,11 +99,22 @@ def displacement_signal(rec: Recording, command: str):
     if rec.rig.static_offset_m is None:
         raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
                          "give static_offset_m on the rig sheet, or record displacement_m")
+    t, x, _, dt = _integrated(rec)
+    return t, x, dt
+
+
+def _integrated(rec: Recording):
     t, a, dt = uniform(rec.time, rec.acceleration)
     if not rec.rig.has_damper:  # with a damper, impacts are impulses: no despiker may take them
         a, _ = despike(a, rec.rig.omega, dt)
-    x = integrate_twice(t, a, 2 * math.pi / rec.rig.omega)
-    return t, rec.rig.static_offset_m + x, dt
+    x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega)
+    return t, rec.rig.static_offset_m + x, v, dt
+
+
+def accelerometer_velocity(rec: Recording):
+    """The primary's velocity (m/s) on displacement_signal's grid, integrated once from the
+    accelerometer (sharp at impacts)."""
+    return _integrated(rec)[2]
 
 
 def test_functions(n, half):
@@ -209,6 +220,10 @@ class PropagatedNoise(NoiseModel):
     def sample(self, n, rng):
         return integrate_twice(self.t[:n], self.accel.sample(n, rng), self.period)
 
+    def sample_with_velocity(self, n, rng):
+        """(displacement noise, velocity noise): one realization through both integrals."""
+        return integrate_acceleration(self.t[:n], self.accel.sample(n, rng), self.period)
+
     @property
     def kind(self):
         return "integrated acceleration noise (" + self.accel.kind + ")"
@@ -229,17 +244,24 @@ def _slow_part(t, y, spacing):
     return make_lsq_spline(t, y, kn, 3)(t)
 
 
-def integrate_twice(t, a, period):
-    """Displacement (about zero) from an acceleration: integrated twice, with the slow part (a
-    cubic spline on knots sixteen natural periods apart, which passes under a thousandth of the
+def integrate_acceleration(t, a, period):
+    """(displacement about zero, velocity) from an acceleration: integrated twice, with the slow part
+    (a cubic spline on knots sixteen natural periods apart, which passes under a thousandth of the
     motion) taken out of the velocity and of the displacement. A sensor's slow drift and the
-    integration constants go with it; the motion's own velocity has no slow part."""
+    integration constants go with it; the motion's own velocity has no slow part. The velocity is
+    the first integral itself: exact across an impact, where a smoothed derivative of the
+    displacement would spread the jump over its window."""
     from scipy.integrate import cumulative_trapezoid
 
     v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
     v -= _slow_part(t, v, 16 * period)
     x = cumulative_trapezoid(v, t, initial=0.0)
-    return x - _slow_part(t, x, 16 * period)
+    return x - _slow_part(t, x, 16 * period), v
+
+
+def integrate_twice(t, a, period):
+    """Displacement (about zero) from an acceleration (integrate_acceleration)."""
+    return integrate_acceleration(t, a, period)[0]
 
 
 def _quantum(x):

@@ -192,8 +192,9 @@ def _run(sys_, y0, t_pre, n, no_stick):
     return simulate(sys_, y0, q[-1] + 1e-6, q, raise_on_stick=no_stick)  # res.y[:, k + 1]: the state at query k
 
 
-def generate(seed):
-    """(sheet, truth, time, signal column name, signal) of one recording."""
+def generate(seed, runs=None):
+    """(sheet, truth, time, signal column name, signal) of one recording. `runs`, a dict, receives the
+    final draw's simulation ("on", its queries from "t_pre" s before the recording) for tests."""
     level, label = plan(seed)
     rng = np.random.default_rng([seed, 20261212])
     n = int(round(DURATION * FS))
@@ -241,6 +242,8 @@ def generate(seed):
         rejected.append(last_err)
     else:
         raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")
+    if runs is not None:
+        runs.update(on=on, t_pre=t_pre)
     sensor = "acceleration" if rng.uniform() < 1 / 3 else "displacement"
     t = np.arange(n) / FS
     X, acc = clean_signals(on, n)
