@@ -84,21 +84,35 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     u = (ctx.x - ctx.offset) / x0
     up = ctx.v / (x0 * w)
     rel = np.zeros_like(u) if ctx.v2_samples is None else np.nan_to_num((ctx.v2_samples - ctx.v) / (x0 * w))
-    centre, half = _scaled_range(up if on_velocity else u)
+    # the samples the free-flight windows cover: elsewhere (an integrated recording's ends, where its
+    # offset is free) the variable can wander far outside the motion and would set the basis's range
+    wf = ctx.wf
+    used = np.zeros(len(u), bool)
+    for c in wf.centres:
+        used[c - wf.half:c + wf.half + 1] = True
+    centre, half = _scaled_range((up if on_velocity else u)[used])
     # T_j(z) at every sample: the kernel is arithmetic only, so numba compiles (and caches) it for arrays
     raw = np.column_stack(getattr(ext, f"{name}_features")(u, up, rel, centre, half))
+    raw[~used] = 0.0  # in no window
     # less what the baseline's own terms (powers of the variable up to `keep`) take up over this recording:
     # the tangent at 0 alone leaves a basis whose mean slope over the motion's range is a stiffness (or a
     # damping) the baseline already fits, and the fit then trades it against the inertia (on the blind
     # tune halves a 6-term 'spring' refitted omega 1.2-4 x on clean recordings)
     x = up if on_velocity else u
-    B = np.column_stack([x**m for m in range(keep + 1)])
-    raw = raw - B @ np.linalg.lstsq(B, raw, rcond=None)[0]
-    wf = ctx.wf
+    B = np.column_stack([x**m for m in range(keep + 1)])[used]
+    raw[used] = raw[used] - B @ np.linalg.lstsq(B, raw[used], rcond=None)[0]
     F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
     g0 = ctx.groups["free_flight"]
     n = _pick_size(wf, F, g0.sigma)
     theta, r, A = wf.fit(F[:, :n])
+    # the refit's X'' coefficient: with the law's mean stiffness and damping taken out, a law the motion
+    # left out moves the natural frequency little; one that halves or doubles it (or leaves no oscillator)
+    # has taken the inertia's place (an accelerometer's clean recording of the tune half: 4000 x)
+    w_refit = 1 / math.sqrt(theta[wf.nh]) if theta[wf.nh] > 0 else float("nan")
+    if not 0.5 < w_refit / w < 2.0:
+        return dict(group=None, k=n, params={}, errors={}, cv_gain=0.0,
+                    note=f"refitted with the {n}-term law, the natural frequency becomes {w_refit:.4g} rad/s "
+                    f"(baseline {w:.4g}): the law takes up the inertia, not a force the baseline left out")
     g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
     cov = np.linalg.pinv(A.T @ A) * np.mean((r * wf.norm) ** 2) * 4  # four-fold window overlap
     a, ca = theta[-n:], cov[-n:, -n:]
@@ -106,7 +120,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     # the fitted law's size: RMS over the samples (units k x0) of its part that the baseline's own terms
     # (powers of the variable up to `keep`) cannot take up, its error by the delta method (at a = 0,
     # where that is singular, the RMS that the noise alone gives the fitted curve)
-    Q = raw[:, :n]  # orthogonal to the baseline's terms already
+    Q = raw[used, :n]  # orthogonal to the baseline's terms already
     M = Q.T @ Q / len(Q)
     rms = float(math.sqrt(max(a @ M @ a, 0.0)))
     grad = M @ a / rms if rms > 0 else None
@@ -121,7 +135,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     var = "velocity" if on_velocity else "displacement"
     # the law's unit k x0 is the refitted model's: k = M omega^2 with omega from its own X'' coefficient
     params = {"rms_force (units k x0)": rms, "basis_size": n, "order_max": orders[n - 1],
-              "omega_refit_rad_per_s": float(1 / math.sqrt(theta[wf.nh])) if theta[wf.nh] > 0 else float("nan"),
+              "omega_refit_rad_per_s": float(w_refit),
               f"{var}_centre": centre, f"{var}_half_range": half}
     errors = {"rms_force (units k x0)": rms_se}
     for j in range(n):

@@ -181,8 +181,11 @@ def candidate_secondary_friction(ctx: Ctx):
 
 
 def candidate_compliance(ctx: Ctx):
-    if ctx.imp is None or "impact_shape" not in ctx.groups:
+    if ctx.imp is None:
         return None
+    if "impact_shape" not in ctx.groups:
+        return dict(group=None, note="an accelerometer's impacts are impulses of a sample or two, no kink whose "
+                    "shape a contact would round (and a sensor's own response would widen them)")
     peaks, walls, W = ctx.detected
 
     def shape(Tc):

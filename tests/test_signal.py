@@ -124,3 +124,8 @@ def test_clean_accelerometer_recording_with_drift_is_none(tmp_path):
     d = diagnose(load_recording(csv))
     assert d["verdict"]["effect"] == "none", d["verdict"]
     assert d["baseline"]["params"]["alpha"] == pytest.approx(PAPER["alpha"], rel=0.1)
+    # a general spring law is read over the displacement the fitted windows cover: the motion's own range
+    # (in units x0), not the integrated recording's ends, where the offset is free and wanders off
+    half_range = 0.5 * np.ptp(X[len(X) // 4:]) / PAPER["x0"]
+    spring = next(c for c in d["candidates"] if c["effect"] == "spring_nonlinearity")
+    assert spring["params"]["displacement_half_range"] == pytest.approx(half_range, rel=0.3)
