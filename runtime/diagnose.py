@@ -99,7 +99,9 @@ def lost_in_noise(out):
     if not impacts_lost(vis):
         return
     why = (f"not determinable: only {vis['visible']} of the {vis['impacts']} impacts of the baseline's simulation "
-           f"({vis['model']}) would rise above this recording's noise (median jump {vis['median_z']:.2g} x its standard "
+           f"({vis['model']}) would rise above this recording's noise "
+           f"({vis.get('visible_momentum_fraction', vis['visible_fraction']) * 100:.0f} % of their momentum; "
+           f"median jump {vis['median_z']:.2g} x its standard "
            f"error; {vis['detected']} detected), so flights and impacts cannot be reconstructed")
     limits = {c["effect"]: {"not determinable": why} for c in out["candidates"] if c.get("applicable")}
     out["verdict"]["detection_limits"] = out["detection_limits"] = limits

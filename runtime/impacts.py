@@ -113,15 +113,19 @@ def visibility(times, dv, period, dt, noise, n) -> dict:
     from scipy.stats import norm
 
     n_max = jump_scales(period, dt)[-1]
-    sd, z, seen = {}, [], 0.0
+    sd, z, p = {}, [], []
     for g, d in zip(gaps, np.abs(dv)):
         N = int(min(max(g, 4), n_max))
         if N not in sd:
             sd[N] = math.sqrt(noise.var(jump_filter(N, omega, dt)))
         z.append(d / sd[N] if sd[N] > 0 else 0.0)
-        seen += float(norm.sf(glr_threshold(n, N) - z[-1]))  # the chance its noisy z passes the threshold
+        p.append(float(norm.sf(glr_threshold(n, N) - z[-1])))  # the chance its noisy z passes the threshold
+    seen, p = float(np.sum(p)), np.array(p)
+    # by momentum too: a chattering run's many tiny impacts hide little of what the flights exchange
+    size = np.abs(dv)
+    share = float(np.sum(p * size) / np.sum(size)) if np.sum(size) > 0 else float("nan")
     return {"impacts": int(len(idx)), "visible": int(round(seen)), "visible_fraction": float(seen / len(idx)),
-            "median_z": float(np.median(z))}
+            "visible_momentum_fraction": share, "median_z": float(np.median(z))}
 
 
 def detect_impacts(t, x, period, noise, p_false=0.01, scale=1.0):

@@ -19,12 +19,16 @@ MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
 # only), over the clean recordings that reach this rule (not those whose noise level is a lower bound or
 # whose impacts are lost in the noise: decide says `none` for them first). Clean recordings misfit
 # beyond 1 x noise: impacts too faint to detect, flights reconstructed across them, and for
-# accelerometers the integration's leftovers. (impact_shape: no clean recording's exceeds 0.96.)
+# accelerometers the integration's leftovers. (impact_shape: no clean recording's exceeds 0.87.) Set again
+# after the accelerometer's free flights stopped running across impacts (largest clean: 2.28, 2.27; 1.68, 2.44).
 MISFIT_BY_SENSOR = {
-    "displacement": {"free_flight": 2.64, "impact_shape": 1.5, "impact_law": 1.85},
-    "acceleration": {"free_flight": 2.43, "impact_shape": 1.5, "impact_law": 2.68},
+    "displacement": {"free_flight": 2.51, "impact_shape": 1.5, "impact_law": 1.85},
+    "acceleration": {"free_flight": 2.50, "impact_shape": 1.5, "impact_law": 2.68},
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
+# an RMS gain, fitted and held out, that names an effect even below the clean recordings' misfit limit (the
+# two tune halves: clean recordings' candidates reach 0.50 at most, 0.37 where the verdict is not gated)
+STRONG_GAIN = 0.6
 MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
 MIN_FOUND = 0.8  # impacts found / impacts visible in the baseline's simulation, below which no free-flight law is named
 AMBIGUOUS = 0.8  # a second accepted impact-law effect with more than this share of the best's Delta BIC: no name
@@ -40,8 +44,10 @@ MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise
 
 
 def impacts_lost(vis) -> bool:
-    """Most of the baseline's simulated impacts below this recording's noise (null_model.impact_visibility)."""
-    return bool(vis and vis.get("impacts") and vis["visible_fraction"] < MIN_VISIBLE)
+    """Most of the momentum the baseline's simulated impacts exchange is in impacts below this recording's
+    noise (null_model.impact_visibility): by momentum, not by count, so that a simulation chattering in
+    tiny impacts does not hide the large ones a detector sees."""
+    return bool(vis and vis.get("impacts") and vis.get("visible_momentum_fraction", vis["visible_fraction"]) < MIN_VISIBLE)
 
 
 def misfit_limits(ctx: Ctx):
@@ -172,8 +178,11 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     g, g0 = groups[main], ctx.groups[main]
     explained = share(main)
     gain = 1 - g.rms / g0.rms if g0.rms > 0 else 0.0
+    # a group misfits when above what clean recordings show, or, for an effect that takes most of its
+    # residual away on data it was not fitted on too, above the noise at all
+    strong = min(gain, res["cv_gain"]) > STRONG_GAIN and g0.misfit > 1.0
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
-                    and g0.misfit > lim[main] and explained > MIN_EXPLAINED)
+                    and (g0.misfit > lim[main] or strong) and explained > MIN_EXPLAINED)
     # the smallest value of each parameter this recording would have revealed: a parameter of
     # standard error s is accepted by BIC once (p / s)^2 > DELTA_BIC + k ln n (Fisher information of
     # the parameter, as the fitter's standard error gives it)
@@ -206,7 +215,8 @@ def decide(ctx: Ctx, cands, mismatch):
         v = ctx.visibility
         return {"effect": "none", "explanation": f"no effect can be told here: only {v['visible']} of the "
                 f"{v['impacts']} impacts of the baseline's simulation would rise above this recording's noise "
-                f"(median jump {v['median_z']:.2g} x its standard error), so the flights between impacts cannot be "
+                f"({v.get('visible_momentum_fraction', v['visible_fraction']) * 100:.0f} % of their momentum; median "
+                f"jump {v['median_z']:.2g} x its standard error), so the flights between impacts cannot be "
                 f"rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most (in {wg.name})",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impacts_lost": True}, None
     ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])

@@ -97,6 +97,23 @@ def test_impact_visibility_bounds_what_the_detector_finds(level):
         assert vis["visible_fraction"] < 0.5
 
 
+def test_visibility_by_momentum_sees_past_a_chatter_of_tiny_impacts():
+    """A run of large impacts (0.1 m/s) with three times as many tiny ones (1e-5 m/s, as a simulation
+    chattering on a wall makes): by count a quarter is visible, by momentum nearly all."""
+    rng = np.random.default_rng(3)
+    period = 2 * math.pi / OMEGA
+    t, x, jumps = jumping_flight(4.0, 0.1, rng, OMEGA, A, FS)
+    noise = estimate_noise(x + 0.001 * A * rng.standard_normal(len(x)), period, 1 / FS, kinks=True)
+    tiny = t[jumps][:-1, None] + np.array([0.2, 0.4, 0.6]) * np.diff(t[jumps])[:, None]
+    times = np.concatenate([t[jumps], tiny.ravel()])
+    dv = np.concatenate([np.full(len(jumps), 0.1), np.full(tiny.size, 1e-5)])
+    order = np.argsort(times)
+    vis = visibility(times[order], dv[order], period, 1 / FS, noise, len(t))
+    big_share = 0.1 * len(jumps) / dv.sum()  # the large ones' share of the momentum
+    assert vis["visible_fraction"] == pytest.approx(len(jumps) / len(dv), abs=0.05)
+    assert vis["visible_momentum_fraction"] == pytest.approx(big_share, abs=0.05)
+
+
 def test_belt_speed_is_fitted_not_read(tmp_path):
     rig = dict(PAPER, V0=0.66)
     t, X = simulate(rig, effect="stick_slip", magnitude=0.1, noise=2e-5, seed=4)
