@@ -59,12 +59,37 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
             burst |= np.roll(burst, k) & (rs * np.roll(rs, k) > 0) & (r > 0.4 * np.roll(r, k))
         new = (new | lone | burst) & ~bad
         new[[0, -1]] = False
+        new[np.flatnonzero(new)] = [_spike_not_kink(x, i, window) for i in np.flatnonzero(new)]
         if not new.any():
             break
         bad |= new
         good = ~bad
         x[bad] = np.interp(np.flatnonzero(bad), np.flatnonzero(good), x[good])
     return x, np.flatnonzero(bad)
+
+
+def _spike_not_kink(x, i, window):
+    """True when samples displaced at i (one, two or three, then back) explain the neighbourhood
+    better than a jump of the velocity near i (an impact's kink, at a quarter-sample step): both on a
+    cubic background. At low noise a kink's residual from a smooth fit is as sharp as a spike's, and
+    interpolating over it took a tenth of each velocity jump away (the blind tune half's bc018, 0.1 %
+    noise: 332 impact samples flagged)."""
+    h = window // 2
+    lo, hi = max(0, i - h), min(len(x), i + h + 1)
+    s = np.arange(lo, hi, dtype=float) - i
+    if len(s) < 8:
+        return True
+    xs = x[lo:hi]
+    B = np.column_stack([np.ones_like(s), s, s**2, s**3]) / np.array([1.0, h, h**2, h**3])
+
+    def rss(col):
+        V = np.column_stack([B, col])
+        c, *_ = np.linalg.lstsq(V, xs, rcond=None)
+        return float(np.sum((xs - V @ c) ** 2))
+
+    spike = min(rss(((s >= a) & (s < a + w)).astype(float)) for w in (1, 2, 3) for a in range(1 - w, 1))
+    kink = min(rss(np.maximum(s - s0, 0.0) / h) for s0 in np.arange(-1.5, 1.51, 0.25))
+    return spike < kink
 
 
 def despike(x, omega, dt):

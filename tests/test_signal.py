@@ -146,3 +146,30 @@ def test_clean_accelerometer_recording_with_drift_is_none(tmp_path):
     half_range = 0.5 * np.ptp(X[len(X) // 4:]) / PAPER["x0"]
     spring = next(c for c in d["candidates"] if c["effect"] == "spring_nonlinearity")
     assert spring["params"]["displacement_half_range"] == pytest.approx(half_range, rel=0.3)
+
+
+def test_despiker_removes_spikes_and_leaves_impact_kinks_alone():
+    """0.1 % AR(1) noise: velocity jumps of 0.1 m/s (a damper's impacts) and eight spikes of 15 % of the
+    amplitude, one or two samples wide. Every spike sample is found and no other; the impacts' jumps
+    fitted on the despiked signal are unbiased (interpolating over a kink took a tenth of each away)."""
+    from impactdamper.runtime.impacts import fit_impacts
+    from impactdamper.runtime.signal import despike
+
+    rng = np.random.default_rng(5)
+    period = 2 * math.pi / OMEGA
+    t, x, jumps = jumping_flight(6.0, 0.1, rng, OMEGA, A, FS)
+    w = lfilter([1.0], [1.0, -0.8], rng.standard_normal(len(x)))  # AR(1): smooth noise makes kinks look sharp
+    xn = x + 0.001 * A * w / w.std()
+    where = rng.choice(np.arange(50, len(x) - 50), 8, replace=False)
+    spiked = set()
+    for i, w in zip(where, [1, 2, 1, 1, 2, 1, 1, 1]):
+        xn[i:i + w] += rng.choice([-1, 1]) * 0.15 * A
+        spiked |= set(range(i, i + w))
+    cleaned, found = despike(xn, OMEGA, 1 / FS)
+    assert set(found.tolist()) == spiked
+    noise = estimate_noise(cleaned, period, 1 / FS, kinks=True)
+    peaks, walls, W = detect_impacts(t, cleaned, period, noise)
+    imp = fit_impacts(t, cleaned, peaks, walls, W, noise=noise)
+    true = np.array([0.1 if k % 2 == 0 else -0.1 for k in range(len(jumps))])  # alternating walls
+    near = [np.argmin(np.abs(t[jumps] - ti)) for ti in imp.t]
+    assert np.median(imp.dv / true[near]) == pytest.approx(1.0, abs=0.02)
