@@ -21,6 +21,7 @@ from .signal import (NoiseModel, WeakForm, acceleration_noise, accelerometer_vel
                      estimate_noise, odd)
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
 Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
 
@@ -189,6 +190,18 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
         log(f"{len(peaks)} impacts detected")
         if len(peaks) >= 8:
             imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
+            if accel:
+                # an accelerometer measures each jump to a fraction of a per mil: a detection whose local fit
+                # (a quartic background) finds no jump is the long window's harmonic background failing at a
+                # noise this low, not an impact (the tune half's bc108: 20 such, |dv| / error < 2.1, the true
+                # impacts' > 50); as impacts they would cut the secondary's flights in two
+                real = np.abs(imp.dv) >= ACCEL_MIN_JUMP_Z * imp.dv_sigma
+                if not real.all() and real.sum() >= 8:
+                    log(f"{int((~real).sum())} detections dropped: no jump in their local fits")
+                    keep_idx = np.flatnonzero(real)
+                    peaks, walls = peaks[keep_idx], walls[keep_idx]
+                    detected = (peaks, walls, W)
+                    imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
