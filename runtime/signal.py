@@ -20,7 +20,7 @@ def odd(n, lo=5):
     return n if n % 2 else n + 1
 
 
-def remove_spikes(x, window, threshold=6.0, passes=8):
+def remove_spikes(x, window, threshold=6.0, passes=8, keep_kinks=False):
     """Replace isolated impulsive samples by interpolation between their neighbours.
 
     Three tests, any flags a sample:
@@ -30,6 +30,8 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
     - its second difference is large and its neighbours' are of opposite sign and about half its size:
       the signature of one displaced sample, even right next to an impact;
     - a burst of up to three samples whose residual has fallen to under a third four samples away.
+    With keep_kinks (a rig with impacts), a flagged sample that a velocity jump explains better is
+    left alone (_spike_not_kink); without impacts the motion has no kink, so one is a glitch too.
     Returns (cleaned x, spike indices).
     """
     from scipy.ndimage import maximum_filter1d
@@ -59,7 +61,8 @@ def remove_spikes(x, window, threshold=6.0, passes=8):
             burst |= np.roll(burst, k) & (rs * np.roll(rs, k) > 0) & (r > 0.4 * np.roll(r, k))
         new = (new | lone | burst) & ~bad
         new[[0, -1]] = False
-        new[np.flatnonzero(new)] = [_spike_not_kink(x, i, window) for i in np.flatnonzero(new)]
+        if keep_kinks:
+            new[np.flatnonzero(new)] = [_spike_not_kink(x, i, window) for i in np.flatnonzero(new)]
         if not new.any():
             break
         bad |= new
@@ -92,9 +95,9 @@ def _spike_not_kink(x, i, window):
     return spike < kink
 
 
-def despike(x, omega, dt):
+def despike(x, omega, dt, keep_kinks=False):
     """remove_spikes with the window every command uses: a sixth of a natural period (>= 7 samples)."""
-    return remove_spikes(x, odd(2 * math.pi / omega / 6 / dt, lo=7))
+    return remove_spikes(x, odd(2 * math.pi / omega / 6 / dt, lo=7), keep_kinks=keep_kinks)
 
 
 def uniform(time, x):

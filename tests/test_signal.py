@@ -165,7 +165,7 @@ def test_despiker_removes_spikes_and_leaves_impact_kinks_alone():
     for i, w in zip(where, [1, 2, 1, 1, 2, 1, 1, 1]):
         xn[i:i + w] += rng.choice([-1, 1]) * 0.15 * A
         spiked |= set(range(i, i + w))
-    cleaned, found = despike(xn, OMEGA, 1 / FS)
+    cleaned, found = despike(xn, OMEGA, 1 / FS, keep_kinks=True)
     assert set(found.tolist()) == spiked
     noise = estimate_noise(cleaned, period, 1 / FS, kinks=True)
     peaks, walls, W = detect_impacts(t, cleaned, period, noise)
