@@ -9,16 +9,17 @@ misfit near 1.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, secondary_flights
+from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, impulse_width, secondary_flights
 from .recording import Recording
 from .signal import (NoiseModel, WeakForm, acceleration_noise, accelerometer_velocity, despike, displacement_signal,
-                     estimate_noise, odd)
+                     estimate_noise, odd, uniform)
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
@@ -86,6 +87,7 @@ class Ctx:
     null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
     visibility: dict | None = None  # runtime/null_model.impact_visibility (rigs with a damper)
     simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
+    impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -163,11 +165,51 @@ def _free_flight_group(wf, r, noise):
     return Group("free_flight", r, sig, n_eff, wf.block)
 
 
-def build_context(rec: Recording, log=lambda m: None) -> Ctx:
+def _sub(imp: Impacts, idx) -> Impacts:
+    """The impacts at indices idx (their per-impact arrays; the shape residuals are left out)."""
+    n = len(imp.t)
+    return dataclasses.replace(imp, **{f.name: getattr(imp, f.name)[idx] for f in dataclasses.fields(imp)
+                                       if f.name not in ("shape_r", "shape_block")
+                                       and isinstance(getattr(imp, f.name), np.ndarray) and len(getattr(imp, f.name)) == n})
+
+
+def impulses_no_flight_needs(imp: Impacts, half, t, x, period):
+    """Indices of small detected impulses (under a tenth of the median jump) that the loose mass cannot
+    have made: with the impulse left out, its neighbours' flight keeps the mass inside the clearance,
+    so it was mid-flight, at no wall. An accelerometer's spikes are such impulses (no despiker can tell
+    them from an impact by their shape: both are a sample or two)."""
+    med = float(np.median(np.abs(imp.dv)))
+    out = []
+    for k in range(1, len(imp.t) - 1):
+        if abs(imp.dv[k]) < 0.1 * med:
+            pair = _sub(imp, np.array([k - 1, k + 1]))
+            if secondary_flights(pair, half, max_gap=3 * period, t=t, x=x)[2][0]:
+                out.append(k)
+    return np.array(out, int)
+
+
+def _without_accelerometer_spikes(rec: Recording, times, noise):
+    """The recording with the acceleration samples at `times` (s) that stand out from their
+    neighbours replaced by interpolation: spikes, once impacts have been told from them."""
+    t, a, dt = uniform(rec.time, rec.acceleration)
+    a = a.copy()
+    bad = np.zeros(len(a), bool)
+    for tk in times:
+        i = int(round((tk - t[0]) / dt))
+        lo, hi = max(0, i - 6), min(len(a), i + 7)
+        ref = np.median(a[lo:hi])
+        for j in range(max(1, i - 2), min(len(a) - 1, i + 3)):
+            bad[j] |= abs(a[j] - ref) > 5 * noise.sigma
+    good = ~bad
+    a[bad] = np.interp(np.flatnonzero(bad), np.flatnonzero(good), a[good])
+    return dataclasses.replace(rec, time=t, acceleration=a), int(bad.sum())
+
+
+def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
     t, x, dt = displacement_signal(rec, "diagnose")
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
-    x, spikes = despike(x, omega_rig, dt)
+    x, spikes = despike(x, omega_rig, dt, keep_kinks=rec.rig.has_damper)
     accel = rec.displacement is None
     noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes),
                                                                  kinks=rec.rig.has_damper)
@@ -202,6 +244,14 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
                     peaks, walls = peaks[keep_idx], walls[keep_idx]
                     detected = (peaks, walls, W)
                     imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
+                stray = impulses_no_flight_needs(imp, half, t, x, period)
+                if len(stray) and not _respiked:
+                    # integrated, a spike is a lasting step of the velocity: take it out of the acceleration
+                    clean, n_bad = _without_accelerometer_spikes(rec, imp.t[stray], noise.accel)
+                    if n_bad:
+                        log(f"{len(stray)} impulses no flight of the loose mass explains: {n_bad} acceleration "
+                            "samples taken for spikes and interpolated")
+                        return build_context(clean, log, _respiked=n_bad)
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
@@ -238,10 +288,13 @@ def build_context(rec: Recording, log=lambda m: None) -> Ctx:
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
-              rm, groups, int(len(spikes)), detected=detected, noise=noise)
+              rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise)
     if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
+    if imp is not None and accel:
+        ta, a, _ = uniform(ctx.rec.time, ctx.rec.acceleration)
+        ctx.impulse_width = impulse_width(ta, a, imp.t)
     if imp is not None:
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:

@@ -60,6 +60,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         c.pop("_group", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
+    if ctx.impulse_width is not None:
+        baseline["impulse_width_samples"] = ctx.impulse_width
     if ctx.visibility is not None:
         baseline["impact_visibility"] = ctx.visibility
     if ctx.il is not None:

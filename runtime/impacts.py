@@ -128,6 +128,29 @@ def visibility(times, dv, period, dt, noise, n) -> dict:
             "visible_momentum_fraction": share, "median_z": float(np.median(z))}
 
 
+def impulse_width(t, a, times):
+    """Median RMS width (samples) of the acceleration pulses at impact times (s): each pulse's samples
+    within 4 of the impact, less a line through the samples 5-7 away, weighted by their size. A rigid
+    impact sampled as the acceleration's average over each sample interval is one sample (width ~0);
+    a contact of duration Tc spreads it over Tc / dt samples."""
+    dt = float(t[1] - t[0])
+    s = np.arange(-7, 8)
+    out, core = np.abs(s) >= 5, np.abs(s) <= 4
+    widths = []
+    for ti in times:
+        i = int(round((ti - t[0]) / dt))
+        if i < 7 or i > len(a) - 8:
+            continue
+        seg = a[i - 7:i + 8]
+        r = seg - np.polyval(np.polyfit(s[out], seg[out], 1), s)
+        p, sc = np.abs(r[core]), s[core]
+        if p.sum() <= 0:
+            continue
+        m = np.sum(sc * p) / p.sum()
+        widths.append(math.sqrt(np.sum((sc - m) ** 2 * p) / p.sum()))
+    return float(np.median(widths)) if widths else float("nan")
+
+
 def detect_impacts(t, x, period, noise, p_false=0.01, scale=1.0):
     """Impacts as velocity jumps of the primary: (sample indices, walls +1/-1, half-width for local fits).
 

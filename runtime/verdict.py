@@ -31,6 +31,9 @@ MISFIT = MISFIT_BY_SENSOR["displacement"]
 STRONG_GAIN = 0.6
 MIN_EXPLAINED = 0.7  # share of the excess misfit an effect must remove to be named
 MIN_FOUND = 0.8  # impacts found / impacts visible in the baseline's simulation, below which no free-flight law is named
+# an accelerometer's impact pulse (RMS width, samples) above which the impacts are not rigid (tune halves:
+# compliant contacts 1.08-2.18, every other recording's impacts 0.48 at most)
+RIGID_IMPULSE_WIDTH = 0.75
 AMBIGUOUS = 0.8  # a second accepted impact-law effect with more than this share of the best's Delta BIC: no name
 # `unexplained` only past this many times a group's MISFIT: below it, clean recordings of the tune half
 # misfit too (faint impacts the detector cannot see, flights across them), so the verdict is `none`
@@ -231,6 +234,17 @@ def decide(ctx: Ctx, cands, mismatch):
                 c["note"] = (f"not named: {v['detected']} impacts found of about {v['visible']} the noise lets a "
                              "detector see, so the free flights may cross missing ones")
         ok = [c for c in ok if c["accepted"]]
+    w = ctx.impulse_width
+    if w is not None and w > RIGID_IMPULSE_WIDTH and any(c["group"] == "impact_law" for c in ok):
+        # an accelerometer's impacts last longer than a sample: a compliant contact (or the sensor's own
+        # response), which the impact law cannot tell from a wrong clearance or restitution (on the tune
+        # halves a contact was named a clearance) and which is not fitted on accelerometer recordings
+        names = " and ".join(c["effect"] for c in ok if c["group"] == "impact_law")
+        return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
+                f"and {names} would explain it, but the impacts' acceleration pulses last {w:.2f} samples (RMS), "
+                "longer than a rigid impact's single sample: a compliant contact or the sensor's own response, "
+                "which is not fitted on accelerometer recordings and moves the impact law alike", "group": wg.name,
+                "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impulses_wide": w}, None
     # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
     # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
     if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"

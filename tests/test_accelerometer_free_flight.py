@@ -40,3 +40,47 @@ def test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs(tmp_path):
     assert holds.sum() == 0
     omega_true = math.sqrt(truth["true"]["k"] / truth["true"]["M"])
     assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
+
+
+def test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights(tmp_path):
+    """Blind-catalogue seed 108: clean, acceleration, 0.1 % AR(1) noise, three spikes. Every impact
+    kept is within 3 samples of one the simulator made (neither the long window's model error nor a
+    spike passes for one), nearly all are found, and the loose mass's flight velocities rebuilt from
+    them match the simulator's to a few per cent of their size."""
+    runs = {}
+    sheet, truth, t, col, signal = bc.generate(108, runs=runs)
+    assert truth["sensor"] == "acceleration" and truth["noise"]["spikes"]
+    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
+    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
+    rig.write_text(json.dumps(sheet))
+    ctx = build_context(load_recording(csv, rig))
+    true = [i for i in runs["on"].impacts if 0 <= i[0] - runs["t_pre"] < t[-1]]
+    tt = np.array([i[0] - runs["t_pre"] for i in true])
+    near = np.array([np.argmin(np.abs(tt - ti)) for ti in ctx.imp.t])
+    assert np.all(np.abs(tt[near] - ctx.imp.t) <= 3 / bc.FS)
+    assert len(set(near.tolist())) >= 0.95 * len(tt)
+    v_start, v_end, ok = ctx.flights()
+    k = np.flatnonzero(ok[:-1])  # flight k: from impact k to k + 1
+    v2_true = np.array([true[near[j]][5] + true[near[j]][7] for j in k])  # secondary after impact k: V + W
+    err = v_start[k] - v2_true
+    assert np.sqrt(np.mean(err**2)) < 0.05 * np.median(np.abs(v2_true))
+
+
+def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
+    """A rigid impact lands in one sample of an accelerometer's signal (the acceleration averaged over
+    the sample interval); a compliant contact (blind-catalogue seed 80: the simulator's contact law)
+    spreads it over its duration. diagnose measures the width and names no impact-law effect that a
+    contact would mimic."""
+    from impactdamper.runtime.diagnose import diagnose
+
+    widths = {}
+    for seed in (108, 80):
+        sheet, truth, t, col, signal = bc.generate(seed)
+        csv, rig = tmp_path / f"r{seed}.csv", tmp_path / f"r{seed}.json"
+        np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
+        rig.write_text(json.dumps(sheet))
+        d = diagnose(load_recording(csv, rig))
+        widths[truth["label"]] = d["baseline"]["impulse_width_samples"]
+        if truth["label"] == "contact_compliance":
+            assert d["verdict"]["effect"] in ("unexplained", "none", "contact_compliance")
+    assert widths["none"] < 0.5 < 1.0 < widths["contact_compliance"]
