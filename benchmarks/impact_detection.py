@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from synthetic import jumping_flight  # noqa: E402  (the test-only motion, written apart from runtime/)
 
 from impactdamper.runtime.impacts import detect_impacts
-from impactdamper.runtime.signal import estimate_noise
+from impactdamper.runtime.noise import estimate_noise
 
 OMEGA, A, FS = 36.9, 0.02, 2000.0
 

@@ -18,8 +18,8 @@ from scipy.signal import savgol_filter
 
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, impulse_width, secondary_flights
 from .recording import Recording
-from .signal import (NoiseModel, WeakForm, acceleration_noise, accelerometer_velocity, despike, displacement_signal,
-                     estimate_noise, odd, uniform)
+from .noise import NoiseModel, acceleration_noise, estimate_noise
+from .signal import WeakForm, accelerometer_velocity, despike, displacement_signal, odd, uniform
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors

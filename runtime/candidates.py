@@ -14,7 +14,8 @@ from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
 from .baseline import Ctx, Group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
-from .signal import lstsq, odd, velocity_noise
+from .noise import velocity_noise
+from .signal import lstsq, odd
 from . import candidate_forms
 from . import track_friction as _track_friction
 

@@ -22,7 +22,7 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
 6. Verdict: the best accepted candidate, `none` when the baseline fits to within noise, or
    `unexplained` (with a sparse regression of the residual on state features) otherwise.
 
-Modules: runtime/signal.py (step 1, shared with identify), runtime/impacts.py (2),
+Modules: runtime/signal.py and runtime/noise.py (step 1, shared with identify), runtime/impacts.py (2),
 runtime/baseline.py (3), runtime/verdict.py (4, 6), runtime/candidates.py (5); this one orchestrates.
 """
 from __future__ import annotations

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from ..generated import extensions as ext
-from .signal import NoiseModel
+from .noise import NoiseModel
 
 
 @dataclass

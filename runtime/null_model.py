@@ -4,7 +4,7 @@ The calibrated baseline (friction, omega, x0 and the slow offset fitted; rm, chi
 law where fitted, else the sheet's; the sheet's clearance) is simulated from the recording's own
 state by the event-driven simulator, sampled like the recording (same times, same sensor: an
 accelerometer's replicate is the acceleration averaged over each sample interval, so an impact is
-a pulse), and the recording's measured noise (its spectrum, runtime/signal.NoiseModel) is added.
+a pulse), and the recording's measured noise (its spectrum, runtime/noise.NoiseModel) is added.
 Each replicate then goes through the same calibration (runtime/baseline.build_context).
 
 What the replicates give is the recording's own floor: the misfit a group shows when nothing is
@@ -100,7 +100,7 @@ def replicates(ctx, k=REPLICATES, seed=2024):
         up = state[1::2, 1]
         a = x0 * w**2 * np.diff(up) / (w * ctx.dt)
         t = ctx.t[i0 + 1:i0 + 1 + len(a)]  # a[j] is centred on sample i0 + j + 1
-        anoise = ctx.noise.accel  # measured on the acceleration (signal.PropagatedNoise)
+        anoise = ctx.noise.accel  # measured on the acceleration (noise.PropagatedNoise)
     else:
         state, i0, status, law, _ = _simulate(ctx, n - 4, w * ctx.dt)
         t = ctx.t[i0:i0 + len(state)]

@@ -8,7 +8,8 @@ import numpy as np
 from .baseline import Ctx, _phase
 from .candidates import explain
 from . import null_model
-from .signal import odd, velocity_noise
+from .noise import velocity_noise
+from .signal import odd
 
 DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on

@@ -14,7 +14,7 @@ from synthetic import jumping_flight
 from impactdamper.runtime.diagnose import diagnose
 from impactdamper.runtime.impacts import detect_impacts, visibility
 from impactdamper.runtime.recording import load_recording
-from impactdamper.runtime.signal import estimate_noise
+from impactdamper.runtime.noise import estimate_noise
 
 FS, OMEGA, A = 2000.0, 36.9, 0.02
 
