@@ -185,8 +185,8 @@ def candidate_compliance(ctx: Ctx):
     if ctx.imp is None:
         return None
     if "impact_shape" not in ctx.groups:
-        return dict(group=None, note="an accelerometer's impacts are impulses of a sample or two, no kink whose "
-                    "shape a contact would round (and a sensor's own response would widen them)")
+        return dict(group=None, note="not fitted on accelerometer recordings (integrated, an impulse is no kink whose "
+                    "shape a contact would round); the pulses' width is measured instead (baseline.impulse_width_samples)")
     peaks, walls, W = ctx.detected
 
     def shape(Tc):

@@ -345,6 +345,8 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     res["status"] = "ok"
     res["effective_mass"] = heldout.effective_mass(heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, w, float("nan")),
                                                    rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
+    # each half's omega is fitted across the loose mass's impacts, whose momentum loads the primary
+    res["effective_mass"]["across_impacts"] = True
     if plots_dir:
         from pathlib import Path
 
@@ -357,5 +359,7 @@ def mass_line(em: dict) -> str:
     off = abs(r - 1) > max(3 * dr, 0.05)
     return (f"effective mass k/omega^2 = {em['effective_mass_kg'] * 1e3:.3g} +- {em['effective_mass_sigma_kg'] * 1e3:.2g} g, "
             f"{r:.3f} +- {dr:.3f} of the sheet's mass (omega fitted on each half)"
-            + ("; a finding about the rig: the oscillating mass or the spring is not what the sheet says" if off else
+            + ("; fitted across the loose mass's impacts, whose momentum loads the primary: not a finding about "
+               "the rig (the baseline's free flights give omega without them)" if em.get("across_impacts") else
+               "; a finding about the rig: the oscillating mass or the spring is not what the sheet says" if off else
                "; consistent with the sheet"))

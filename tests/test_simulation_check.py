@@ -184,3 +184,10 @@ def test_diagnose_names_track_friction_on_a_varying_track_and_none_on_a_uniform_
     assert (tmp_path / "p" / "simulation_check.png").exists()
     out = capsys.readouterr().out
     assert "verdict: track_friction" in out and "simulation check: amplitude: baseline simulation" in out
+
+
+def test_mass_across_impacts_is_no_finding_about_the_rig():
+    # 17 % over the sheet, fitted across a damper's impacts: the impacts' momentum, not the rig's mass
+    em = {"effective_mass_kg": 0.658, "effective_mass_sigma_kg": 0.0019, "ratio_to_sheet": 1.174, "ratio_sigma": 0.003}
+    assert "a finding about the rig:" in sc.mass_line(em)
+    assert "not a finding about the rig" in sc.mass_line(dict(em, across_impacts=True))
