@@ -19,7 +19,7 @@ from scipy.signal import savgol_filter
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, impulse_width, secondary_flights
 from .recording import Recording
 from .noise import NoiseModel, acceleration_noise, estimate_noise
-from .signal import WeakForm, accelerometer_velocity, despike, displacement_signal, odd, uniform
+from .signal import WeakForm, accelerometer_signal, despike, displacement_signal, odd
 
 SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
@@ -188,10 +188,10 @@ def impulses_no_flight_needs(imp: Impacts, half, t, x, period):
     return np.array(out, int)
 
 
-def _without_accelerometer_spikes(rec: Recording, times, noise):
-    """The recording with the acceleration samples at `times` (s) that stand out from their
-    neighbours replaced by interpolation: spikes, once impacts have been told from them."""
-    t, a, dt = uniform(rec.time, rec.acceleration)
+def _without_accelerometer_spikes(rec: Recording, t, a, times, noise):
+    """The recording with the acceleration samples (a on the uniform grid t) at `times` (s) that stand
+    out from their neighbours replaced by interpolation: spikes, once impacts have been told from them."""
+    dt = float(t[1] - t[0])
     a = a.copy()
     bad = np.zeros(len(a), bool)
     for tk in times:
@@ -206,17 +206,22 @@ def _without_accelerometer_spikes(rec: Recording, times, noise):
 
 
 def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
-    t, x, dt = displacement_signal(rec, "diagnose")
+    accel = rec.displacement is None
+    if accel:  # an accelerometer's velocity is its first integral, sharp at impacts
+        t, x, v, a, dt = accelerometer_signal(rec, "diagnose")
+    else:
+        t, x, dt = displacement_signal(rec, "diagnose")
     omega_rig = rec.rig.omega
     period = 2 * math.pi / omega_rig
     x, spikes = despike(x, omega_rig, dt, keep_kinks=rec.rig.has_damper)
-    accel = rec.displacement is None
+    # the slow part's spline fit leaves the ends of an integrated recording less exact
+    ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period) if accel else np.zeros(len(t), bool)
     noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes),
                                                                  kinks=rec.rig.has_damper)
     sigma_x = max(noise.sigma, 1e-15)
     log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
-    # an accelerometer's velocity is its first integral, sharp at impacts; a displacement's is smoothed
-    v = accelerometer_velocity(rec) if accel else savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
+    if not accel:  # a displacement's velocity is smoothed
+        v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
     if rec.rig.has_damper:
         half = rec.rig.clearance_m / 2
@@ -247,7 +252,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                 stray = impulses_no_flight_needs(imp, half, t, x, period)
                 if len(stray) and not _respiked:
                     # integrated, a spike is a lasting step of the velocity: take it out of the acceleration
-                    clean, n_bad = _without_accelerometer_spikes(rec, imp.t[stray], noise.accel)
+                    clean, n_bad = _without_accelerometer_spikes(rec, t, a, imp.t[stray], noise.accel)
                     if n_bad:
                         log(f"{len(stray)} impulses no flight of the loose mass explains: {n_bad} acceleration "
                             "samples taken for spikes and interpolated")
@@ -258,7 +263,6 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
             # margin beyond the test function's half-width: the smoothed velocity's spread of a jump
             # (a displacement's), or the impulse's sample either side (an accelerometer's exact one)
             margin = 2 if accel else W
-            ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period) if accel else np.zeros(len(t), bool)
             for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
                 near = ends.copy()
                 for i in found:
@@ -277,8 +281,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                 if ok[kk]:
                     v2s[idx[kk]:idx[kk + 1]] = v2[kk]
     support = SUPPORT_DAMPER if imp is not None else 0.5
-    if accel:  # the slow part's spline fit leaves the ends of an integrated recording less exact
-        ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period)
+    if accel:
         keep = ~ends if keep is None else keep & ~ends
     knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
     wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
@@ -293,8 +296,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
     if imp is not None and accel:
-        ta, a, _ = uniform(ctx.rec.time, ctx.rec.acceleration)
-        ctx.impulse_width = impulse_width(ta, a, imp.t)
+        ctx.impulse_width = impulse_width(t, a, imp.t)
     if imp is not None:
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:

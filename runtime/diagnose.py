@@ -31,7 +31,7 @@ from ..derivation.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
-from .verdict import decide, impacts_lost, localize, score_candidate
+from .verdict import decide, impacts_lost, localize, lost_phrase, score_candidate
 
 
 def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="png") -> dict:
@@ -100,10 +100,6 @@ def lost_in_noise(out):
     vis = out["baseline"].get("impact_visibility")
     if not impacts_lost(vis):
         return
-    why = (f"not determinable: only {vis['visible']} of the {vis['impacts']} impacts of the baseline's simulation "
-           f"({vis['model']}) would rise above this recording's noise "
-           f"({vis.get('visible_momentum_fraction', vis['visible_fraction']) * 100:.0f} % of their momentum; "
-           f"median jump {vis['median_z']:.2g} x its standard "
-           f"error; {vis['detected']} detected), so flights and impacts cannot be reconstructed")
+    why = f"not determinable: {lost_phrase(vis)}, so flights and impacts cannot be reconstructed"
     limits = {c["effect"]: {"not determinable": why} for c in out["candidates"] if c.get("applicable")}
     out["verdict"]["detection_limits"] = out["detection_limits"] = limits

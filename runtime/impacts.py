@@ -107,7 +107,8 @@ def visibility(times, dv, period, dt, noise, n) -> dict:
     times, dv = times[keep], dv[keep]
     idx = np.round(times / dt).astype(int)
     if len(idx) == 0:
-        return {"impacts": 0, "visible": 0, "visible_fraction": float("nan"), "median_z": float("nan")}
+        return {"impacts": 0, "visible": 0, "visible_fraction": float("nan"), "visible_momentum_fraction": float("nan"),
+                "median_z": float("nan")}
     big = 10**9
     gaps = np.minimum(np.diff(np.r_[-big, idx]), np.diff(np.r_[idx, big]))
     from scipy.stats import norm

@@ -112,34 +112,36 @@ def uniform(time, x):
 
 
 def displacement_signal(rec: Recording, command: str):
-    """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's.
-
-    An acceleration is integrated twice; the integration constants and the slow random walk of
-    integrated noise are a drift the fits absorb in their wandering offset, but the static offset x0
-    itself is lost, so the rig sheet must give it."""
-    if rec.rig is None:
-        raise InputError(f"{rec.path}: {command} needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
+    """(t, X, dt) on a uniform grid, from the displacement column, or from an accelerometer's
+    (accelerometer_signal)."""
     if rec.displacement is not None:
+        _needs_sheet(rec, command)
         return uniform(rec.time, rec.displacement)
-    if rec.rig.static_offset_m is None:
-        raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
-                         "give static_offset_m on the rig sheet, or record displacement_m")
-    t, x, _, dt = _integrated(rec)
+    t, x, _, _, dt = accelerometer_signal(rec, command)
     return t, x, dt
 
 
-def _integrated(rec: Recording):
+def accelerometer_signal(rec: Recording, command: str):
+    """(t, X, V, a, dt) of an accelerometer's recording on a uniform grid: a as integrated (despiked only
+    without a damper: with one, impacts are impulses no despiker may take), V its first integral (sharp
+    at impacts), X its second.
+
+    The integration constants and the slow random walk of integrated noise are a drift the fits absorb
+    in their wandering offset, but the static offset x0 itself is lost, so the rig sheet must give it."""
+    _needs_sheet(rec, command)
+    if rec.rig.static_offset_m is None:
+        raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
+                         "give static_offset_m on the rig sheet, or record displacement_m")
     t, a, dt = uniform(rec.time, rec.acceleration)
-    if not rec.rig.has_damper:  # with a damper, impacts are impulses: no despiker may take them
+    if not rec.rig.has_damper:
         a, _ = despike(a, rec.rig.omega, dt)
     x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega)
-    return t, rec.rig.static_offset_m + x, v, dt
+    return t, rec.rig.static_offset_m + x, v, a, dt
 
 
-def accelerometer_velocity(rec: Recording):
-    """The primary's velocity (m/s) on displacement_signal's grid, integrated once from the
-    accelerometer (sharp at impacts)."""
-    return _integrated(rec)[2]
+def _needs_sheet(rec: Recording, command: str):
+    if rec.rig is None:
+        raise InputError(f"{rec.path}: {command} needs the rig sheet (primary_mass_kg, spring_stiffness_N_per_m)")
 
 
 def test_functions(n, half):

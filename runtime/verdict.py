@@ -51,7 +51,14 @@ def impacts_lost(vis) -> bool:
     """Most of the momentum the baseline's simulated impacts exchange is in impacts below this recording's
     noise (null_model.impact_visibility): by momentum, not by count, so that a simulation chattering in
     tiny impacts does not hide the large ones a detector sees."""
-    return bool(vis and vis.get("impacts") and vis.get("visible_momentum_fraction", vis["visible_fraction"]) < MIN_VISIBLE)
+    return bool(vis and vis.get("impacts") and vis["visible_momentum_fraction"] < MIN_VISIBLE)
+
+
+def lost_phrase(vis) -> str:
+    """What impacts_lost found, in words."""
+    return (f"only {vis['visible']} of the {vis['impacts']} impacts of the baseline's simulation ({vis['model']}) "
+            f"would rise above this recording's noise ({vis['visible_momentum_fraction'] * 100:.0f} % of their "
+            f"momentum; median jump {vis['median_z']:.2g} x its standard error; {vis['detected']} detected)")
 
 
 def misfit_limits(ctx: Ctx):
@@ -217,11 +224,9 @@ def decide(ctx: Ctx, cands, mismatch):
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
         # the blind tune halves at 1 % noise gain 40-65 % with a 'spring'), so no effect can be told
         v = ctx.visibility
-        return {"effect": "none", "explanation": f"no effect can be told here: only {v['visible']} of the "
-                f"{v['impacts']} impacts of the baseline's simulation would rise above this recording's noise "
-                f"({v.get('visible_momentum_fraction', v['visible_fraction']) * 100:.0f} % of their momentum; median "
-                f"jump {v['median_z']:.2g} x its standard error), so the flights between impacts cannot be "
-                f"rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most (in {wg.name})",
+        return {"effect": "none", "explanation": f"no effect can be told here: {lost_phrase(v)}, so the flights "
+                f"between impacts cannot be rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most "
+                f"(in {wg.name})",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impacts_lost": True}, None
     ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
     v = ctx.visibility
