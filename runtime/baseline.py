@@ -257,6 +257,9 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                         log(f"{len(stray)} impulses no flight of the loose mass explains: {n_bad} acceleration "
                             "samples taken for spikes and interpolated")
                         return build_context(clean, log, _respiked=n_bad)
+                if len(stray):
+                    log(f"{len(stray)} impulses no flight of the loose mass explains are kept as impacts "
+                        + ("(spikes already taken out once)" if _respiked else "(no acceleration sample stands out)"))
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
