@@ -669,7 +669,7 @@ def build_parser():
                                    "extensions.py) by BIC with a noise model and held-out data, and say which effect "
                                    "is missing, none, or unexplained.")
     _add_recording(p)
-    p.add_argument("--plots", metavar="DIR", help="write the figures recording, residual and where into DIR")
+    p.add_argument("--plots", metavar="DIR", help="write the figures recording, residual, where and simulation_check into DIR (and pulses, when an accelerometer's contact is named)")
     _add_format(p)
     p.add_argument("--verbose", action="store_true", help="progress of the fits on stderr")
     _add_json(p, positionals=True)

@@ -21,6 +21,7 @@ from . import model
 u, up = sp.symbols("u up", real=True)  # primary displacement from equilibrium, velocity
 w = sp.Symbol("w", real=True)  # secondary velocity relative to the primary, y2 - y1
 s, Tc = sp.symbols("s Tc", real=True)  # time from the start of a contact, contact duration
+kmode = sp.Symbol("k", positive=True, integer=True)  # a contact pulse's shape mode
 SIGN_SMOOTHING = sp.Rational(1, 100)  # tanh(w / 0.01) for sign(w): Coulomb drag without a jump
 
 
@@ -130,7 +131,16 @@ def contact_compliance():
                   {"contact_ramp_during": ([(s, "time since contact start"), (Tc, "contact duration")], [ramp],
                                            "displacement response to a unit velocity change, 0 <= s <= Tc"),
                    "contact_ramp_after": ([(s, "time since contact start"), (Tc, "contact duration")], [after],
-                                          "the same for s > Tc (s - Tc/2)")})
+                                          "the same for s > Tc (s - Tc/2)"),
+                   # what an accelerometer sees: the velocity's part of the jump, whose difference over a sample
+                   # interval is that interval's mean acceleration (1 after the contact)
+                   "contact_velocity_during": ([(s, "time since contact start"), (Tc, "contact duration")], [step],
+                                               "velocity response to a unit velocity change, 0 <= s <= Tc"),
+                   # a contact force of any shape over the same duration: the half-sine's response plus
+                   # modes that vanish at the contact's start and end (the jump stays the whole jump)
+                   "contact_velocity_mode": ([(s, "time since contact start"), (Tc, "contact duration"),
+                                              (kmode, "mode number 1, 2, ...")], [sp.sin(kmode * sp.pi * s / Tc)],
+                                             "k-th correction to the velocity response, 0 <= s <= Tc")})
 
 
 def clearance_asymmetry():

@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 4b3b6cf53d4cd533. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 9b614e41cfa312db. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -60,6 +60,31 @@ def contact_compliance_contact_ramp_after(s, Tc):
     Returns: the same for s > Tc (s - Tc/2)
     """
     return -(1.0/2.0)*Tc + s
+
+
+@numba.njit(cache=True, fastmath=False)
+def contact_compliance_contact_velocity_during(s, Tc):
+    """contact_compliance: velocity response to a unit velocity change, 0 <= s <= Tc.
+
+    Arguments, in order:
+        s: time since contact start
+        Tc: contact duration
+    Returns: velocity response to a unit velocity change, 0 <= s <= Tc
+    """
+    return ((1.0/2.0))*(1.0 - math.cos(math.pi*s/Tc))
+
+
+@numba.njit(cache=True, fastmath=False)
+def contact_compliance_contact_velocity_mode(s, Tc, k):
+    """contact_compliance: k-th correction to the velocity response, 0 <= s <= Tc.
+
+    Arguments, in order:
+        s: time since contact start
+        Tc: contact duration
+        k: mode number 1, 2, ...
+    Returns: k-th correction to the velocity response, 0 <= s <= Tc
+    """
+    return math.sin(math.pi*k*s/Tc)
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals, impulse_width, secondary_flights
+from .impulse_shape import Pulses
 from .recording import Recording
 from .noise import NoiseModel, acceleration_noise, estimate_noise
 from .signal import WeakForm, accelerometer_signal, despike, displacement_signal, odd
@@ -88,6 +89,7 @@ class Ctx:
     visibility: dict | None = None  # runtime/null_model.impact_visibility (rigs with a damper)
     simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
     impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples
+    pulses: Pulses | None = None  # an accelerometer's acceleration around each isolated impact
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -205,6 +207,17 @@ def _without_accelerometer_spikes(rec: Recording, t, a, times, noise):
     return dataclasses.replace(rec, time=t, acceleration=a), int(bad.sum())
 
 
+def impulse_group(pulses: Pulses, Tc, accel_noise, K=0, shape=None) -> Group:
+    """The residuals (m/s^2) of the pulses fitted with contact duration Tc (samples; 0: rigid) and shape
+    modes (runtime/impulse_shape.Pulses.fit). Their noise is the acceleration's, less the share the
+    per-impact fit takes up."""
+    r, _, _, _ = pulses.fit(Tc, K, shape=shape)
+    share = pulses.dof_share
+    block = np.repeat(pulses.block, r.shape[1])
+    return Group("impulse_shape", r.ravel(), np.full(r.size, accel_noise.sigma * math.sqrt(share)),
+                 r.size * share / accel_noise.tau, block)
+
+
 def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
     accel = rec.displacement is None
     if accel:  # an accelerometer's velocity is its first integral, sharp at impacts
@@ -300,6 +313,9 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)
     if imp is not None and accel:
         ctx.impulse_width = impulse_width(t, a, imp.t)
+        ctx.pulses = Pulses(t, a, imp.t, omega_rig)
+        if len(ctx.pulses.centres) >= 8:  # the rigid impact's pulses: an accelerometer's impact shape
+            groups["impulse_shape"] = impulse_group(ctx.pulses, 0.0, noise.accel)
     if imp is not None:
         il = impact_law_residuals(imp, flights, coef["omega"])
         if il is not None:

@@ -12,11 +12,12 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .baseline import Ctx, Group
+from .baseline import Ctx, Group, impulse_group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
 from .noise import velocity_noise
 from .signal import lstsq, odd
 from . import candidate_forms
+from . import impulse_shape
 from . import track_friction as _track_friction
 
 
@@ -184,9 +185,10 @@ def candidate_secondary_friction(ctx: Ctx):
 def candidate_compliance(ctx: Ctx):
     if ctx.imp is None:
         return None
+    if ctx.pulses is not None:
+        return _compliance_pulses(ctx)
     if "impact_shape" not in ctx.groups:
-        return dict(group=None, note="not fitted on accelerometer recordings (integrated, an impulse is no kink whose "
-                    "shape a contact would round); the pulses' width is measured instead (baseline.impulse_width_samples)")
+        return None
     peaks, walls, W = ctx.detected
 
     def shape(Tc):
@@ -230,6 +232,35 @@ def candidate_compliance(ctx: Ctx):
     # a different clearance also moves (on the blind tune halves it took up a speed-dependent restitution)
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
                 signature="impact_shape", cv_gain=float(np.mean(gains)))
+
+
+def _compliance_pulses(ctx: Ctx):
+    """An accelerometer's contact: each impact's pulse refitted with a contact force of duration Tc and any
+    shape over it (runtime/impulse_shape.py); cross-validated by fitting the duration and the shape on
+    one half of the recording's impacts and scoring them on the other's."""
+    if "impulse_shape" not in ctx.groups:
+        return dict(group=None, note="too few impacts apart from their neighbours to fit the pulses' shape")
+    P = ctx.pulses
+    sigma2 = ctx.noise.accel.sigma**2 * P.dof_share
+    per_sample = ctx.groups["impulse_shape"].n_eff / max(1, P.Y.size)
+    fit = impulse_shape.best_contact(P, sigma2, per_sample)
+    gains = []
+    for b in (0, 1):
+        other = impulse_shape.best_contact(P, sigma2, per_sample, rows=P.block != b)
+        r, _, _, _ = P.fit(other["Tc"], other["K"], shape=other["shape"], rows=P.block == b)
+        r0, _, _, _ = P.fit(0.0, rows=P.block == b)
+        gains.append(1 - math.sqrt(np.sum(r**2) / max(np.sum(r0**2), 1e-300)))
+    g = impulse_group(P, fit["Tc"], ctx.noise.accel, K=fit["K"], shape=fit["shape"])
+    dt, w = ctx.dt, ctx.coef["omega"]
+
+    def limit_of(threshold):  # measured on the data: the shortest contact a forced fit rejects
+        T = impulse_shape.shortest_seen(fit, threshold)
+        return {} if T is None else {"Tc_s": T * dt, "Tc_nondim": T * dt * w}
+
+    return dict(groups={"impulse_shape": g}, k=impulse_shape.parameters(P, fit), signature="impulse_shape",
+                limit_of=limit_of, cv_gain=float(np.mean(gains)),
+                params={"Tc_s": fit["Tc"] * dt, "Tc_nondim": fit["Tc"] * dt * w, "shape_modes": fit["K"]},
+                errors={"Tc_s": fit["error"] * dt, "Tc_nondim": fit["error"] * dt * w})
 
 
 MIN_STICK_FRACTION = 0.02  # sustained sticking in at least this share of the samples: a stick-slip motion

@@ -10,7 +10,9 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
    positions at consecutive impacts (it flies freely between them in the paper's model).
 3. Baseline: the paper's model calibrated to the recording, in three residual groups, all in metres:
      free_flight   eq. (6) integrated against test functions between impacts (force / k);
-     impact_shape  the local impact fits (displacement);
+     impact_shape  the local impact fits (displacement recordings);
+     impulse_shape the acceleration pulse of each isolated impact (accelerometers, m/s^2;
+                   runtime/impulse_shape.py);
      impact_law    momentum and restitution at each impact (velocity error / omega).
    Each group has a noise model propagated from the measured noise level, so a clean recording
    scores chi^2 / n near 1.
@@ -23,7 +25,7 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
    `unexplained` (with a sparse regression of the residual on state features) otherwise.
 
 Modules: runtime/signal.py and runtime/noise.py (step 1, shared with identify), runtime/impacts.py (2),
-runtime/baseline.py (3), runtime/verdict.py (4, 6), runtime/candidates.py (5); this one orchestrates.
+runtime/impulse_shape.py and runtime/baseline.py (3), runtime/verdict.py (4, 6), runtime/candidates.py (5); this one orchestrates.
 """
 from __future__ import annotations
 

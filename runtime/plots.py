@@ -228,7 +228,7 @@ def chi_bands(path, rows, rms, d0s):
 
 @styled
 def diagnosis(folder, ctx, best, fmt="png"):
-    """recording, residual and where (.fmt): signal with impacts and stick phases, residual before and
+    """recording, residual and where (.fmt), and pulses for an accelerometer's contact: signal with impacts and stick phases, residual before and
     after, and where the residual sits.
 
     Each time plot has the whole recording above and a zoom (a quarter of it, at most 15 s) below."""
@@ -253,20 +253,23 @@ def diagnosis(folder, ctx, best, fmt="png"):
     save(fig, folder / figure_name("recording", fmt))
     g0 = ctx.groups["free_flight"] if best is None else ctx.groups[best["group"]]
     ff = g0.name == "free_flight"
+    k_u, unit = (1.0, "m/s²") if g0.name == "impulse_shape" else (1e6, "µm")  # accelerometer pulses: m/s²
     xs = t[ctx.wf.centres] if ff else np.arange(len(g0.r))
     fig, axes = plt.subplots(2, 1, figsize=(DOUBLE, 3.6))
     for ax, lim in zip(axes, (None, (z0, z0 + span) if ff else (0, min(len(xs), 400)))):
-        ax.plot(xs, g0.r * 1e6, ".", ms=1.5, color="C3", label=f"paper's model (RMS {g0.rms * 1e6:.3g} µm)")
+        ax.plot(xs, g0.r * k_u, ".", ms=1.5, color="C3", label=f"paper's model (RMS {g0.rms * k_u:.3g} {unit})")
         if best is not None:
             g = best["_group"]
-            ax.plot(xs[: len(g.r)], g.r[: len(xs)] * 1e6, ".", ms=1.5, color="C0",
-                    label=f"with {best['effect']} (RMS {g.rms * 1e6:.3g} µm)")
-        ax.plot(xs, g0.sigma * 1e6, "-", color="k", lw=0.5, label="noise level (±)")
-        ax.plot(xs, -g0.sigma * 1e6, "-", color="k", lw=0.5)
+            ax.plot(xs[: len(g.r)], g.r[: len(xs)] * k_u, ".", ms=1.5, color="C0",
+                    label=f"with {best['effect']} (RMS {g.rms * k_u:.3g} {unit})")
+        ax.plot(xs, g0.sigma * k_u, "-", color="k", lw=0.5, label="noise level (±)")
+        ax.plot(xs, -g0.sigma * k_u, "-", color="k", lw=0.5)
         if lim is not None:
             ax.set_xlim(*lim)
-        ax.set(xlabel="$t$ (s)" if ff else f"{g0.name} residual index", ylabel="residual (µm)")
+        ax.set(xlabel="$t$ (s)" if ff else f"{g0.name} residual index", ylabel=f"residual ({unit})")
     axes[0].set_title(f"{g0.name} residual (force / k for free flight), whole recording (top) and zoom")
+    if g0.name == "impulse_shape" and best is not None:
+        impulse_pulses(folder, ctx, best, fmt)
     fig.tight_layout(pad=0.3, h_pad=0.4)
     shared_legend(fig, axes, ncol=3)
     save(fig, folder / figure_name("residual", fmt))
@@ -281,6 +284,31 @@ def diagnosis(folder, ctx, best, fmt="png"):
     ax[1].set(xlabel="$u$ (displacement, units of $x_0$)", title="(b) against displacement")
     fig.tight_layout(pad=0.3, w_pad=0.6)
     save(fig, folder / figure_name("where", fmt))
+
+
+def impulse_pulses(folder, ctx, best, fmt):
+    """An accelerometer's impacts: the acceleration about a few impacts (the background fitted and taken
+    out, each scaled to a unit jump), with the rigid impact's pulse and the fitted contact's."""
+    P = ctx.pulses
+    p = best["params"]
+    Tc = p["Tc_s"] / ctx.dt
+    r1, dv1, st1, shape = P.fit(Tc, int(p.get("shape_modes", 0)))
+    order = np.argsort(-np.abs(dv1))[:: max(1, len(dv1) // 6)][:6]
+    fig, ax = plt.subplots(1, 1, figsize=(SINGLE, 2.4))
+    j = P.offsets
+    for n, i in enumerate(order):
+        model = P.pulse_at(st1[i], Tc, shape)  # per unit jump, times dt
+        amp = dv1[i] / P.dt
+        ax.plot(j - st1[i], (r1[i] / amp + model), ".", ms=3, color=f"C{n}")  # the data less the background
+        ax.plot(j - st1[i], model, "-", lw=0.7, color=f"C{n}")
+    ax.plot([], [], "k.", ms=3, label="recording (background out)")
+    ax.plot([], [], "k-", lw=0.7, label=f"contact, {p['Tc_s'] * 1e3:.2g} ms")
+    ax.set(xlabel="samples from the contact's start", ylabel="acceleration × dt / jump",
+           title=f"impact pulses ({len(dv1)} impacts; rigid: one sample of height 1)")
+    ax.set_xlim(-4, Tc + 6)
+    ax.legend(fontsize=6, frameon=False)
+    fig.tight_layout(pad=0.3)
+    save(fig, folder / figure_name("pulses", fmt))
 
 
 _SPECIAL_MARKERS = {"fold": "^", "period doubling": "s", "Neimark-Sacker": "D", "grazing": "x", "boundary": "|",

@@ -22,9 +22,12 @@ MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
 # beyond 1 x noise: impacts too faint to detect, flights reconstructed across them, and for
 # accelerometers the integration's leftovers. (impact_shape: no clean recording's exceeds 0.87.) Set again
 # after the accelerometer's free flights stopped running across impacts (largest clean: 2.28, 2.27; 1.68, 2.44).
+# impulse_shape (an accelerometer's pulses, runtime/impulse_shape.py): the 8 clean accelerometer recordings
+# with isolated impacts reach 0.95 (0.61-0.95), every effect other than a contact 2.01 at most (a stick-slip),
+# contacts 23-28.
 MISFIT_BY_SENSOR = {
     "displacement": {"free_flight": 2.51, "impact_shape": 1.5, "impact_law": 1.85},
-    "acceleration": {"free_flight": 2.50, "impact_shape": 1.5, "impact_law": 2.68},
+    "acceleration": {"free_flight": 2.50, "impulse_shape": 1.05, "impact_law": 2.68},
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
 # an RMS gain, fitted and held out, that names an effect even below the clean recordings' misfit limit (the
@@ -59,6 +62,11 @@ def lost_phrase(vis) -> str:
     return (f"only {vis['visible']} of the {vis['impacts']} impacts of the baseline's simulation ({vis['model']}) "
             f"would rise above this recording's noise ({vis['visible_momentum_fraction'] * 100:.0f} % of their "
             f"momentum; median jump {vis['median_z']:.2g} x its standard error; {vis['detected']} detected)")
+
+
+def units(group):
+    """The units of a group's residuals (and of its RMS): an accelerometer's pulses are fitted as accelerations."""
+    return "m/s^2" if group == "impulse_shape" else "m"
 
 
 def misfit_limits(ctx: Ctx):
@@ -100,7 +108,7 @@ def localize(ctx: Ctx) -> dict:
         near = np.abs(ctx.v[c] - vb) < max(0.1 * abs(vb), 3 * sigma_v)
         out["near_belt_speed"] = {"misfit_near": float(np.sqrt(np.mean(z[near] ** 2))) if near.sum() > 2 else None,
                                   "misfit_elsewhere": float(np.sqrt(np.mean(z[~near] ** 2))) if (~near).sum() > 2 else None}
-    for name in ("impact_shape", "impact_law"):
+    for name in ("impact_shape", "impulse_shape", "impact_law"):
         if name in ctx.groups:
             out[f"{name}_misfit"] = ctx.groups[name].misfit
     # spectrum of the residual: its dominant frequency against the motion's
@@ -199,6 +207,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # the parameter, as the fitter's standard error gives it)
     need = math.sqrt(DELTA_BIC + res["k"] * math.log(max(n_tot, 2)))
     limits = {k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
+    # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
+    limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
     return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups), "detection_limit": limits,
             "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
@@ -218,7 +228,7 @@ def decide(ctx: Ctx, cands, mismatch):
                 "below the band the motion leaves measurable, so its level (sigma "
                 f"{ctx.noise.sigma:.3g} m) is a lower bound and every misfit an upper one (largest "
                 f"{wg.misfit:.2f} x that level, in {wg.name})", "group": wg.name, "rms_before": wg.rms,
-                "rms_after": wg.rms, "units": "m", "noise_level_undetermined": True}, None
+                "rms_after": wg.rms, "units": units(wg.name), "noise_level_undetermined": True}, None
     if impacts_lost(ctx.visibility):
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
@@ -227,7 +237,7 @@ def decide(ctx: Ctx, cands, mismatch):
         return {"effect": "none", "explanation": f"no effect can be told here: {lost_phrase(v)}, so the flights "
                 f"between impacts cannot be rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most "
                 f"(in {wg.name})",
-                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impacts_lost": True}, None
+                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "impacts_lost": True}, None
     ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
     v = ctx.visibility
     if v and v.get("visible") and v["detected"] < MIN_FOUND * v["visible"]:
@@ -241,16 +251,17 @@ def decide(ctx: Ctx, cands, mismatch):
                              "detector see, so the free flights may cross missing ones")
         ok = [c for c in ok if c["accepted"]]
     w = ctx.impulse_width
-    if w is not None and w > RIGID_IMPULSE_WIDTH and any(c["group"] == "impact_law" for c in ok):
-        # an accelerometer's impacts last longer than a sample: a compliant contact (or the sensor's own
-        # response), which the impact law cannot tell from a wrong clearance or restitution (on the tune
-        # halves a contact was named a clearance) and which is not fitted on accelerometer recordings
+    if (w is not None and w > RIGID_IMPULSE_WIDTH and any(c["group"] == "impact_law" for c in ok)
+            and not any(c["effect"] == "contact_compliance" for c in ok)):
+        # an accelerometer's impacts last longer than a sample, yet no contact's pulse explains their shape
+        # (the sensor's own response?): the impact law cannot tell such impacts from a wrong clearance or
+        # restitution (on the tune halves, before the pulses were fitted, a contact was named a clearance)
         names = " and ".join(c["effect"] for c in ok if c["group"] == "impact_law")
         return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
                 f"and {names} would explain it, but the impacts' acceleration pulses last {w:.2f} samples (RMS), "
-                "longer than a rigid impact's single sample: a compliant contact or the sensor's own response, "
-                "which is not fitted on accelerometer recordings and moves the impact law alike", "group": wg.name,
-                "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "impulses_wide": w}, None
+                "longer than a rigid impact's single sample, and no contact's pulse takes up their shape: the "
+                "sensor's own response, or a contact unlike the candidate's, moves the impact law alike",
+                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "impulses_wide": w}, None
     # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
     # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
     if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"
@@ -262,7 +273,7 @@ def decide(ctx: Ctx, cands, mismatch):
         names = " and ".join(c["effect"] for c in ok)
         return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
                 f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
-                "rms_before": wg.rms, "rms_after": wg.rms, "units": "m", "ambiguous": [c["effect"] for c in ok]}, None
+                "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "ambiguous": [c["effect"] for c in ok]}, None
     if ok:
         best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
@@ -271,7 +282,7 @@ def decide(ctx: Ctx, cands, mismatch):
         verdict = {"effect": best["effect"],
                    "explanation": explain(best["effect"], best["params"], best["errors"]) + where,
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
-                   "delta_bic": best["delta_bic"], "units": "m"}
+                   "delta_bic": best["delta_bic"], "units": units(best["group"])}
         return verdict, best
     lim = misfit_limits(ctx)
     if wg.misfit <= lim[wg.name] * UNEXPLAINED:
@@ -279,7 +290,7 @@ def decide(ctx: Ctx, cands, mismatch):
                   "to within what clean recordings show")
         return {"effect": "none", "explanation": f"the paper's model fits {within} "
                 f"(largest misfit {wg.misfit:.2f} x noise, in {wg.name}); no candidate is needed",
-                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": "m"}, None
+                "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name)}, None
     # before calling it unexplained: does the paper's model, simulated like this recording, misfit as much?
     if ctx.null is None:
         ctx.null = null_model.null_statistics(ctx)
@@ -292,7 +303,7 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"no more than its own simulations of this recording do when diagnosed the same way "
                 f"({floors[nm]:.2f} x noise over {ctx.null['replicates']} replicates; "
                 f"ratio {ratios[nm]:.2f} <= {NULL_UNEXPLAINED}); no candidate is needed",
-                "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": "m"}, None
+                "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": units(nm)}, None
     structure = _sparse_residual(ctx)
     terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"
     partial = [c for c in cands if c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["cv_gain"] > MIN_CV_GAIN]
@@ -305,4 +316,4 @@ def decide(ctx: Ctx, cands, mismatch):
             "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and no "
             f"candidate explains it.{part} Residual force (units k x0) ~ {terms} "
             f"({structure['explained_fraction'] * 100:.0f} % of its variance, sparse regression on u, u')",
-            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "structure": structure, "units": "m"}, None
+            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "structure": structure, "units": units(wg.name)}, None

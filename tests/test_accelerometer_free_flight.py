@@ -68,9 +68,10 @@ def test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights(tmp_pat
 
 def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
     """A rigid impact lands in one sample of an accelerometer's signal (the acceleration averaged over
-    the sample interval); a compliant contact (blind-catalogue seed 80: the simulator's contact law)
-    spreads it over its duration. diagnose measures the width and names no impact-law effect that a
-    contact would mimic."""
+    the sample interval); a compliant contact (blind-catalogue seed 80: the simulator's Hertz contact
+    with damping, 6.8 ms at the median impact speed) spreads it over its duration. diagnose measures the
+    width, names the contact from the pulses' shape and measures its duration; the clean recording
+    (seed 108) keeps `none`."""
     from impactdamper.runtime.diagnose import diagnose
 
     widths = {}
@@ -82,5 +83,11 @@ def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
         d = diagnose(load_recording(csv, rig))
         widths[truth["label"]] = d["baseline"]["impulse_width_samples"]
         if truth["label"] == "contact_compliance":
-            assert d["verdict"]["effect"] in ("unexplained", "none", "contact_compliance")
+            assert d["verdict"]["effect"] == "contact_compliance"
+            c = next(c for c in d["candidates"] if c["effect"] == "contact_compliance")
+            # the duration of a half-sine-based pulse of any shape, against the Hertz contact's at the median
+            # speed (its duration varies as speed^-1/5 across impacts)
+            assert abs(c["params"]["Tc_s"] / truth["strength"] - 1) < 0.2
+        else:
+            assert d["verdict"]["effect"] == "none"
     assert widths["none"] < 0.5 < 1.0 < widths["contact_compliance"]
