@@ -60,6 +60,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     for c in cands:
         c.pop("_mask", None)
         c.pop("_group", None)
+        c.pop("_design", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
     if ctx.impulse_width is not None:

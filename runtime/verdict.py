@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .baseline import Ctx, _phase
+from .candidate_forms import partial_chi2
 from .candidates import explain
 from . import null_model
 from .noise import velocity_noise
@@ -214,7 +215,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
             "params": {k: float(v) for k, v in res["params"].items()},
             "errors": {k: float(v) for k, v in res["errors"].items()}, "accepted": accepted,
-            "_mask": res.get("mask"), "_group": g}
+            "_mask": res.get("mask"), "_group": g, "_design": res.get("design")}
 
 
 def decide(ctx: Ctx, cands, mismatch):
@@ -274,6 +275,27 @@ def decide(ctx: Ctx, cands, mismatch):
         return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
                 f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
                 "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "ambiguous": [c["effect"] for c in ok]}, None
+    # laws of the free flight in u and in u' are told apart by their variables, but a general law in one can
+    # still take up much of the other's residual over a nearly circular orbit: fitted together, the law named
+    # must still take up more than the noise would (Delta BIC > 10 beside the other) and more than the
+    # other one then does
+    laws = [c for c in cands if c.get("_design") is not None and c.get("applicable")
+            and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
+    if ok and ok[0].get("_design") is not None and len(laws) > 1:
+        best, other = ok[0], next(c for c in laws if c is not ok[0])
+        mine = partial_chi2(ctx, best["_design"], other["_design"])
+        theirs = partial_chi2(ctx, other["_design"], best["_design"])
+        n = max(ctx.groups["free_flight"].n_eff, 2)
+        best["beside_other"] = {"other": other["effect"], "delta_bic": mine - best["_design"].shape[1] * math.log(n),
+                                "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
+        b = best["beside_other"]
+        if not (b["delta_bic"] > DELTA_BIC and b["delta_bic"] > b["other_delta_bic"]):
+            return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x "
+                    f"noise) and {best['effect']} and {other['effect']} each take it up: fitted together, "
+                    f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which adds "
+                    f"{b['other_delta_bic']:.0f} to it, so the recording cannot tell which", "group": wg.name,
+                    "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
+                    "ambiguous": [best["effect"], other["effect"]]}, None
     if ok:
         best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "

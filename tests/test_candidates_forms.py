@@ -216,3 +216,18 @@ def test_power_law_restitution_is_recovered(tmp_path):
     assert np.max(np.abs(np.interp(s, nodes, chi) - truth)) < tol, (nodes, chi, se)
     assert tol < 0.3 * (truth.max() - truth.min())  # the check is tighter than the law's own variation
     assert c["cv_gain"] > 0.05 and c["delta_bic"] > 10
+
+
+def test_each_law_is_told_from_the_other_fitted_beside_it(runs):
+    """A law of u and a law of u' can take up part of each other's residual; the one named must still take
+    up its residual with the other fitted beside it (Delta BIC > 10), and more than the other then does."""
+    for effect, named, other in (("spring", "spring_nonlinearity", "friction_higher_order"),
+                                 ("friction", "friction_higher_order", "spring_nonlinearity")):
+        _, _, d, cands = runs[effect]
+        assert d["verdict"]["effect"] == named
+        rival = cands[other]
+        b = cands[named].get("beside_other")
+        if rival["delta_bic"] > 10 and rival["gain"] > 0.1:  # a rival: the joint fit must have been made
+            assert b is not None and b["other"] == other
+        if b is not None:
+            assert b["delta_bic"] > 10 and b["delta_bic"] > b["other_delta_bic"]
