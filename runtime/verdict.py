@@ -7,7 +7,7 @@ import numpy as np
 
 from .baseline import Ctx, _phase
 from .candidate_forms import partial_chi2
-from .candidates import explain
+from .candidates import clearance_and_restitution, explain
 from . import null_model
 from .noise import velocity_noise
 from .signal import odd
@@ -218,6 +218,37 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "_mask": res.get("mask"), "_group": g, "_design": res.get("design")}
 
 
+RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
+
+
+def _clearance_or_restitution(ctx: Ctx, pair, wg):
+    """Both accepted: fitted together (candidates.clearance_and_restitution), one is named when it adds
+    Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
+    the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
+    holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
+    rest = next(c for c in pair if c["effect"] == "restitution_velocity")
+    n = int(rest["params"]["nodes"])
+    nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
+    x = clearance_and_restitution(ctx, nodes)
+    L = math.log(max(len(ctx.il[0]), 2))
+    beside = {"clearance_asymmetry": x["restitution"] - x["joint"] - L,
+              "restitution_velocity": x["clearance"] - x["joint"] - (n - 1) * L}
+    rival = {a: b for a, b in (RIVALS_IN_IMPACT_LAW, RIVALS_IN_IMPACT_LAW[::-1])}
+    pick = max(beside, key=beside.get)
+    told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
+    for c in pair:
+        c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
+                             "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
+    if told:
+        return None
+    return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and "
+            f"clearance_asymmetry and restitution_velocity each take it up: fitted together, the clearance adds "
+            f"Delta BIC {beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
+            f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which",
+            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
+            "ambiguous": list(RIVALS_IN_IMPACT_LAW)}
+
+
 def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
@@ -263,6 +294,15 @@ def decide(ctx: Ctx, cands, mismatch):
                 "longer than a rigid impact's single sample, and no contact's pulse takes up their shape: the "
                 "sensor's own response, or a contact unlike the candidate's, moves the impact law alike",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "impulses_wide": w}, None
+    # a wrong clearance and a speed-dependent restitution move the secondary's jumps alike: fitted together,
+    # the one named must still add Delta BIC > 10 beside the other, and more than the other adds beside it
+    il_ok = [c for c in ok if c["group"] == "impact_law"]
+    if (len(il_ok) > 1 and ok[0] is il_ok[0] and {il_ok[0]["effect"], il_ok[1]["effect"]} == set(RIVALS_IN_IMPACT_LAW)
+            and ctx.il is not None):  # (behind a better candidate elsewhere, e.g. a contact, they only follow it)
+        verdict = _clearance_or_restitution(ctx, il_ok[:2], wg)
+        if verdict is not None:
+            return verdict, None
+        ok = [c for c in ok if c.get("beside_other", {}).get("named", True)]  # the rival that adds less is out
     # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
     # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
     if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"
@@ -277,8 +317,7 @@ def decide(ctx: Ctx, cands, mismatch):
                 "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "ambiguous": [c["effect"] for c in ok]}, None
     # laws of the free flight in u and in u' are told apart by their variables, but a general law in one can
     # still take up much of the other's residual over a nearly circular orbit: fitted together, the law named
-    # must still take up more than the noise would (Delta BIC > 10 beside the other) and more than the
-    # other one then does
+    # must still take up more than the noise would (Delta BIC > 10 beside the other), and the other no more
     laws = [c for c in cands if c.get("_design") is not None and c.get("applicable")
             and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
     if ok and ok[0].get("_design") is not None and len(laws) > 1:
@@ -289,7 +328,7 @@ def decide(ctx: Ctx, cands, mismatch):
         best["beside_other"] = {"other": other["effect"], "delta_bic": mine - best["_design"].shape[1] * math.log(n),
                                 "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
         b = best["beside_other"]
-        if not (b["delta_bic"] > DELTA_BIC and b["delta_bic"] > b["other_delta_bic"]):
+        if not b["delta_bic"] > DELTA_BIC >= b["other_delta_bic"]:
             return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x "
                     f"noise) and {best['effect']} and {other['effect']} each take it up: fitted together, "
                     f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which adds "
