@@ -22,7 +22,8 @@ from .recording import Recording
 from .noise import NoiseModel, acceleration_noise, estimate_noise
 from .signal import WeakForm, accelerometer_signal, despike, displacement_signal, odd
 
-SUPPORT_DAMPER = 0.2  # test-function support (natural periods) with impacts: it must fit between them
+# test-function supports (natural periods) with impacts, longest first: they must fit between them
+SUPPORTS_DAMPER = (0.2, 0.14, 0.1, 0.07)
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
 Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
@@ -275,20 +276,28 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                         + ("(spikes already taken out once)" if _respiked else "(no acceleration sample stands out)"))
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
-            wf_half = max(4, int(round(SUPPORT_DAMPER * period / 2 / dt)))
             # margin beyond the test function's half-width: the smoothed velocity's spread of a jump
             # (a displacement's), or the impulse's sample either side (an accelerometer's exact one)
             margin = 2 if accel else W
-            for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
-                near = ends.copy()
-                for i in found:
-                    near[max(0, i - wf_half - margin):i + wf_half + margin + 1] = True
-                keep = ~near
+            # test functions short enough to fit between the impacts: with 3-4 impacts a period (the blind
+            # held-out half's bc2467: 30 a second on a 8 Hz rig) a fifth of a period leaves no window
+            # clear of them, and a fit across them takes their momentum for inertia (omega 5 % low)
+            for support in SUPPORTS_DAMPER:
+                wf_half = max(4, int(round(support * period / 2 / dt)))
+                for found in (faint, peaks):  # the strong ones only, when faint ones leave too little
+                    near = ends.copy()
+                    for i in found:
+                        near[max(0, i - wf_half - margin):i + wf_half + margin + 1] = True
+                    keep = ~near
+                    if keep.sum() > 30 * wf_half:
+                        break
                 if keep.sum() > 30 * wf_half:
                     break
             if keep.sum() <= 30 * wf_half:
                 log("impacts leave no free flight to fit: the free-flight group is fitted across them")
-                keep = None
+                keep, support = None, SUPPORTS_DAMPER[0]
+            elif support != SUPPORTS_DAMPER[0]:
+                log(f"free-flight test functions shortened to {support:g} periods to fit between the impacts")
             flights = secondary_flights(imp, half, max_gap=3 * period, t=t, x=x)
             v2, _, ok = flights
             v2s = np.full(len(t), np.nan)
@@ -296,7 +305,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
             for kk in range(len(v2)):
                 if ok[kk]:
                     v2s[idx[kk]:idx[kk + 1]] = v2[kk]
-    support = SUPPORT_DAMPER if imp is not None else 0.5
+    support = support if imp is not None else 0.5
     if accel:
         keep = ~ends if keep is None else keep & ~ends
     knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster

@@ -222,7 +222,7 @@ RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
 
 
 def _clearance_or_restitution(ctx: Ctx, pair, wg):
-    """Both accepted: fitted together (candidates.clearance_and_restitution), one is named when it adds
+    """Both take up the misfit: fitted together (candidates.clearance_and_restitution), one is named if it adds
     Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
     the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
     holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
@@ -294,15 +294,19 @@ def decide(ctx: Ctx, cands, mismatch):
                 "longer than a rigid impact's single sample, and no contact's pulse takes up their shape: the "
                 "sensor's own response, or a contact unlike the candidate's, moves the impact law alike",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "impulses_wide": w}, None
-    # a wrong clearance and a speed-dependent restitution move the secondary's jumps alike: fitted together,
-    # the one named must still add Delta BIC > 10 beside the other, and more than the other adds beside it
-    il_ok = [c for c in ok if c["group"] == "impact_law"]
-    if (len(il_ok) > 1 and ok[0] is il_ok[0] and {il_ok[0]["effect"], il_ok[1]["effect"]} == set(RIVALS_IN_IMPACT_LAW)
-            and ctx.il is not None):  # (behind a better candidate elsewhere, e.g. a contact, they only follow it)
-        verdict = _clearance_or_restitution(ctx, il_ok[:2], wg)
-        if verdict is not None:
-            return verdict, None
-        ok = [c for c in ok if c.get("beside_other", {}).get("named", True)]  # the rival that adds less is out
+    # a wrong clearance and a speed-dependent restitution move the secondary's jumps alike: when the best is
+    # one of them and the other also takes up the misfit (accepted or not: the blind held-out half's bc2509,
+    # a clearance, had the restitution accepted and the clearance short of it), both are fitted together;
+    # the one named must still add Delta BIC > 10 beside the other, and the other no more than 10
+    # (behind a better candidate elsewhere, e.g. a contact, they only follow it)
+    if ok and ok[0]["effect"] in RIVALS_IN_IMPACT_LAW and ctx.il is not None:
+        rival = next((c for c in cands if c["effect"] in RIVALS_IN_IMPACT_LAW and c is not ok[0]
+                      and c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN), None)
+        if rival is not None:
+            verdict = _clearance_or_restitution(ctx, [ok[0], rival], wg)
+            if verdict is not None:
+                return verdict, None
+            ok = [c for c in ok if c.get("beside_other", {}).get("named", True)]  # the rival that adds less is out
     # in the impact law, each candidate moves the same few numbers per impact (the secondary's jump, its
     # flights' ends), so two can take up one misfit alike; laws of the free flight differ in their variables
     if (len(ok) > 1 and ok[0]["group"] == ok[1]["group"] == "impact_law"

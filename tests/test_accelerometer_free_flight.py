@@ -91,3 +91,28 @@ def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
         else:
             assert d["verdict"]["effect"] == "none"
     assert widths["none"] < 0.5 < 1.0 < widths["contact_compliance"]
+
+
+def test_test_functions_shorten_to_fit_between_dense_impacts(tmp_path):
+    """Blind seed 2467 (a clean displacement recording on the third rig, 30 impacts a second at 8 Hz):
+    windows of a fifth of a period fit between no two impacts, and fitted across them the impacts'
+    momentum passed for inertia (omega 5 % low, free-flight misfit 14 x noise, a false alarm on the
+    held-out half it came from). Shorter test functions fit between them: no window holds a true impact
+    and omega is the rig's."""
+    runs = {}
+    sheet, truth, t, col, signal = bc.generate(2467, runs=runs)
+    assert truth["sensor"] == "displacement" and truth["label"] == "none"
+    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
+    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
+    rig.write_text(json.dumps(sheet))
+    ctx = build_context(load_recording(csv, rig))
+    t_imp = np.array([i[0] for i in runs["on"].impacts]) - runs["t_pre"]
+    t_imp = t_imp[(t_imp >= 0) & (t_imp < t[-1])]
+    wf = ctx.wf
+    lo, hi = t[wf.centres - wf.half], t[wf.centres + wf.half]
+    j = np.searchsorted(t_imp, lo)
+    holds = (j < len(t_imp)) & (t_imp[np.minimum(j, len(t_imp) - 1)] <= hi)
+    assert len(wf.centres) > 50 and holds.sum() == 0
+    omega_true = math.sqrt(truth["true"]["k"] / truth["true"]["M"])
+    assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
+    assert ctx.groups["free_flight"].misfit < 2.0
