@@ -215,6 +215,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
             "params": {k: float(v) for k, v in res["params"].items()},
             "errors": {k: float(v) for k, v in res["errors"].items()}, "accepted": accepted,
+            "strong": bool(accepted and strong),
             "_mask": res.get("mask"), "_group": g, "_design": res.get("design")}
 
 
@@ -249,18 +250,30 @@ def _clearance_or_restitution(ctx: Ctx, pair, wg):
             "ambiguous": list(RIVALS_IN_IMPACT_LAW)}
 
 
+def _noise_undetermined(ctx: Ctx, wg):
+    # every misfit is measured in units of a noise level that is only a lower bound: neither a weak
+    # effect nor `unexplained` can be told from noise the estimate misses
+    return {"effect": "none", "explanation": "no verdict beyond noise is possible: the noise is band-limited "
+            "below the band the motion leaves measurable, so its level (sigma "
+            f"{ctx.noise.sigma:.3g} m) is a lower bound and every misfit an upper one (largest "
+            f"{wg.misfit:.2f} x that level, in {wg.name}); no candidate's RMS gain exceeds "
+            f"{STRONG_GAIN * 100:.0f} % fitted and held out", "group": wg.name, "rms_before": wg.rms,
+            "rms_after": wg.rms, "units": units(wg.name), "noise_level_undetermined": True}
+
+
 def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
     wg = worst_group(ctx)
+    ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
     if getattr(ctx.noise, "lower_bound", False):
-        # every misfit is measured in units of a noise level that is only a lower bound: neither an
-        # effect nor `unexplained` can be told from noise the estimate misses
-        return {"effect": "none", "explanation": "no verdict beyond noise is possible: the noise is band-limited "
-                "below the band the motion leaves measurable, so its level (sigma "
-                f"{ctx.noise.sigma:.3g} m) is a lower bound and every misfit an upper one (largest "
-                f"{wg.misfit:.2f} x that level, in {wg.name})", "group": wg.name, "rms_before": wg.rms,
-                "rms_after": wg.rms, "units": units(wg.name), "noise_level_undetermined": True}, None
+        # a misfit or a Delta BIC in units of a noise level that is only a lower bound says nothing; an RMS
+        # gain is a ratio the level does not enter, and one that holds on data the candidate was not fitted
+        # on is not noise: only such an effect may be named (on the tune halves no candidate of a clean
+        # recording with the level undetermined reaches 40 %; a contact's pulses 88 %)
+        ok = [c for c in ok if c["strong"]]
+    if getattr(ctx.noise, "lower_bound", False) and not ok:
+        return _noise_undetermined(ctx, wg), None
     if impacts_lost(ctx.visibility):
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
@@ -270,7 +283,6 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"between impacts cannot be rebuilt; the paper's model misfits {wg.misfit:.2f} x noise at most "
                 f"(in {wg.name})",
                 "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "impacts_lost": True}, None
-    ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
     v = ctx.visibility
     if v and v.get("visible") and v["detected"] < MIN_FOUND * v["visible"]:
         # fewer impacts found than the noise lets a detector see: the free flights may run across the
@@ -344,11 +356,16 @@ def decide(ctx: Ctx, cands, mismatch):
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
                  f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
                  f"the baseline misfits most at {mismatch['summary']}.")
+        if getattr(ctx.noise, "lower_bound", False):
+            where += (" The noise level is only a lower bound here (band-limited noise): named because its RMS "
+                      f"gain exceeds {STRONG_GAIN * 100:.0f} % fitted and held out, which no noise level changes.")
         verdict = {"effect": best["effect"],
                    "explanation": explain(best["effect"], best["params"], best["errors"]) + where,
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
                    "delta_bic": best["delta_bic"], "units": units(best["group"])}
         return verdict, best
+    if getattr(ctx.noise, "lower_bound", False):  # a strong candidate was set aside above
+        return _noise_undetermined(ctx, wg), None
     lim = misfit_limits(ctx)
     if wg.misfit <= lim[wg.name] * UNEXPLAINED:
         within = ("to within the measurement noise" if wg.misfit <= 1.5 else
