@@ -356,8 +356,9 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
-    # the held-out half scored before the last one (kept in the repository: docs/heldout-2394-scores.json)
-    **{f"prev_holdout_{tag}_{what}": Entry(("file", "docs/heldout-2394-scores.json"), ("summary", level, key), "{:d}")
+    # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
+    **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
+       for first in (2394, 2520)
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
