@@ -358,8 +358,7 @@ REGISTRY = {
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
-       for first in (2394, 2520)
-       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for first in (2394, 2520) for tag, level in (("all", "all"),)
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},
