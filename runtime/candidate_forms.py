@@ -144,18 +144,6 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n])
 
 
-def partial_chi2(ctx: Ctx, design, other):
-    """How much the law with weak-form columns `design` still takes up (chi^2, the free-flight group's
-    count, residuals capped as the verdict caps them) with the law of columns `other` fitted beside it."""
-    g0 = ctx.groups["free_flight"]
-
-    def chi2(F):
-        _, r, _ = ctx.wf.fit(F)
-        return float(np.mean(np.minimum((r / g0.sigma) ** 2, Z_CAP**2))) * g0.n_eff
-
-    return chi2(other) - chi2(np.column_stack([design, other]))
-
-
 def candidate_spring(ctx: Ctx):
     return candidate_basis(ctx, "spring_nonlinearity", False, "k", SPRING_ORDERS, 1)
 

@@ -12,7 +12,7 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .baseline import Z_CAP, Ctx, Group, impulse_group
+from .baseline import Ctx, Group, impulse_group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
 from .noise import velocity_noise
 from .signal import lstsq, odd
@@ -148,39 +148,6 @@ def candidate_asymmetry(ctx: Ctx):
     d = 2 * ctx.half_clearance
     return dict(group=g, k=1, params={"clearance_m": q * d, "clearance_over_sheet": q},
                 errors={"clearance_m": err * d, "clearance_over_sheet": err}, cv_gain=cv)
-
-
-def clearance_and_restitution(ctx: Ctx, nodes):
-    """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
-    clearance scaled and the restitution a curve through `nodes` (m/s of approach speed), each alone and
-    both together, the scale minimised over the clearance candidate's range: a wrong clearance and a
-    speed-dependent restitution both move the secondary's jumps, and fitted together the one missing is
-    the one that still takes up its part (dict: base, clearance, restitution, joint)."""
-    from scipy.optimize import minimize_scalar
-
-    from .candidate_forms import node_weights
-
-    ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
-    omega = ctx.coef["omega"]
-    curve = lambda wv: node_weights(wv, nodes) * wv[:, None]  # noqa: E731
-
-    def chi2(q, model):
-        v_start, v_end, _ = ctx.flights(clearance_scale=q)
-        res = impact_law_residuals(ctx.imp, (v_start, v_end, ok0), omega, model=model, only=only0)
-        if res is None or len(res[0]) != len(sig0):
-            return 1e300
-        return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
-
-    def best_q(model):
-        grid = np.linspace(0.7, 1.3, 31)
-        vals = [chi2(q, model) for q in grid]
-        j = int(np.argmin(vals))
-        opt = minimize_scalar(lambda q: chi2(q, model), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),
-                              method="bounded")
-        return min(float(opt.fun), vals[j])
-
-    return {"base": chi2(1.0, "baseline"), "clearance": best_q("baseline"), "restitution": chi2(1.0, curve),
-            "joint": best_q(curve)}
 
 
 def candidate_secondary_friction(ctx: Ctx):

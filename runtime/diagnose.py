@@ -25,7 +25,7 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
    `unexplained` (with a sparse regression of the residual on state features) otherwise.
 
 Modules: runtime/signal.py and runtime/noise.py (step 1, shared with identify), runtime/impacts.py (2),
-runtime/impulse_shape.py and runtime/baseline.py (3), runtime/verdict.py (4, 6), runtime/candidates.py (5); this one orchestrates.
+runtime/impulse_shape.py and runtime/baseline.py (3), runtime/verdict.py (4, 6) with runtime/rivals.py (rival effects fitted together), runtime/candidates.py (5); this one orchestrates.
 """
 from __future__ import annotations
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 
 from .baseline import Ctx, _phase
-from .candidate_forms import partial_chi2
-from .candidates import clearance_and_restitution, explain
+from .candidates import explain
+from .rivals import RIVALS_IN_IMPACT_LAW, clearance_or_restitution, spring_or_friction
 from . import null_model
 from .noise import velocity_noise
 from .signal import odd
@@ -219,37 +219,6 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "_mask": res.get("mask"), "_group": g, "_design": res.get("design")}
 
 
-RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
-
-
-def _clearance_or_restitution(ctx: Ctx, pair, wg):
-    """Both take up the misfit: fitted together (candidates.clearance_and_restitution), one is named if it adds
-    Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
-    the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
-    holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
-    rest = next(c for c in pair if c["effect"] == "restitution_velocity")
-    n = int(rest["params"]["nodes"])
-    nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
-    x = clearance_and_restitution(ctx, nodes)
-    L = math.log(max(len(ctx.il[0]), 2))
-    beside = {"clearance_asymmetry": x["restitution"] - x["joint"] - L,
-              "restitution_velocity": x["clearance"] - x["joint"] - (n - 1) * L}
-    rival = {a: b for a, b in (RIVALS_IN_IMPACT_LAW, RIVALS_IN_IMPACT_LAW[::-1])}
-    pick = max(beside, key=beside.get)
-    told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
-    for c in pair:
-        c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
-                             "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
-    if told:
-        return None
-    return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and "
-            f"clearance_asymmetry and restitution_velocity each take it up: fitted together, the clearance adds "
-            f"Delta BIC {beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
-            f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which",
-            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
-            "ambiguous": list(RIVALS_IN_IMPACT_LAW)}
-
-
 def _noise_undetermined(ctx: Ctx, wg):
     # every misfit is measured in units of a noise level that is only a lower bound: neither a weak
     # effect nor `unexplained` can be told from noise the estimate misses
@@ -315,7 +284,7 @@ def decide(ctx: Ctx, cands, mismatch):
         rival = next((c for c in cands if c["effect"] in RIVALS_IN_IMPACT_LAW and c is not ok[0]
                       and c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN), None)
         if rival is not None:
-            verdict = _clearance_or_restitution(ctx, [ok[0], rival], wg)
+            verdict = clearance_or_restitution(ctx, [ok[0], rival], wg)
             if verdict is not None:
                 return verdict, None
             ok = [c for c in ok if c.get("beside_other", {}).get("named", True)]  # the rival that adds less is out
@@ -331,26 +300,10 @@ def decide(ctx: Ctx, cands, mismatch):
         return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
                 f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
                 "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "ambiguous": [c["effect"] for c in ok]}, None
-    # laws of the free flight in u and in u' are told apart by their variables, but a general law in one can
-    # still take up much of the other's residual over a nearly circular orbit: fitted together, the law named
-    # must still take up more than the noise would (Delta BIC > 10 beside the other), and the other no more
-    laws = [c for c in cands if c.get("_design") is not None and c.get("applicable")
-            and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
-    if ok and ok[0].get("_design") is not None and len(laws) > 1:
-        best, other = ok[0], next(c for c in laws if c is not ok[0])
-        mine = partial_chi2(ctx, best["_design"], other["_design"])
-        theirs = partial_chi2(ctx, other["_design"], best["_design"])
-        n = max(ctx.groups["free_flight"].n_eff, 2)
-        best["beside_other"] = {"other": other["effect"], "delta_bic": mine - best["_design"].shape[1] * math.log(n),
-                                "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
-        b = best["beside_other"]
-        if not b["delta_bic"] > DELTA_BIC >= b["other_delta_bic"]:
-            return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x "
-                    f"noise) and {best['effect']} and {other['effect']} each take it up: fitted together, "
-                    f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which adds "
-                    f"{b['other_delta_bic']:.0f} to it, so the recording cannot tell which", "group": wg.name,
-                    "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
-                    "ambiguous": [best["effect"], other["effect"]]}, None
+    if ok and ok[0].get("_design") is not None:
+        verdict = spring_or_friction(ctx, cands, ok[0], wg)
+        if verdict is not None:
+            return verdict, None
     if ok:
         best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "

@@ -1,0 +1,125 @@
+"""Rival effects fitted together: two candidates that each take up the same misfit alone (a general
+spring law and a general friction law in the free flight; a wrong clearance and a speed-dependent
+restitution in the impact law) are refitted side by side, and one is named only when it still adds
+Delta BIC > 10 beside the other while the other adds no more than 10 beside it."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .baseline import Z_CAP, Ctx
+from .impacts import impact_law_residuals
+
+
+
+def _rules():
+    from . import verdict  # the thresholds' home (it imports this module)
+
+    return verdict.DELTA_BIC, verdict.MIN_GAIN, verdict.units
+
+
+def partial_chi2(ctx: Ctx, design, other):
+    """How much the law with weak-form columns `design` still takes up (chi^2, the free-flight group's
+    count, residuals capped as the verdict caps them) with the law of columns `other` fitted beside it."""
+    g0 = ctx.groups["free_flight"]
+
+    def chi2(F):
+        _, r, _ = ctx.wf.fit(F)
+        return float(np.mean(np.minimum((r / g0.sigma) ** 2, Z_CAP**2))) * g0.n_eff
+
+    return chi2(other) - chi2(np.column_stack([design, other]))
+
+
+def clearance_and_restitution(ctx: Ctx, nodes):
+    """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
+    clearance scaled and the restitution a curve through `nodes` (m/s of approach speed), each alone and
+    both together, the scale minimised over the clearance candidate's range: a wrong clearance and a
+    speed-dependent restitution both move the secondary's jumps, and fitted together the one missing is
+    the one that still takes up its part (dict: base, clearance, restitution, joint)."""
+    from scipy.optimize import minimize_scalar
+
+    from .candidate_forms import node_weights
+
+    ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
+    omega = ctx.coef["omega"]
+    curve = lambda wv: node_weights(wv, nodes) * wv[:, None]  # noqa: E731
+
+    def chi2(q, model):
+        v_start, v_end, _ = ctx.flights(clearance_scale=q)
+        res = impact_law_residuals(ctx.imp, (v_start, v_end, ok0), omega, model=model, only=only0)
+        if res is None or len(res[0]) != len(sig0):
+            return 1e300
+        return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
+
+    def best_q(model):
+        grid = np.linspace(0.7, 1.3, 31)
+        vals = [chi2(q, model) for q in grid]
+        j = int(np.argmin(vals))
+        opt = minimize_scalar(lambda q: chi2(q, model), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),
+                              method="bounded")
+        return min(float(opt.fun), vals[j])
+
+    return {"base": chi2(1.0, "baseline"), "clearance": best_q("baseline"), "restitution": chi2(1.0, curve),
+            "joint": best_q(curve)}
+
+
+RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
+
+
+def clearance_or_restitution(ctx: Ctx, pair, wg):
+    """Both take up the misfit: fitted together (candidates.clearance_and_restitution), one is named if it adds
+    Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
+    the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
+    holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
+    DELTA_BIC, _, units = _rules()
+    rest = next(c for c in pair if c["effect"] == "restitution_velocity")
+    n = int(rest["params"]["nodes"])
+    nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
+    x = clearance_and_restitution(ctx, nodes)
+    L = math.log(max(len(ctx.il[0]), 2))
+    beside = {"clearance_asymmetry": x["restitution"] - x["joint"] - L,
+              "restitution_velocity": x["clearance"] - x["joint"] - (n - 1) * L}
+    rival = {a: b for a, b in (RIVALS_IN_IMPACT_LAW, RIVALS_IN_IMPACT_LAW[::-1])}
+    pick = max(beside, key=beside.get)
+    told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
+    for c in pair:
+        c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
+                             "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
+    if told:
+        return None
+    return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and "
+            f"clearance_asymmetry and restitution_velocity each take it up: fitted together, the clearance adds "
+            f"Delta BIC {beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
+            f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which",
+            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
+            "ambiguous": list(RIVALS_IN_IMPACT_LAW)}
+
+
+def spring_or_friction(ctx: Ctx, cands, best, wg):
+    """The best accepted is a general law of the free flight (its weak-form columns in `_design`) and the
+    other law also takes up the misfit: both fitted together (candidate_forms), the one named must add
+    Delta BIC > 10 beside the other and the other no more than 10 (`beside_other`); None then, else the
+    `unexplained` verdict saying why."""
+    DELTA_BIC, MIN_GAIN, units = _rules()
+    # laws of the free flight in u and in u' are told apart by their variables, but a general law in one can
+    # still take up much of the other's residual over a nearly circular orbit: fitted together, the law named
+    # must still take up more than the noise would (Delta BIC > 10 beside the other), and the other no more
+    laws = [c for c in cands if c.get("_design") is not None and c.get("applicable")
+            and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
+    if len(laws) > 1:
+        other = next(c for c in laws if c is not best)
+        mine = partial_chi2(ctx, best["_design"], other["_design"])
+        theirs = partial_chi2(ctx, other["_design"], best["_design"])
+        n = max(ctx.groups["free_flight"].n_eff, 2)
+        best["beside_other"] = {"other": other["effect"], "delta_bic": mine - best["_design"].shape[1] * math.log(n),
+                                "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
+        b = best["beside_other"]
+        if not b["delta_bic"] > DELTA_BIC >= b["other_delta_bic"]:
+            return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x "
+                    f"noise) and {best['effect']} and {other['effect']} each take it up: fitted together, "
+                    f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which adds "
+                    f"{b['other_delta_bic']:.0f} to it, so the recording cannot tell which", "group": wg.name,
+                    "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
+                    "ambiguous": [best["effect"], other["effect"]]}
+    return None
