@@ -185,10 +185,8 @@ def candidate_secondary_friction(ctx: Ctx):
 def candidate_compliance(ctx: Ctx):
     if ctx.imp is None:
         return None
-    if ctx.pulses is not None:
+    if ctx.pulses is not None:  # an accelerometer's (baseline.build_context)
         return _compliance_pulses(ctx)
-    if "impact_shape" not in ctx.groups:
-        return None
     peaks, walls, W = ctx.detected
 
     def shape(Tc):
@@ -244,12 +242,12 @@ def _compliance_pulses(ctx: Ctx):
     sigma2 = ctx.noise.accel.sigma**2 * P.dof_share
     per_sample = ctx.groups["impulse_shape"].n_eff / max(1, P.Y.size)
     fit = impulse_shape.best_contact(P, sigma2, per_sample)
+    g0 = ctx.groups["impulse_shape"]  # the rigid fit's residuals
     gains = []
     for b in (0, 1):
         other = impulse_shape.best_contact(P, sigma2, per_sample, rows=P.block != b)
         r, _, _, _ = P.fit(other["Tc"], other["K"], shape=other["shape"], rows=P.block == b)
-        r0, _, _, _ = P.fit(0.0, rows=P.block == b)
-        gains.append(1 - math.sqrt(np.sum(r**2) / max(np.sum(r0**2), 1e-300)))
+        gains.append(1 - math.sqrt(np.sum(r**2) / max(np.sum(g0.r[g0.block == b] ** 2), 1e-300)))
     g = impulse_group(P, fit["Tc"], ctx.noise.accel, K=fit["K"], shape=fit["shape"])
     dt, w = ctx.dt, ctx.coef["omega"]
 

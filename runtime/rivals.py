@@ -67,12 +67,20 @@ def clearance_and_restitution(ctx: Ctx, nodes):
 RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
 
 
+def cannot_tell(wg, effects, why):
+    """The `unexplained` verdict for effects that each take up the worst group's misfit alike."""
+    _, _, units = _rules()
+    return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
+            f"and {' and '.join(effects)} {why}", "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms,
+            "units": units(wg.name), "ambiguous": list(effects)}
+
+
 def clearance_or_restitution(ctx: Ctx, pair, wg):
     """Both take up the misfit: fitted together (candidates.clearance_and_restitution), one is named if it adds
     Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
     the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
     holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
-    DELTA_BIC, _, units = _rules()
+    DELTA_BIC, _, _ = _rules()
     rest = next(c for c in pair if c["effect"] == "restitution_velocity")
     n = int(rest["params"]["nodes"])
     nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
@@ -80,7 +88,8 @@ def clearance_or_restitution(ctx: Ctx, pair, wg):
     L = math.log(max(len(ctx.il[0]), 2))
     beside = {"clearance_asymmetry": x["restitution"] - x["joint"] - L,
               "restitution_velocity": x["clearance"] - x["joint"] - (n - 1) * L}
-    rival = {a: b for a, b in (RIVALS_IN_IMPACT_LAW, RIVALS_IN_IMPACT_LAW[::-1])}
+    a, b = RIVALS_IN_IMPACT_LAW
+    rival = {a: b, b: a}
     pick = max(beside, key=beside.get)
     told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
     for c in pair:
@@ -88,12 +97,9 @@ def clearance_or_restitution(ctx: Ctx, pair, wg):
                              "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
     if told:
         return None
-    return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) and "
-            f"clearance_asymmetry and restitution_velocity each take it up: fitted together, the clearance adds "
-            f"Delta BIC {beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
-            f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which",
-            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
-            "ambiguous": list(RIVALS_IN_IMPACT_LAW)}
+    return cannot_tell(wg, RIVALS_IN_IMPACT_LAW, "each take it up: fitted together, the clearance adds Delta BIC "
+                       f"{beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
+                       f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which")
 
 
 def spring_or_friction(ctx: Ctx, cands, best, wg):
@@ -101,7 +107,7 @@ def spring_or_friction(ctx: Ctx, cands, best, wg):
     other law also takes up the misfit: both fitted together (candidate_forms), the one named must add
     Delta BIC > 10 beside the other and the other no more than 10 (`beside_other`); None then, else the
     `unexplained` verdict saying why."""
-    DELTA_BIC, MIN_GAIN, units = _rules()
+    DELTA_BIC, MIN_GAIN, _ = _rules()
     # laws of the free flight in u and in u' are told apart by their variables, but a general law in one can
     # still take up much of the other's residual over a nearly circular orbit: fitted together, the law named
     # must still take up more than the noise would (Delta BIC > 10 beside the other), and the other no more
@@ -116,10 +122,7 @@ def spring_or_friction(ctx: Ctx, cands, best, wg):
                                 "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
         b = best["beside_other"]
         if not b["delta_bic"] > DELTA_BIC >= b["other_delta_bic"]:
-            return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x "
-                    f"noise) and {best['effect']} and {other['effect']} each take it up: fitted together, "
-                    f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which adds "
-                    f"{b['other_delta_bic']:.0f} to it, so the recording cannot tell which", "group": wg.name,
-                    "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
-                    "ambiguous": [best["effect"], other["effect"]]}
+            return cannot_tell(wg, (best["effect"], other["effect"]), f"each take it up: fitted together, "
+                               f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which "
+                               f"adds {b['other_delta_bic']:.0f} to it, so the recording cannot tell which")
     return None

@@ -7,7 +7,7 @@ import numpy as np
 
 from .baseline import Ctx, _phase
 from .candidates import explain
-from .rivals import RIVALS_IN_IMPACT_LAW, clearance_or_restitution, spring_or_friction
+from .rivals import RIVALS_IN_IMPACT_LAW, cannot_tell, clearance_or_restitution, spring_or_friction
 from . import null_model
 from .noise import velocity_noise
 from .signal import odd
@@ -235,13 +235,14 @@ def decide(ctx: Ctx, cands, mismatch):
     baseline fits to within noise, `unexplained` otherwise."""
     wg = worst_group(ctx)
     ok = sorted((c for c in cands if c.get("accepted")), key=lambda c: -c["delta_bic"])
-    if getattr(ctx.noise, "lower_bound", False):
+    level_unknown = getattr(ctx.noise, "lower_bound", False)
+    if level_unknown:
         # a misfit or a Delta BIC in units of a noise level that is only a lower bound says nothing; an RMS
         # gain is a ratio the level does not enter, and one that holds on data the candidate was not fitted
         # on is not noise: only such an effect may be named (on the tune halves no candidate of a clean
         # recording with the level undetermined reaches 40 %; a contact's pulses 88 %)
         ok = [c for c in ok if c["strong"]]
-    if getattr(ctx.noise, "lower_bound", False) and not ok:
+    if level_unknown and not ok:
         return _noise_undetermined(ctx, wg), None
     if impacts_lost(ctx.visibility):
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
@@ -296,10 +297,7 @@ def decide(ctx: Ctx, cands, mismatch):
         # Delta BIC within 10 %, on a compliant contact and on a wrong clearance; tests/test_diagnose.py's
         # 8 ms contact is explained by contact_compliance with 1.5 x clearance's): naming one would be a guess
         ok = [c for c in ok if c["group"] == "impact_law" and c["delta_bic"] > AMBIGUOUS * ok[0]["delta_bic"]]
-        names = " and ".join(c["effect"] for c in ok)
-        return {"effect": "unexplained", "explanation": f"the baseline misfits ({wg.name}: {wg.misfit:.2f} x noise) "
-                f"and {names} each explain it: the recording cannot tell which", "group": wg.name,
-                "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name), "ambiguous": [c["effect"] for c in ok]}, None
+        return cannot_tell(wg, [c["effect"] for c in ok], "each explain it: the recording cannot tell which"), None
     if ok and ok[0].get("_design") is not None:
         verdict = spring_or_friction(ctx, cands, ok[0], wg)
         if verdict is not None:
@@ -309,7 +307,7 @@ def decide(ctx: Ctx, cands, mismatch):
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
                  f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
                  f"the baseline misfits most at {mismatch['summary']}.")
-        if getattr(ctx.noise, "lower_bound", False):
+        if level_unknown:
             where += (" The noise level is only a lower bound here (band-limited noise): named because its RMS "
                       f"gain exceeds {STRONG_GAIN * 100:.0f} % fitted and held out, which no noise level changes.")
         verdict = {"effect": best["effect"],
@@ -317,7 +315,7 @@ def decide(ctx: Ctx, cands, mismatch):
                    "group": best["group"], "rms_before": best["rms_before"], "rms_after": best["rms_after"],
                    "delta_bic": best["delta_bic"], "units": units(best["group"])}
         return verdict, best
-    if getattr(ctx.noise, "lower_bound", False):  # a strong candidate was set aside above
+    if level_unknown:  # a strong candidate was set aside above
         return _noise_undetermined(ctx, wg), None
     lim = misfit_limits(ctx)
     if wg.misfit <= lim[wg.name] * UNEXPLAINED:

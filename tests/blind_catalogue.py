@@ -370,6 +370,16 @@ def write(out: Path, seed):
     return rid, truth["label"], truth["noise"]["level"], truth["generation_s"]
 
 
+def write_for_test(folder: Path, seed, runs=None):
+    """One recording written as a test reads it: (csv path, rig sheet path, sheet, truth, time); `runs`
+    receives the final draw's simulation as for `generate`."""
+    sheet, truth, t, col, signal = generate(seed, runs=runs)
+    csv, rig = Path(folder) / f"{rec_id(seed)}.csv", Path(folder) / f"{rec_id(seed)}.json"
+    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
+    rig.write_text(json.dumps(sheet))
+    return csv, rig, sheet, truth, t
+
+
 def summary(out: Path):
     """Counts over the truth files of a catalogue folder (what was drawn), as text."""
     from collections import Counter

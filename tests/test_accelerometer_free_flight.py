@@ -4,7 +4,6 @@ test-only simulator, AR(1) noise of 0.3 % of the amplitude, drift, spikes, 12-bi
 Between impacts the primary flies freely; fitted across impacts, their momentum passes for inertia
 and the natural frequency comes out low by about sqrt(1 + rm) (5 % here). The free-flight fit must
 keep every true impact out of its windows and find omega = sqrt(k / M) of the simulator's truth."""
-import json
 import math
 import sys
 from pathlib import Path
@@ -20,24 +19,29 @@ from impactdamper.runtime.recording import load_recording  # noqa: E402
 SEED = 38  # a tune-half seed: clean, acceleration, AR(1) noise, quantized
 
 
-def test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs(tmp_path):
-    runs = {}
-    sheet, truth, t, col, signal = bc.generate(SEED, runs=runs)
-    assert truth["sensor"] == "acceleration" and truth["label"] == "none"
-    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
-    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
-    rig.write_text(json.dumps(sheet))
-    ctx = build_context(load_recording(csv, rig))
+def _true_impact_times(runs, t):
+    """The simulator's impact times within the recording (s from its start)."""
     t_imp = np.array([i[0] for i in runs["on"].impacts]) - runs["t_pre"]
-    t_imp = t_imp[(t_imp >= 0) & (t_imp < t[-1])]
-    period = 2 * math.pi / math.sqrt(truth["true"]["k"] / truth["true"]["M"])
-    assert len(t_imp) > 3 * t[-1] / period  # dense impacts: the case that tempted the fallback
-    wf = ctx.wf
+    return t_imp[(t_imp >= 0) & (t_imp < t[-1])]
+
+
+def _windows_holding(wf, t, t_imp):
+    """How many free-flight windows hold one of the impacts at t_imp."""
     lo, hi = t[wf.centres - wf.half], t[wf.centres + wf.half]
     j = np.searchsorted(t_imp, lo)
-    holds = (j < len(t_imp)) & (t_imp[np.minimum(j, len(t_imp) - 1)] <= hi)
-    assert len(wf.centres) > 50
-    assert holds.sum() == 0
+    return int(((j < len(t_imp)) & (t_imp[np.minimum(j, len(t_imp) - 1)] <= hi)).sum())
+
+
+def test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs(tmp_path):
+    runs = {}
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, SEED, runs=runs)
+    assert truth["sensor"] == "acceleration" and truth["label"] == "none"
+    ctx = build_context(load_recording(csv, rig))
+    t_imp = _true_impact_times(runs, t)
+    period = 2 * math.pi / math.sqrt(truth["true"]["k"] / truth["true"]["M"])
+    assert len(t_imp) > 3 * t[-1] / period  # dense impacts: the case that tempted the fallback
+    assert len(ctx.wf.centres) > 50
+    assert _windows_holding(ctx.wf, t, t_imp) == 0
     omega_true = math.sqrt(truth["true"]["k"] / truth["true"]["M"])
     assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
 
@@ -48,11 +52,8 @@ def test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights(tmp_pat
     spike passes for one), nearly all are found, and the loose mass's flight velocities rebuilt from
     them match the simulator's to a few per cent of their size."""
     runs = {}
-    sheet, truth, t, col, signal = bc.generate(108, runs=runs)
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 108, runs=runs)
     assert truth["sensor"] == "acceleration" and truth["noise"]["spikes"]
-    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
-    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
-    rig.write_text(json.dumps(sheet))
     ctx = build_context(load_recording(csv, rig))
     true = [i for i in runs["on"].impacts if 0 <= i[0] - runs["t_pre"] < t[-1]]
     tt = np.array([i[0] - runs["t_pre"] for i in true])
@@ -76,10 +77,7 @@ def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
 
     widths = {}
     for seed in (108, 80):
-        sheet, truth, t, col, signal = bc.generate(seed)
-        csv, rig = tmp_path / f"r{seed}.csv", tmp_path / f"r{seed}.json"
-        np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
-        rig.write_text(json.dumps(sheet))
+        csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
         d = diagnose(load_recording(csv, rig))
         widths[truth["label"]] = d["baseline"]["impulse_width_samples"]
         if truth["label"] == "contact_compliance":
@@ -100,19 +98,10 @@ def test_test_functions_shorten_to_fit_between_dense_impacts(tmp_path):
     held-out half it came from). Shorter test functions fit between them: no window holds a true impact
     and omega is the rig's."""
     runs = {}
-    sheet, truth, t, col, signal = bc.generate(2467, runs=runs)
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2467, runs=runs)
     assert truth["sensor"] == "displacement" and truth["label"] == "none"
-    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
-    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
-    rig.write_text(json.dumps(sheet))
     ctx = build_context(load_recording(csv, rig))
-    t_imp = np.array([i[0] for i in runs["on"].impacts]) - runs["t_pre"]
-    t_imp = t_imp[(t_imp >= 0) & (t_imp < t[-1])]
-    wf = ctx.wf
-    lo, hi = t[wf.centres - wf.half], t[wf.centres + wf.half]
-    j = np.searchsorted(t_imp, lo)
-    holds = (j < len(t_imp)) & (t_imp[np.minimum(j, len(t_imp) - 1)] <= hi)
-    assert len(wf.centres) > 50 and holds.sum() == 0
+    assert len(ctx.wf.centres) > 50 and _windows_holding(ctx.wf, t, _true_impact_times(runs, t)) == 0
     omega_true = math.sqrt(truth["true"]["k"] / truth["true"]["M"])
     assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
     assert ctx.groups["free_flight"].misfit < 2.0

@@ -3,11 +3,9 @@ own both take up either's misfit (Delta BICs within 1 % of each other on blind s
 together, the one the simulator put in still adds beside the other, and the other adds nothing
 beside it. Blind-catalogue recordings (tests/blind_catalogue.py, its own simulator and effect forms:
 a power-law or exponential restitution curve, a clearance off the sheet), tune-half seeds."""
-import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -19,11 +17,8 @@ from impactdamper.runtime.recording import load_recording  # noqa: E402
 
 @pytest.mark.parametrize("seed, label", [(2130, "clearance_asymmetry"), (120, "restitution_velocity")])
 def test_the_simulators_effect_is_the_one_that_adds_beside_its_rival(tmp_path, seed, label):
-    sheet, truth, t, col, signal = bc.generate(seed)
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
     assert truth["label"] == label
-    csv, rig = tmp_path / "r.csv", tmp_path / "r.json"
-    np.savetxt(csv, np.column_stack([t, signal]), delimiter=",", header=f"time_s,{col}", comments="", fmt="%.10e")
-    rig.write_text(json.dumps(sheet))
     d = diagnose(load_recording(csv, rig))
     cands = {c["effect"]: c for c in d["candidates"]}
     rival = "restitution_velocity" if label == "clearance_asymmetry" else "clearance_asymmetry"
