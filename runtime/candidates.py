@@ -262,6 +262,10 @@ def _compliance_pulses(ctx: Ctx):
 
 
 MIN_STICK_FRACTION = 0.02  # sustained sticking in at least this share of the samples: a stick-slip motion
+# a stuck sample's smoothed velocity is within this many of its noise's standard deviations of the belt's
+# (chosen on the blind tune halves' 12 stick-slips: 5 took the approach and the release into the stick
+# phases at 0.3-1 % noise, 30-60 % of the phases' samples sliding; 3 broke the phases at 0.1 %)
+STICK_TOL_SIGMAS = 4.0
 
 
 def stick_phases(ctx: Ctx, V0=None):
@@ -282,7 +286,7 @@ def stick_phases(ctx: Ctx, V0=None):
         return np.zeros(len(ctx.x), bool), V0, ctx.v
     v = savgol_filter(ctx.x, n_w, 2, deriv=1, delta=dt)
     sigma_v = velocity_noise(sx, n_w, dt)
-    tol = max(5 * sigma_v, 0.02 * abs(V0))
+    tol = max(STICK_TOL_SIGMAS * sigma_v, 0.02 * abs(V0))
     near = np.abs(ext.stick_slip_slip_velocity(v, V0)) < tol  # the generated slip velocity (linear: m/s too)
     # sustained: runs at least one window long; a window reads the belt speed only when it lies
     # mostly inside the stick, so each run is trimmed by a quarter window at both ends
@@ -294,13 +298,9 @@ def stick_phases(ctx: Ctx, V0=None):
     return mask, V0, v
 
 
-def fit_belt_speed(ctx: Ctx):
-    """The belt speed from the recording, not the sheet: (speed m/s, standard error, stick mask) or None.
-
-    While stuck, the mass moves with the belt: X is a straight line, its acceleration zero. Samples
-    whose smoothed acceleration stays within the noise for at least a 25th of a period give a first
-    speed (their median velocity); stick_phases with that speed gives the stick phases, and the belt
-    speed is the slope of X fitted through all of them (one intercept each)."""
+def _flat_runs_speed(ctx: Ctx):
+    """A first belt speed without the sheet: the median velocity of the samples whose smoothed
+    acceleration stays within the noise for at least a 25th of a period (a stuck mass has none)."""
     period = 2 * math.pi / ctx.omega_rig
     dt = ctx.dt
     n_w = odd(period / 25 / dt)
@@ -317,7 +317,28 @@ def fit_belt_speed(ctx: Ctx):
             sel[lo:hi] = True
     if sel.mean() < 0.01 or np.median(np.abs(ctx.v[sel])) < 1e-12:
         return None
-    V = float(np.median(ctx.v[sel]))
+    return float(np.median(ctx.v[sel]))
+
+
+def fit_belt_speed(ctx: Ctx):
+    """The belt speed from the recording, not the sheet: (speed m/s, standard error, stick mask) or None.
+
+    While stuck, the mass moves with the belt: X is a straight line. Starting from the sheet's speed
+    (nominal) and from the flat runs' (_flat_runs_speed), stick_phases gives the stick phases and the
+    belt speed is the slope of X fitted through all of them (one intercept each); the start whose
+    phases cover more of the recording wins. (The flat runs alone also hold the motion's slowest
+    turning points, where the acceleration crosses zero too: on the blind tune halves' bc098 and
+    bc2064 their median was a fifth of the belt speed and the stick phases were missed.)"""
+    starts = [v for v in (ctx.rec.rig.belt_speed_m_per_s, _flat_runs_speed(ctx)) if v]
+    best = None
+    for V in starts:
+        fitted = _slope_through_stick_phases(ctx, V)
+        if fitted is not None and (best is None or fitted[2].mean() > best[2].mean()):
+            best = fitted
+    return best
+
+
+def _slope_through_stick_phases(ctx: Ctx, V):
     for _ in range(2):
         mask, _, _ = stick_phases(ctx, V0=V)
         edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
