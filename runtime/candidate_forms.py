@@ -138,6 +138,16 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
               "omega_refit_rad_per_s": float(w_refit),
               f"{var}_centre": centre, f"{var}_half_range": half}
     errors = {"rms_force (units k x0)": rms_se}
+    # how visible a law is depends on its form: on a near-harmonic motion an even law of u moves the
+    # motion as the baseline's X'^2 friction term does (a constant and a second harmonic each), an odd one
+    # does not (a spring's k2 is known 35 x worse than its k3 on a clean recording of the paper's rig). The
+    # lowest basis function of each parity, fitted alone, gives the RMS error of a law of that parity: the
+    # detection limit holds per parity, not only for the basis this recording picked
+    for j in range(min(2, F.shape[1])):
+        _, r_j, A_j = wf.fit(F[:, j:j + 1])
+        var_j = np.linalg.pinv(A_j.T @ A_j)[-1, -1] * np.mean((r_j * wf.norm) ** 2) * 4
+        parity = "even" if orders[j] % 2 == 0 else "odd"
+        errors[f"rms_force, {parity} law (units k x0)"] = float(math.sqrt(abs(var_j) * np.mean(raw[used, j] ** 2)))
     for j in range(n):
         params[f"{prefix}{orders[j]}"] = float(a[j])
         errors[f"{prefix}{orders[j]}"] = float(se[j])

@@ -168,6 +168,19 @@ def worst_group(ctx: Ctx):
     return max(ctx.groups.values(), key=lambda g: g.misfit / lim[g.name])
 
 
+def naming_chi2(k, n_tot, n_group, m1, limit):
+    """The chi^2 an effect must take off its group to be named (score_candidate's rules), for a recording
+    whose group misfits m1 x noise over n_group residuals once the effect is fitted out: Delta BIC,
+    then with the group's misfit m_b^2 = m1^2 + chi2 / n_group before it, the RMS gain (1 - m1 / m_b),
+    a misfit above the clean recordings' limit or a strong gain, and the share of the excess explained."""
+    bic = DELTA_BIC + k * math.log(max(n_tot, 2))
+    gain = n_group * m1**2 * (1 / (1 - MIN_GAIN) ** 2 - 1)
+    strong = n_group * m1**2 * (1 / (1 - STRONG_GAIN) ** 2 - 1)
+    misfit = min(n_group * max(limit**2 - m1**2, 0.0), strong)
+    explained = n_group * MIN_EXPLAINED / (1 - MIN_EXPLAINED) * max(m1**2 - 1, 0.0)
+    return max(bic, gain, misfit, explained)
+
+
 def score_candidate(ctx: Ctx, eid, res) -> dict:
     """A fitter's result scored against the baseline: BIC, RMS and held-out gains, share explained."""
     groups = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
@@ -204,9 +217,9 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong) and explained > MIN_EXPLAINED)
     # the smallest value of each parameter this recording would have revealed: a parameter of
-    # standard error s is accepted by BIC once (p / s)^2 > DELTA_BIC + k ln n (Fisher information of
-    # the parameter, as the fitter's standard error gives it)
-    need = math.sqrt(DELTA_BIC + res["k"] * math.log(max(n_tot, 2)))
+    # standard error s takes (p / s)^2 off the chi^2 of the group (Fisher information of the parameter,
+    # as the fitter's standard error gives it); named it is once that passes every rule above
+    need = math.sqrt(naming_chi2(res["k"], n_tot, g0.n_eff, g.misfit, lim[main]))
     limits = {k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})

@@ -9,6 +9,7 @@ friction), over the recording's own samples; the candidate's basis is rebuilt he
 Chebyshev series, not from the generated kernel.
 """
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -152,8 +153,26 @@ def test_clean_recording_picks_the_smallest_basis_and_gains_little(runs):
         assert c["params"]["basis_size"] == 1, (eid, c["params"])
         assert not c["accepted"]
         assert abs(c["gain"]) < 0.02 and c["cv_gain"] < 0.02, (eid, c["gain"], c["cv_gain"])
-        # the detection limit of the law's size is reported, from its standard error
-        assert 0 < c["detection_limit"]["rms_force (units k x0)"] < 0.05
+        # the detection limit of the law's size is reported, from its standard error, per parity of the law
+        assert 0 < c["detection_limit"]["rms_force, odd law (units k x0)"] < 0.05
+
+
+def test_the_clean_recordings_odd_law_limit_is_where_a_spring_starts_being_named(runs, tmp_path, monkeypatch):
+    """The detection limit means what the verdict does: the clean recording states the RMS an odd spring law
+    (units k x0) must reach to be named; the tanh^2 spring (odd) injected at twice that is named, at half of it
+    it is not. (An even law's limit is far larger: on a near-harmonic motion it moves the motion as the
+    baseline's X'^2 friction term does.)"""
+    X, _, d, cands = runs["clean"]
+    lim = cands["spring_nonlinearity"]["detection_limit"]
+    odd = lim["rms_force, odd law (units k x0)"]
+    assert lim["rms_force, even law (units k x0)"] > 5 * odd
+    x = X - X0
+    per_c = float(np.sqrt(np.mean(_without(K * x * np.tanh(x / SPRING_L) ** 2, [np.ones_like(x), x]) ** 2))) / (K * X0)
+    for factor, named in ((2.0, True), (0.5, False)):
+        monkeypatch.setattr(sys.modules[__name__], "SPRING_C", factor * odd / per_c)
+        t, _, _, Xn = simulate("spring")
+        v = diagnose(load_recording(write(tmp_path, f"odd{factor}", t, Xn, PAPER)))["verdict"]
+        assert (v["effect"] == "spring_nonlinearity") == named, (factor, v)
 
 
 # --- restitution as a curve of impact speed --------------------------------------------------------
