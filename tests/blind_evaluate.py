@@ -6,8 +6,8 @@ Runs `python -m impactdamper diagnose DIR/<id>.csv --rig DIR/<id>.json --json=<t
 same Python as this script), reads the verdict and compares it with DIR/truth/<id>.json. Writes, per noise level,
 a confusion matrix (truth label x verdict), the fraction named right, the false alarms (an effect named on a clean
 recording, a wrong effect named, or `unexplained` on a clean one) and, for each miss, the detection limit the
-output reports (`detection_limits`, else "not reported"). A crash or a timeout is counted and shown, never
-dropped.
+output reports (`detection_limits`, else "not reported") and whether it lies above the true strength, both
+in the candidate's units (tests/blind_limits.py). A crash or a timeout is counted and shown, never dropped.
 """
 from __future__ import annotations
 
@@ -22,6 +22,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from blind_limits import limit_check  # noqa: E402  (beside this script: the truth in the limits' units)
 CRASH, TIMEOUT = "(crash)", "(timeout)"
 # each diagnosis on one thread: several run side by side with --jobs, and BLAS threads would fight
 ONE_THREAD = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
@@ -73,6 +75,16 @@ def detection_limit(d, label):
     return str(lim)[:160]
 
 
+def candidate_limits(d, label):
+    """The detection limits diagnose states for the candidate of the true effect (a dict) or None."""
+    if d is None:
+        return None
+    lim = (d.get("detection_limits") or {}).get(label)
+    if lim is None:
+        lim = next((c.get("detection_limit") for c in d.get("candidates", []) if c.get("effect") == label), None)
+    return lim if isinstance(lim, dict) else None
+
+
 def classify(label, verdict):
     if verdict == label:
         return "right"
@@ -110,6 +122,7 @@ def _row(folder, rid, res):
     row["outcome"] = classify(row["label"], verdict)
     if row["outcome"] == "miss":
         row["detection_limit"] = detection_limit(d, row["label"])
+        row["limit_check"] = limit_check(truth, candidate_limits(d, row["label"]))
     vis = ((d or {}).get("baseline") or {}).get("impact_visibility")
     if vis:  # how many of the model's impacts this recording's noise lets any detector see
         row["impacts_visible_fraction"] = vis.get("visible_fraction")
@@ -147,11 +160,24 @@ def summarize(rows):
     for lev, rs in sorted(by_level.items()):
         c = Counter(r["outcome"] for r in rs)
         out[f"{lev * 100:g} %"] = {"n": len(rs), "right": c["right"], "fraction_right": c["right"] / len(rs),
-                                   "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"]}
+                                   "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"],
+                                   **miss_limits(rs)}
     c = Counter(r["outcome"] for r in rows)
     out["all"] = {"n": len(rows), "right": c["right"], "fraction_right": c["right"] / max(len(rows), 1),
-                  "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"]}
+                  "false_alarms": c["false_alarm"], "misses": c["miss"], "failed": c["failed"], **miss_limits(rows)}
     return out
+
+
+def miss_limits(rows):
+    """The misses split by what the stated detection limit says about them: above the true strength (the
+    recording could not reveal it), below (it could, and diagnose did not name it), not determinable (the
+    output says no limit can be given: noise level unknown, impacts lost), or no comparable limit."""
+    checks = [r.get("limit_check") or {} for r in rows if r["outcome"] == "miss"]
+    return {"misses_limit_above_truth": sum(1 for c in checks if c.get("comparable") and c["above"]),
+            "misses_limit_below_truth": sum(1 for c in checks if c.get("comparable") and not c["above"]),
+            "misses_limit_not_determinable": sum(1 for c in checks if c.get("not_determinable")),
+            "misses_no_comparable_limit": sum(1 for c in checks if not c.get("comparable")
+                                              and not c.get("not_determinable"))}
 
 
 def code_version():
@@ -175,6 +201,14 @@ def report_md(rows, folder, cmd, detail=False):
     for k, s in summ.items():
         L.append(f"| {k} | {s['n']} | {s['right']} | {s['fraction_right'] * 100:.0f} % | {s['false_alarms']} | "
                  f"{s['misses']} | {s['failed']} |")
+    L += ["", "Misses against the detection limit diagnose states for the true effect's candidate (the truth converted "
+          "to the candidate's units by tests/blind_limits.py): above the true strength, the recording could not "
+          "reveal the effect; below it, it could and diagnose did not name it.", "",
+          "| noise | misses | limit above the truth | limit below the truth | limit not determinable | "
+          "no comparable limit |", "| --- | --- | --- | --- | --- | --- |"]
+    for k, s in summ.items():
+        L.append(f"| {k} | {s['misses']} | {s['misses_limit_above_truth']} | {s['misses_limit_below_truth']} | "
+                 f"{s['misses_limit_not_determinable']} | {s['misses_no_comparable_limit']} |")
     L += ["", "| sensor | n | named right | false alarms | misses | failed |", "| --- | --- | --- | --- | --- | --- |"]
     for sensor in sorted({r["sensor"] for r in rows}):
         c = Counter(r["outcome"] for r in rows if r["sensor"] == sensor)
@@ -199,12 +233,13 @@ def report_md(rows, folder, cmd, detail=False):
         # without --detail no ids or strengths: the held-out half's truth stays out of the committed report
         head = ["id", "strength"] if detail else []
         L += ["", "## Not named right", "",
-              "| " + " | ".join(head + ["noise", "sensor", "truth", "verdict", "outcome",
+              "| " + " | ".join(head + ["noise", "sensor", "truth", "verdict", "outcome", "limit vs truth",
                                         "detection limit reported / note"]) + " |",
-              "|" + " --- |" * (len(head) + 6)]
+              "|" + " --- |" * (len(head) + 7)]
         for r in bad:
             cells = ([r["id"], f"{r['strength']:.3g}"] if detail else []) + [
                 f"{r['level'] * 100:g} %", r["sensor"], r["label"], r["verdict"], r["outcome"],
+                limit_words(r.get("limit_check"), detail),
                 (r.get("detection_limit") or r["note"] or "").replace("|", "/")]
             L.append("| " + " | ".join(cells) + " |")
     secs = [r["seconds"] for r in rows]
@@ -212,6 +247,16 @@ def report_md(rows, folder, cmd, detail=False):
         L += ["", f"diagnose wall time per recording: median {sorted(secs)[len(secs) // 2]:.1f} s, "
                   f"max {max(secs):.1f} s (shared machine: noisy)."]
     return "\n".join(L) + "\n"
+
+
+def limit_words(check, detail):
+    """A miss's limit against its truth, in words (the true value only with --detail: held-out truth stays out)."""
+    if not check:
+        return ""
+    if not check.get("comparable"):
+        return check.get("why", "")
+    words = "above" if check["above"] else "below"
+    return f"{words} ({check['key']}: limit {check['limit']:.3g}" + (f", true {check['true']:.3g})" if detail else ")")
 
 
 def main(argv=None):
