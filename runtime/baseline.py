@@ -24,6 +24,7 @@ from .signal import WeakForm, accelerometer_signal, despike, displacement_signal
 
 # test-function supports (natural periods) with impacts, longest first: they must fit between them
 SUPPORTS_DAMPER = (0.2, 0.14, 0.1, 0.07)
+CLEARANCE_RANGE = (0.7, 1.3)  # true clearance / the sheet's that the candidates consider (clearance_asymmetry)
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
 Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
@@ -186,7 +187,10 @@ def impulses_no_flight_needs(imp: Impacts, half, t, x, period):
     for k in range(1, len(imp.t) - 1):
         if abs(imp.dv[k]) < 0.1 * med:
             pair = _sub(imp, np.array([k - 1, k + 1]))
-            if secondary_flights(pair, half, max_gap=3 * period, t=t, x=x)[2][0]:
+            # at no wall even were the clearance the smallest the candidates consider: a sheet's clearance
+            # too large would otherwise take the loose mass's real small impacts for spikes (the blind tune
+            # half's bc114, clearance 18 % smaller: 28 impulses interpolated away)
+            if secondary_flights(pair, CLEARANCE_RANGE[0] * half, max_gap=3 * period, t=t, x=x)[2][0]:
                 out.append(k)
     return np.array(out, int)
 
@@ -219,7 +223,7 @@ def impulse_group(pulses: Pulses, Tc, accel_noise, K=0, shape=None) -> Group:
                  r.size * share / accel_noise.tau, block)
 
 
-def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
+def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=None) -> Ctx:
     accel = rec.displacement is None
     if accel:  # an accelerometer's velocity is its first integral, sharp at impacts
         t, x, v, a, dt = accelerometer_signal(rec, "diagnose")
@@ -246,9 +250,15 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
             near[peaks] = True
             noise = estimate_noise(x, period, dt, spikes=len(spikes), exclude=near)
             peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        if _gap_found:  # impacts the first pass missed, found between its impacts (runtime/gap_search.py)
+            order = np.argsort(np.concatenate([peaks, [i for i, _ in _gap_found]]))
+            peaks = np.concatenate([peaks, [i for i, _ in _gap_found]]).astype(int)[order]
+            walls = np.concatenate([walls, [w for _, w in _gap_found]]).astype(int)[order]
+            detected = (peaks, walls, W)
         sigma_x = max(noise.sigma, 1e-15)
         log(f"noise without impacts: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
-        log(f"{len(peaks)} impacts detected")
+        log(f"{len(peaks)} impacts detected" + (f" ({len(_gap_found)} of them between the others, by the flight "
+                                                 "model)" if _gap_found else ""))
         if len(peaks) >= 8:
             imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
             if accel:
@@ -276,6 +286,8 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
                         + ("(spikes already taken out once)" if _respiked else "(no acceleration sample stands out)"))
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
+            if _gap_found:  # and not the impacts found between the others either
+                faint = np.union1d(faint, [i for i, _ in _gap_found]).astype(int)
             # margin beyond the test function's half-width: the smoothed velocity's spread of a jump
             # (a displacement's), or the impulse's sample either side (an accelerometer's exact one)
             margin = 2 if accel else W
@@ -332,5 +344,13 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0) -> Ctx:
             il = impact_law_residuals(imp, flights, coef["omega"], only=il[5])
             ctx.il = il
             groups["impact_law"] = Group("impact_law", il[0], il[1], len(il[0]), il[2])
+    if imp is not None and _gap_found is None:
+        from . import gap_search  # impacts the first pass missed, between the others
+
+        # (an accelerometer's impacts: its pulses are found by the first pass, bar a few; searched as
+        # one-sample pulses in the gaps, its measurement spikes passed for impacts too)
+        found = gap_search.missed_impacts(ctx, detected[0]) if not accel else []
+        if found:
+            return build_context(rec, log, _respiked, _gap_found=found)
     return ctx
 

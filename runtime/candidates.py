@@ -12,7 +12,7 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .baseline import Ctx, Group, impulse_group
+from .baseline import CLEARANCE_RANGE, Ctx, Group, impulse_group
 from .impacts import _dragged_flights, fit_impacts, impact_law_residuals
 from .noise import velocity_noise
 from .signal import lstsq, odd
@@ -141,7 +141,7 @@ def candidate_asymmetry(ctx: Ctx):
     sheet's is the observable part of walls that are not where the sheet puts them."""
     if ctx.il is None:
         return None
-    q, g, err, cv = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(clearance_scale=scale))
+    q, g, err, cv = _impact_law_scan(ctx, *CLEARANCE_RANGE, lambda scale: ctx.flights(clearance_scale=scale))
     if g is None:
         return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0, note=NO_LAW)
     # the baseline is scale 1: the scan's CV baseline must be scale 1 too
@@ -222,7 +222,7 @@ def candidate_compliance(ctx: Ctx):
     if ctx.il is not None:
         # a compliant wall is met when the contact starts, not at the kink's centre: the walls the
         # secondary's flights reach are where the contact begins; refit them with the contact model
-        q, g_il, _, _ = _impact_law_scan(ctx, 0.7, 1.3, lambda scale: ctx.flights(im, clearance_scale=scale), imp=im)
+        q, g_il, _, _ = _impact_law_scan(ctx, *CLEARANCE_RANGE, lambda scale: ctx.flights(im, clearance_scale=scale), imp=im)
         if g_il is not None:
             groups["impact_law"] = g_il
             params["contact_clearance_over_sheet"] = q

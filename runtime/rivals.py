@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .baseline import Z_CAP, Ctx
+from .baseline import CLEARANCE_RANGE, Z_CAP, Ctx
 from .impacts import impact_law_residuals
 
 
@@ -53,7 +53,7 @@ def clearance_and_restitution(ctx: Ctx, nodes):
         return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
 
     def best_q(model):
-        grid = np.linspace(0.7, 1.3, 31)
+        grid = np.linspace(*CLEARANCE_RANGE, 31)
         vals = [chi2(q, model) for q in grid]
         j = int(np.argmin(vals))
         opt = minimize_scalar(lambda q: chi2(q, model), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),

@@ -19,16 +19,16 @@ MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
 # `unexplained`: 10 % above the largest that the clean recordings of the blind catalogue's two tune
 # halves reach (tests/blind_catalogue.py, seeds 0-124 and 2016-2140 even: 42 clean of 126; chosen there
 # only), over the clean recordings that reach this rule (not those whose noise level is a lower bound or
-# whose impacts are lost in the noise: decide says `none` for them first). Clean recordings misfit
-# beyond 1 x noise: impacts too faint to detect, flights reconstructed across them, and for
-# accelerometers the integration's leftovers. (impact_shape: no clean recording's exceeds 0.87.) Set again
-# after the accelerometer's free flights stopped running across impacts (largest clean: 2.28, 2.27; 1.68, 2.44).
-# impulse_shape (an accelerometer's pulses, runtime/impulse_shape.py): the 8 clean accelerometer recordings
-# with isolated impacts reach 0.95 (0.61-0.95), every effect other than a contact 2.01 at most (a stick-slip),
-# contacts 23-28.
+# whose impacts are lost in the noise: decide says `none` for them first), and not below 1.1 (a misfit
+# must exceed the noise). Set again after the impacts the local windows miss were searched for between
+# the others (runtime/gap_search.py): largest clean displacement free_flight 2.07 (was 2.28), impact_law
+# 1.41 (was 1.68); accelerometer free_flight 1.55, impact_law 0.64. (impact_shape: no clean recording's
+# exceeds 0.87, its limit kept at 1.5.) impulse_shape (an accelerometer's pulses, runtime/impulse_shape.py):
+# the 8 clean accelerometer recordings with isolated impacts reach 0.95 (0.61-0.95), every effect other
+# than a contact 2.01 at most (a stick-slip), contacts 23-28.
 MISFIT_BY_SENSOR = {
-    "displacement": {"free_flight": 2.51, "impact_shape": 1.5, "impact_law": 1.85},
-    "acceleration": {"free_flight": 2.50, "impulse_shape": 1.05, "impact_law": 2.68},
+    "displacement": {"free_flight": 2.28, "impact_shape": 1.5, "impact_law": 1.55},
+    "acceleration": {"free_flight": 1.71, "impulse_shape": 1.05, "impact_law": 1.1},
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
 # an RMS gain, fitted and held out, that names an effect even below the clean recordings' misfit limit (the

@@ -1,0 +1,164 @@
+"""Impacts the first detection pass missed, searched for between the impacts it found, with the model's flight.
+
+detect_impacts tests each sample for a velocity jump against a local harmonic background on windows of up to
+an eighth of a period each side: with three or four impacts a period, a window holds a neighbour's jump too,
+and the local maximum of the statistic belongs to the neighbour (the blind tune half's bc2058, 0.1 % noise:
+one impact in eight missed, each a tenth of a metre per second, the secondary's flights across them off by
+up to 0.6 m/s). Between two found impacts the primary flies freely (eq. (6)): over a gap, a harmonic motion
+whose amplitude and phase the friction changes slowly. Each gap is fitted on its own samples and a velocity
+jump is tested at every sample inside it (generalized likelihood ratio, the noise's autocorrelation in its
+standard error). A gap whose largest |z| passes GAP_Z, whose jump is one of the velocity (not a step of
+the acceleration) and leaves the loose mass's flights on both sides inside the clearance gets the impact and
+is searched again on both sides.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .baseline import CLEARANCE_RANGE
+
+# |dv| / its standard error for an impact found in a gap (chosen on the blind tune halves: clean recordings'
+# gaps reach 6.3 where no impact is inside; missed impacts of a tenth of a metre per second 7.4-40)
+GAP_Z = 8.0
+MARGIN = 3  # samples left out next to each found impact (its time is known to about a sample)
+EDGE = 10  # samples: a jump this close to a gap's end is the found impact itself, timed a little off
+MAX_ROUNDS = 3
+# a gap's jump under this share of the found impacts' median is not taken (the impacts the windows miss
+# are a neighbour's size: on the tune halves 0.12-0.74 of the median)
+MIN_SHARE = 0.1
+# gaps longer than this (periods) are not searched: the drifting harmonic background holds the flight over
+# about half a period (the tune halves' missed impacts sit in gaps of 0.46-0.61 periods); longer ones are
+# impacts lost in the noise (verdict.impacts_lost) or, on tests/test_diagnose.py's guide drag of mu 0.3, a
+# loose mass riding on its guide, whose gaps of 0.61-0.70 periods gave jumps no impact made
+MAX_GAP_PERIODS = 0.6
+
+
+def _gap_statistic(y, s, omega, noise):
+    """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight: a harmonic motion
+    whose amplitude and phase drift linearly (1, cos, sin, s cos, s sin), which takes up the friction's
+    work over the gap and an error of omega to first order."""
+    ws = omega * s
+    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
+    Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
+    pos = np.arange(EDGE, len(s) - EDGE)
+    if len(pos) == 0:
+        return 0.0, None, 0.0
+    ds = s[None, :] - s[pos, None]
+    H = np.where(ds > 0, np.sin(omega * np.maximum(ds, 0.0)) / omega, 0.0).T  # (n, candidates)
+    Ht = H - Q @ (Q.T @ H)
+    nn = np.einsum("ij,ij->j", Ht, Ht)
+    ok = nn > 0
+    W = np.where(ok, Ht / np.where(ok, nn, 1.0), 0.0)  # dv = W[:, j] . y
+    dv = W.T @ y
+    rho = np.asarray(noise.rho, float)
+    var = rho[0] * np.einsum("ij,ij->j", W, W)
+    for lag in range(1, min(len(rho), len(s))):
+        var += 2 * rho[lag] * np.einsum("ij,ij->j", W[:-lag], W[lag:])
+    z = dv / np.sqrt(np.maximum(var, 1e-300) * noise.sigma**2)
+    j = int(np.argmax(np.abs(z)))
+    return float(z[j]), int(pos[j]), float(dv[j])
+
+
+def _velocity_jump_fits_better(y, s, omega, j):
+    """True when a jump of the velocity at sample j explains the gap better than a step of the
+    acceleration there (a stick phase's end, a dry drag reversing): one parameter each."""
+    ws = omega * s
+    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
+    d = np.maximum(s - s[j], 0.0)
+    rss = []
+    for col in (np.sin(omega * d) / omega, (1 - np.cos(omega * d)) / omega**2):
+        V = np.column_stack([B, col])
+        V = V / np.linalg.norm(V, axis=0)
+        c, *_ = np.linalg.lstsq(V, y, rcond=None)
+        rss.append(float(np.sum((y - V @ c) ** 2)))
+    return rss[0] < rss[1]
+
+
+def _friction_coefficients(ctx):
+    """(c2, a1, b1, c1) of the weak form's eq. (6) for the gaps' friction: from the rig sheet's alpha, beta,
+    gamma (nominal) where it gives them, the baseline's fit otherwise. The fit has run its free flights
+    across the missed impacts: bc2058's alpha comes out +0.063 where the sheet says -0.060."""
+    rig = ctx.rec.rig
+    fr, x0 = rig.friction, rig.static_offset_m
+    w = ctx.omega_rig
+    if fr and x0:
+        return 1 / w**2, fr["alpha"] / w, fr["beta"] / (x0 * w**2), fr["gamma"] / (x0**2 * w**3)
+    nh = ctx.wf.nh
+    return tuple(float(v) for v in ctx.theta[nh:nh + 4])
+
+
+def _friction_response(y, s, omega, c2, a1, b1, c1):
+    """The displacement the baseline's friction (X'' = (offset - X - a1 X' + b1 X'^2 - c1 X'^3) / c2) drives
+    over a gap from rest, by variation of constants, with the velocity of the gap's own harmonic fit (the
+    smoothed velocity of the whole recording spreads each found impact's jump into the gap)."""
+    B = np.column_stack([np.ones_like(s), np.cos(omega * s), np.sin(omega * s)])
+    coef = np.linalg.lstsq(B, y, rcond=None)[0]
+    v = omega * (coef[2] * np.cos(omega * s) - coef[1] * np.sin(omega * s))
+    g = (-a1 * v + b1 * v**2 - c1 * v**3) / c2
+    dt = s[1] - s[0]
+    C = np.cumsum(np.cos(omega * s) * g) * dt
+    S = np.cumsum(np.sin(omega * s) * g) * dt
+    return (np.sin(omega * s) * C - np.cos(omega * s) * S) / omega
+
+
+def stuck_samples(ctx):
+    """Samples where the mass moves with the belt (candidates.stick_phases at the sheet's speed): no free
+    flight there, a line."""
+    from .candidates import stick_phases
+
+    return stick_phases(ctx)[0] if ctx.rec.rig.belt_speed_m_per_s else np.zeros(len(ctx.x), bool)
+
+
+def _flights_allow(ctx, idx, walls, half):
+    """True when the loose mass's flights between impacts at samples idx (walls +1/-1) keep it inside the
+    clearance (impacts.secondary_flights): an impact the gap adds must leave both new flights possible."""
+    from .impacts import Impacts, secondary_flights
+
+    idx = np.asarray(idx, int)
+    zeros = np.zeros(len(idx))
+    imp = Impacts(t=ctx.t[idx], wall=np.asarray(walls, int), x=ctx.x[idx], v_before=zeros, dv=zeros,
+                  dv_sigma=zeros, shape_r=np.zeros(0), shape_block=np.zeros(0, int))
+    return bool(secondary_flights(imp, half, t=ctx.t, x=ctx.x)[2].all())
+
+
+def missed_impacts(ctx, peaks) -> list:
+    """Impacts found in the gaps between `peaks` (sample indices): [(index, sign of the jump), ...].
+
+    The natural frequency is the rig sheet's: the baseline's own fit has run its free flights across the
+    missed impacts (bc2058: omega 4 % low, which misplaces a gap's jump)."""
+    if getattr(ctx.noise, "lower_bound", False):
+        return []  # a z in units of a noise level that is only a lower bound says nothing
+    omega, x, dt = ctx.omega_rig, ctx.x, ctx.dt
+    longest = MAX_GAP_PERIODS * 2 * math.pi / omega / dt
+    c2, a1, b1, c1 = _friction_coefficients(ctx)
+    stuck = stuck_samples(ctx)
+    # a clearance up to the largest the candidates consider: the sheet's may be short (clearance_asymmetry)
+    half = CLEARANCE_RANGE[1] * ctx.half_clearance
+    wall = {int(p): int(w) for p, w in zip(ctx.detected[0], ctx.detected[1])}
+    smallest = MIN_SHARE * float(np.median(np.abs(ctx.imp.dv)))
+    found = []
+    bounds = sorted(int(p) for p in peaks)
+    todo = list(zip(bounds[:-1], bounds[1:]))
+    for _ in range(MAX_ROUNDS):
+        nxt = []
+        for a, b in todo:
+            lo, hi = a + MARGIN, b - MARGIN
+            if hi - lo < 2 * EDGE + 8 or b - a > longest or stuck[lo:hi].any():
+                continue  # too short, too long, or the mass sticks in it (no free flight: a line)
+            s = np.arange(hi - lo) * dt
+            y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
+            z, j, dv = _gap_statistic(y, s, omega, ctx.noise)
+            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not _velocity_jump_fits_better(y, s, omega, j):
+                continue
+            i, w = lo + j, int(np.sign(dv))
+            if a in wall and b in wall and not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):
+                continue  # the loose mass could not have been at that wall then
+            found.append((i, w))
+            wall[i] = w
+            nxt += [(a, i), (i, b)]
+        if not nxt:
+            break
+        todo = nxt
+    return found

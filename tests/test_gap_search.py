@@ -1,0 +1,52 @@
+"""Impacts the first detection pass misses are found between the others with the flight model
+(runtime/gap_search.py), checked against the blind simulator's own impact list (tests/blind_sim.py)."""
+import numpy as np
+import pytest
+
+import blind_catalogue as bc
+
+from impactdamper.runtime.baseline import build_context
+from impactdamper.runtime.recording import load_recording
+
+
+def _truth_and_context(tmp_path, seed):
+    runs = {}
+    csv, rig, *_ = bc.write_for_test(tmp_path, seed, runs=runs)
+    rec = load_recording(csv, rig)
+    tp = runs["t_pre"]
+    true = np.array([(i[0] - tp, i[5] - i[4]) for i in runs["on"].impacts if 0 <= i[0] - tp < bc.DURATION])
+    return rec, true
+
+
+def _matched(times, true_t, tol=2e-3):
+    return np.array([np.min(np.abs(true_t - t)) < tol for t in times])
+
+
+def test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps(tmp_path):
+    """Blind seed 2058 (0.1 % noise, three rigid impacts a period): the local windows miss one impact in
+    ten, each of about a tenth of a metre per second, because a neighbour's jump holds the window's
+    maximum; between the found impacts the flight model finds most of them, and nothing that is not one."""
+    rec, true = _truth_and_context(tmp_path, 2058)
+    big = true[np.abs(true[:, 1]) > 0.05, 0]
+    first = build_context(rec, _gap_found=[])  # the first pass alone
+    ctx = build_context(rec)
+    missed_first = ~_matched(big, first.imp.t)
+    missed_now = ~_matched(big, ctx.imp.t)
+    assert missed_first.mean() > 0.08, missed_first.mean()
+    assert missed_now.sum() < 0.5 * missed_first.sum(), (missed_now.sum(), missed_first.sum())
+    added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
+    assert len(added) >= 0.5 * missed_first.sum()
+    assert (~_matched(added, true[:, 0])).sum() <= 1
+
+
+@pytest.mark.parametrize("seed", [2088])
+def test_what_the_gaps_add_to_a_clean_recording_are_impacts(tmp_path, seed):
+    """Blind seed 2088 (clean, 0.1 % noise): the first pass finds nearly every impact; whatever the gaps add
+    is one of the simulator's impacts, and the impacts the recording shows are all found."""
+    rec, true = _truth_and_context(tmp_path, seed)
+    first = build_context(rec, _gap_found=[])
+    ctx = build_context(rec)
+    assert _matched(true[:, 0], first.imp.t).mean() > 0.95
+    added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
+    assert _matched(added, true[:, 0]).all()
+    assert _matched(true[:, 0], ctx.imp.t).mean() >= _matched(true[:, 0], first.imp.t).mean()
