@@ -22,10 +22,14 @@ def test_the_simulators_effect_is_the_one_that_adds_beside_its_rival(tmp_path, s
     d = diagnose(load_recording(csv, rig))
     cands = {c["effect"]: c for c in d["candidates"]}
     rival = "restitution_velocity" if label == "clearance_asymmetry" else "clearance_asymmetry"
-    assert cands[label]["accepted"] and cands[rival]["accepted"]  # each alone would explain it
-    b = cands[label]["beside_other"]
-    assert b["other"] == rival and b["delta_bic"] > 10 >= b["other_delta_bic"]
     assert d["verdict"]["effect"] == label
+    if label == "clearance_asymmetry" and not cands[rival]["applicable"]:
+        # the restitution curve that would take up the wrong clearance needs an impact that gives energy
+        assert "above 1 an impact gives energy" in cands[rival]["note"], cands[rival]
+    else:
+        assert cands[label]["accepted"] and cands[rival]["accepted"]  # each alone would explain it
+        b = cands[label]["beside_other"]
+        assert b["other"] == rival and b["delta_bic"] > 10 >= b["other_delta_bic"]
     if label == "clearance_asymmetry":  # the sheet's clearance is off by the truth's factor
         true_over_sheet = truth["true"]["d"] / sheet["clearance_m"]
         assert abs(cands[label]["params"]["clearance_over_sheet"] / true_over_sheet - 1) < 0.02
