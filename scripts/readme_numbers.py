@@ -356,9 +356,15 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key, fmt in (("n", "n", "{:d}"), ("right", "right", "{:d}"), ("fa", "false_alarms", "{:d}"),
                               ("miss", "misses", "{:d}"), ("failed", "failed", "{:d}"))},
+    # each miss against the detection limit stated for the true effect (tests/blind_limits.py)
+    **{f"{half}_{tag}_miss_{what}": Entry(("file", f"catalogue/{half}-scores.json"), ("summary", level, key), "{:d}")
+       for half in ("holdout",)
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for what, key in (("above", "misses_limit_above_truth"), ("below", "misses_limit_below_truth"),
+                         ("undet", "misses_limit_not_determinable"), ("nocomp", "misses_no_comparable_limit"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
-       for first in (2394, 2520) for tag, level in (("all", "all"),)
+       for first in (2394, 2520, 2646, 2772) for tag, level in (("all", "all"),)
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},
