@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from .baseline import CLEARANCE_RANGE
+from .impacts import Impacts, secondary_flights, velocity_jump_beats_step
 
 # |dv| / its standard error for an impact found in a gap (chosen on the blind tune halves: clean recordings'
 # gaps reach 6.3 where no impact is inside; missed impacts of a tenth of a metre per second 7.4-40)
@@ -35,12 +36,17 @@ MIN_SHARE = 0.1
 MAX_GAP_PERIODS = 0.6
 
 
+def _gap_background(s, omega):
+    """The gap's free flight: a harmonic motion whose amplitude and phase drift linearly."""
+    ws = omega * s
+    return np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
+
+
 def _gap_statistic(y, s, omega, noise):
     """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight: a harmonic motion
     whose amplitude and phase drift linearly (1, cos, sin, s cos, s sin), which takes up the friction's
     work over the gap and an error of omega to first order."""
-    ws = omega * s
-    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
+    B = _gap_background(s, omega)
     Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
     pos = np.arange(EDGE, len(s) - EDGE)
     if len(pos) == 0:
@@ -59,21 +65,6 @@ def _gap_statistic(y, s, omega, noise):
     z = dv / np.sqrt(np.maximum(var, 1e-300) * noise.sigma**2)
     j = int(np.argmax(np.abs(z)))
     return float(z[j]), int(pos[j]), float(dv[j])
-
-
-def _velocity_jump_fits_better(y, s, omega, j):
-    """True when a jump of the velocity at sample j explains the gap better than a step of the
-    acceleration there (a stick phase's end, a dry drag reversing): one parameter each."""
-    ws = omega * s
-    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
-    d = np.maximum(s - s[j], 0.0)
-    rss = []
-    for col in (np.sin(omega * d) / omega, (1 - np.cos(omega * d)) / omega**2):
-        V = np.column_stack([B, col])
-        V = V / np.linalg.norm(V, axis=0)
-        c, *_ = np.linalg.lstsq(V, y, rcond=None)
-        rss.append(float(np.sum((y - V @ c) ** 2)))
-    return rss[0] < rss[1]
 
 
 def _friction_coefficients(ctx):
@@ -114,8 +105,6 @@ def stuck_samples(ctx):
 def _flights_allow(ctx, idx, walls, half):
     """True when the loose mass's flights between impacts at samples idx (walls +1/-1) keep it inside the
     clearance (impacts.secondary_flights): an impact the gap adds must leave both new flights possible."""
-    from .impacts import Impacts, secondary_flights
-
     idx = np.asarray(idx, int)
     zeros = np.zeros(len(idx))
     imp = Impacts(t=ctx.t[idx], wall=np.asarray(walls, int), x=ctx.x[idx], v_before=zeros, dv=zeros,
@@ -150,7 +139,8 @@ def missed_impacts(ctx, peaks) -> list:
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
             z, j, dv = _gap_statistic(y, s, omega, ctx.noise)
-            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not _velocity_jump_fits_better(y, s, omega, j):
+            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not velocity_jump_beats_step(
+                    y, s, s[j], omega, _gap_background(s, omega)):
                 continue
             i, w = lo + j, int(np.sign(dv))
             if a in wall and b in wall and not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):

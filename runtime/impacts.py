@@ -70,20 +70,26 @@ def jump_scales(period, dt, n_min=4):
     return out
 
 
+def velocity_jump_beats_step(y, s, s_jump, omega, background):
+    """True when a jump of the velocity at time s_jump explains y(s) better than a step of the
+    acceleration alone there (a dry drag reversing on the loose mass's guide, a stick phase's end), on
+    top of the `background` columns: both hypotheses have one parameter, so the smaller residual wins."""
+    d = np.maximum(s - s_jump, 0.0)
+    rss = []
+    for col in (np.sin(omega * d) / omega, (1 - np.cos(omega * d)) / omega**2):
+        V = np.column_stack([background, col])
+        V = V / np.linalg.norm(V, axis=0)
+        c, *_ = np.linalg.lstsq(V, y, rcond=None)
+        rss.append(float(np.sum((y - V @ c) ** 2)))
+    return rss[0] < rss[1]
+
+
 def _velocity_not_acceleration(x, i, N, omega, dt):
-    """True when a jump of the velocity at sample i explains the window better than a jump of the
-    acceleration alone (a dry drag reversing on the loose mass's guide, a stick phase's end): both
-    hypotheses have one parameter, so the smaller residual wins."""
+    """velocity_jump_beats_step on the detector's window about sample i (local harmonic background)."""
     s = np.arange(-N, N + 1) * dt
     ws = omega * s
-    B = np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)])
-    xs = x[i - N:i + N + 1]
-    rss = []
-    for col in (np.where(s > 0, np.sin(ws) / omega, 0.0), np.where(s > 0, (1 - np.cos(ws)) / omega**2, 0.0)):
-        V = np.column_stack([B, col])
-        c, *_ = np.linalg.lstsq(V / np.linalg.norm(V, axis=0), xs, rcond=None)
-        rss.append(float(np.sum((xs - (V / np.linalg.norm(V, axis=0)) @ c) ** 2)))
-    return rss[0] < rss[1]
+    return velocity_jump_beats_step(x[i - N:i + N + 1], s, 0.0, omega,
+                                    np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)]))
 
 
 def glr_threshold(n, N, p_false=0.01):
