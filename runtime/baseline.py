@@ -250,10 +250,12 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
             near[peaks] = True
             noise = estimate_noise(x, period, dt, spikes=len(spikes), exclude=near)
             peaks, walls, W = detected = detect_impacts(t, x, period, noise)
+        gap_peaks = np.array([i for i, _ in _gap_found or []], int)
         if _gap_found:  # impacts the first pass missed, found between its impacts (runtime/gap_search.py)
-            order = np.argsort(np.concatenate([peaks, [i for i, _ in _gap_found]]))
-            peaks = np.concatenate([peaks, [i for i, _ in _gap_found]]).astype(int)[order]
-            walls = np.concatenate([walls, [w for _, w in _gap_found]]).astype(int)[order]
+            peaks = np.concatenate([peaks, gap_peaks])
+            walls = np.concatenate([walls, [w for _, w in _gap_found]]).astype(int)
+            order = np.argsort(peaks)
+            peaks, walls = peaks[order], walls[order]
             detected = (peaks, walls, W)
         sigma_x = max(noise.sigma, 1e-15)
         log(f"noise without impacts: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
@@ -286,8 +288,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                         + ("(spikes already taken out once)" if _respiked else "(no acceleration sample stands out)"))
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
-            if _gap_found:  # and not the impacts found between the others either
-                faint = np.union1d(faint, [i for i, _ in _gap_found]).astype(int)
+            faint = np.union1d(faint, gap_peaks).astype(int)  # and not the impacts found between the others
             # margin beyond the test function's half-width: the smoothed velocity's spread of a jump
             # (a displacement's), or the impulse's sample either side (an accelerometer's exact one)
             margin = 2 if accel else W
@@ -349,7 +350,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
 
         # (an accelerometer's impacts: its pulses are found by the first pass, bar a few; searched as
         # one-sample pulses in the gaps, its measurement spikes passed for impacts too)
-        found = gap_search.missed_impacts(ctx, detected[0]) if not accel else []
+        found = gap_search.missed_impacts(ctx) if not accel else []
         if found:
             return build_context(rec, log, _respiked, _gap_found=found)
     return ctx

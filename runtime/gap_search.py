@@ -58,11 +58,7 @@ def _gap_statistic(y, s, omega, noise):
     ok = nn > 0
     W = np.where(ok, Ht / np.where(ok, nn, 1.0), 0.0)  # dv = W[:, j] . y
     dv = W.T @ y
-    rho = np.asarray(noise.rho, float)
-    var = rho[0] * np.einsum("ij,ij->j", W, W)
-    for lag in range(1, min(len(rho), len(s))):
-        var += 2 * rho[lag] * np.einsum("ij,ij->j", W[:-lag], W[lag:])
-    z = dv / np.sqrt(np.maximum(var, 1e-300) * noise.sigma**2)
+    z = dv / np.sqrt(noise.var_columns(W))
     j = int(np.argmax(np.abs(z)))
     return float(z[j]), int(pos[j]), float(dv[j])
 
@@ -84,8 +80,7 @@ def _friction_response(y, s, omega, c2, a1, b1, c1):
     """The displacement the baseline's friction (X'' = (offset - X - a1 X' + b1 X'^2 - c1 X'^3) / c2) drives
     over a gap from rest, by variation of constants, with the velocity of the gap's own harmonic fit (the
     smoothed velocity of the whole recording spreads each found impact's jump into the gap)."""
-    B = np.column_stack([np.ones_like(s), np.cos(omega * s), np.sin(omega * s)])
-    coef = np.linalg.lstsq(B, y, rcond=None)[0]
+    coef = np.linalg.lstsq(_gap_background(s, omega)[:, :3], y, rcond=None)[0]  # 1, cos, sin
     v = omega * (coef[2] * np.cos(omega * s) - coef[1] * np.sin(omega * s))
     g = (-a1 * v + b1 * v**2 - c1 * v**3) / c2
     dt = s[1] - s[0]
@@ -112,8 +107,8 @@ def _flights_allow(ctx, idx, walls, half):
     return bool(secondary_flights(imp, half, t=ctx.t, x=ctx.x)[2].all())
 
 
-def missed_impacts(ctx, peaks) -> list:
-    """Impacts found in the gaps between `peaks` (sample indices): [(index, sign of the jump), ...].
+def missed_impacts(ctx) -> list:
+    """Impacts found in the gaps between the first pass's (ctx.detected): [(sample index, sign of the jump), ...].
 
     The natural frequency is the rig sheet's: the baseline's own fit has run its free flights across the
     missed impacts (bc2058: omega 4 % low, which misplaces a gap's jump)."""
@@ -125,10 +120,10 @@ def missed_impacts(ctx, peaks) -> list:
     stuck = stuck_samples(ctx)
     # a clearance up to the largest the candidates consider: the sheet's may be short (clearance_asymmetry)
     half = CLEARANCE_RANGE[1] * ctx.half_clearance
-    wall = {int(p): int(w) for p, w in zip(ctx.detected[0], ctx.detected[1])}
+    wall = {int(p): int(w) for p, w in zip(ctx.detected[0], ctx.detected[1])}  # every gap end's wall
     smallest = MIN_SHARE * float(np.median(np.abs(ctx.imp.dv)))
     found = []
-    bounds = sorted(int(p) for p in peaks)
+    bounds = sorted(wall)
     todo = list(zip(bounds[:-1], bounds[1:]))
     for _ in range(MAX_ROUNDS):
         nxt = []
@@ -143,7 +138,7 @@ def missed_impacts(ctx, peaks) -> list:
                     y, s, s[j], omega, _gap_background(s, omega)):
                 continue
             i, w = lo + j, int(np.sign(dv))
-            if a in wall and b in wall and not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):
+            if not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):
                 continue  # the loose mass could not have been at that wall then
             found.append((i, w))
             wall[i] = w

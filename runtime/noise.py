@@ -58,11 +58,15 @@ class NoiseModel:
 
     def var(self, w):
         """Variance of sum_i w_i e_i."""
-        w = np.asarray(w, float)
-        v = self.rho[0] * np.dot(w, w)
-        for lag in range(1, min(len(self.rho), len(w))):
-            v += 2 * self.rho[lag] * np.dot(w[:-lag], w[lag:])
-        return float(max(v, 1e-300) * self.sigma**2)
+        return float(self.var_columns(np.asarray(w, float)[:, None])[0])
+
+    def var_columns(self, W):
+        """var of each column of W (n, m) at once: the variances of m linear statistics."""
+        W = np.asarray(W, float)
+        v = self.rho[0] * np.einsum("ij,ij->j", W, W)
+        for lag in range(1, min(len(self.rho), len(W))):
+            v += 2 * self.rho[lag] * np.einsum("ij,ij->j", W[:-lag], W[lag:])
+        return np.maximum(v, 1e-300) * self.sigma**2
 
     def sample(self, n, rng):
         """A realization of the noise, n samples (circulant embedding of the autocorrelation)."""
@@ -100,6 +104,9 @@ class PropagatedNoise(NoiseModel):
         w = np.asarray(w, float)
         vals = np.concatenate([np.correlate(e, w, "valid") for e in self.samples])
         return float(max(np.mean(vals**2), 1e-300))
+
+    def var_columns(self, W):
+        return np.array([self.var(W[:, j]) for j in range(W.shape[1])])
 
     def sample(self, n, rng):
         return integrate_twice(self.t[:n], self.accel.sample(n, rng), self.period)
