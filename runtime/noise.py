@@ -137,6 +137,11 @@ def _quantum(x):
 
 
 STEEP = -3.0  # log-log slope of the noise spectrum at the measured band's start: steeper, a hidden knee
+# with the impacts known, a band that starts steeper than this is measured further down, and that band
+# must reach the knee: a 2nd-order low-pass's log-log slope is -2 there (blind tune halves: a knee at
+# 80 Hz, 0.93 x the band's start, gave slope -2.8 and 0.74 x sigma; tests/test_signal.py: a knee at
+# 130 Hz, the cubic's band starting at 141 Hz with slope -2.65, 0.75 x sigma from the cubic alone)
+STEEP_BELOW = -2.5
 MAX_SHAPE_ERROR = 0.3  # RMS of log-spectrum misfit: above it no shape describes the band, continue flat
 MAX_PHI = 0.95  # AR(1) shapes up to this: a larger phi puts most of the variance where nothing is measured
 
@@ -177,22 +182,34 @@ def noise_shape(f, Pn, ok):
     return best, edge
 
 
-def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None, kinks=False):
-    """The noise's autocorrelation from the residual of a local cubic fit over a sixteenth of a period
-    (the motion's curvature is followed to far below any sensor's noise there), robust to impacts.
+def _shape_below(f, Pn, ok, kinks):
+    """(the spectrum's shape continued below the band ok, or None; whether at its family's edge; the
+    spectrum's log-log slope where the band starts, or None: steeply falling there, it is a low-pass
+    sensor's tail whose knee is hidden under the motion, and the variance below is only bounded from below)."""
+    shape, edge = (None, False) if kinks else noise_shape(f, Pn, ok)
+    meas = np.flatnonzero(ok & (Pn > 0))[:12]
+    slope = (float(np.polyfit(np.log(f[meas]), np.log(Pn[meas]), 1)[0])
+             if not kinks and len(meas) >= 4 else None)
+    return shape, bool(edge and shape is not None), slope
 
-    kinks: the signal may hold velocity jumps not in `exclude` (a damper's impacts, before they are
-    detected). Their residual falls off like a low-pass sensor's spectrum, so no spectral shape is
-    continued below the band then (noise_shape), only its level: an impact taken for noise would raise
-    the noise estimate and hide the impacts that would correct it.
 
-    The fit's own imprint on the residual, r = (1 - S) e, is inverted: the residual's autocovariance
-    is the noise's convolved with the autocorrelation of the filter (1 - S), a linear system in the
-    noise's autocovariance over lags 0..max_lag."""
-    m = odd(period / 16 / dt, lo=9)
-    g = -savgol_filter(np.eye(m)[m // 2], m, 3)  # the residual's filter, 1 - S, as a kernel
+def _steeper(slope, limit):
+    return slope is not None and slope < limit
+
+
+LONG_DEGREE = 5  # the long fit: a quintic over a fifth of a period follows a flight's motion to ~1e-6 of it
+LONG_PERIODS = 0.2
+
+
+def _residual_spectrum(x, m, degree, exclude, f, need_clear=False):
+    """(residual, samples used, noise spectrum measured through the residual of a local polynomial
+    (degree, m samples) on the grid f, where that filter passes it (gain > 0.5), the filter's gain):
+    the residual's autocovariance over the samples clear of spikes (and of `exclude` by the fit's
+    reach), tapered, divided by the filter's gain |1 - S|^2. With too few samples clear of `exclude`:
+    (r, None, None, None) if need_clear, else the samples clear of spikes only."""
+    g = -savgol_filter(np.eye(m)[m // 2], m, degree)  # the residual's filter, 1 - S, as a kernel
     g[m // 2] += 1.0
-    r = x - savgol_filter(x, m, 3)
+    r = x - savgol_filter(x, m, degree)
     s0 = 1.4826 * float(np.median(np.abs(r - np.median(r)))) + 1e-300
     good = np.abs(r) < 4 * s0  # leftover spikes out (and their neighbours)
     if exclude is not None:  # impacts found so far, and their imprint on the fit
@@ -201,34 +218,67 @@ def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None, kinks=Fa
         good &= ~binary_dilation(exclude, np.ones(m, bool))
     good &= np.roll(good, 1) & np.roll(good, -1)
     if good.sum() < 10 * m:
+        if need_clear:
+            return r, None, None, None
         good = np.abs(r) < 4 * s0
-    L = int(max_lag or 2 * m)
+    L = 2 * m
     rz = np.where(good, r, 0.0)
     n_pairs = np.array([np.sum(good[: len(r) - lag] & good[lag:]) for lag in range(L + 1)], float)
     cr = np.array([np.dot(rz[: len(r) - lag], rz[lag:]) for lag in range(L + 1)]) / np.maximum(n_pairs, 1)
+    lags = np.arange(L + 1)
+    taper = 0.5 * (1 + np.cos(np.pi * lags / (L + 1)))
+    Pr = np.maximum(np.cos(2 * np.pi * np.outer(f, lags)) @ (cr * taper * np.where(lags > 0, 2.0, 1.0)), 0.0)
+    gain = np.abs(np.exp(-2j * np.pi * np.outer(f, np.arange(m))) @ g) ** 2
+    ok = gain > 0.5
+    return r, good, np.where(ok, Pr / np.maximum(gain, 1e-12), 0.0), gain
+
+
+def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False):
+    """The noise's autocorrelation from the residual of a local cubic fit over a sixteenth of a period
+    (the motion's curvature is followed to far below any sensor's noise there), robust to impacts.
+
+    kinks: the signal may hold velocity jumps not in `exclude` (a damper's impacts, before they are
+    detected). Their residual falls off like a low-pass sensor's spectrum, so no spectral shape is
+    continued below the band then (noise_shape), only its level: an impact taken for noise would raise
+    the noise estimate and hide the impacts that would correct it.
+
+    exclude (the impacts, once detected): where the cubic's band leaves the level below it only a lower
+    bound, the spectrum is also measured further down, by a quintic over a fifth of a period on the
+    samples whose fit reaches no impact; a sensor's low-pass knee between the two bands is then seen,
+    not guessed (on the blind tune halves' displacement recordings, knees at 70-150 Hz had left sigma
+    at 0.2-0.55 of the true one, and only a lower bound).
+
+    The fit's own imprint on the residual, r = (1 - S) e, is inverted: the residual's autocovariance
+    is the noise's convolved with the autocorrelation of the filter (1 - S), a linear system in the
+    noise's autocovariance over lags 0..2 m (m the cubic's samples)."""
+    m = odd(period / 16 / dt, lo=9)
+    f = np.linspace(0, 0.5, 257)
+    r, good, Pn, gain = _residual_spectrum(x, m, 3, exclude, f)
     # the level from the residuals' median spread (undetected impacts touch a minority of samples),
     # the shape of the spectrum from their products
     level = (1.4826 * float(np.median(np.abs(r[good] - np.median(r[good]))))) ** 2
     # spectra on a grid: the residual's (a tapered autocovariance), the filter's gain |1 - S|^2; the
     # noise's is their ratio where the filter passes it; below, where the fit takes the noise for
     # motion, the sensor's spectral shape fitted where it is measured (noise_shape), else flat
-    f = np.linspace(0, 0.5, 257)
-    lags = np.arange(L + 1)
-    taper = 0.5 * (1 + np.cos(np.pi * lags / (L + 1)))
-    Cos = np.cos(2 * np.pi * np.outer(f, lags))
-    Pr = np.maximum(Cos @ (cr * taper * np.where(lags > 0, 2.0, 1.0)), 0.0)
-    gain = np.abs(np.exp(-2j * np.pi * np.outer(f, np.arange(m))) @ g) ** 2
     ok = gain > 0.5
-    Pn = np.where(ok, Pr / np.maximum(gain, 1e-12), 0.0)
+    shape, edge, slope = _shape_below(f, Pn, ok, kinks)
+    steep = _steeper(slope, STEEP)
+    if (_steeper(slope, STEEP_BELOW) or edge) and exclude is not None and not kinks:
+        # the cubic's band may leave the level below it a lower bound: measure further down, between impacts
+        m_long = odd(LONG_PERIODS * period / dt, lo=m + 2)
+        _, good_long, Pn_long, gain_long = _residual_spectrum(x, m_long, LONG_DEGREE, exclude, f, need_clear=True)
+        if good_long is not None:
+            below = (gain_long > 0.5) & ~ok
+            Pn = np.where(below, Pn_long, Pn)
+            ok = ok | below
+            shape, edge, slope = _shape_below(f, Pn, ok, kinks)
+            steep = _steeper(slope, STEEP_BELOW)
+    L = 2 * m
+    lags = np.arange(L + 1)
+    Cos = np.cos(2 * np.pi * np.outer(f, lags))
     first = int(np.argmax(ok))
-    shape, edge = (None, False) if kinks else noise_shape(f, Pn, ok)
-    # still falling steeply where the band starts (log-log slope under STEEP: a low-pass sensor's tail,
-    # its knee hidden under the motion): the variance below cannot be measured, only bounded from below
-    meas = np.flatnonzero(ok & (Pn > 0))[:12]
-    steep = (not kinks and len(meas) >= 4
-             and float(np.polyfit(np.log(f[meas]), np.log(Pn[meas]), 1)[0]) < STEEP)
     Pn[:first] = shape[:first] if shape is not None else Pn[first]
-    # back to an autocovariance, scaled so the residual it implies has the measured spread
+    # back to an autocovariance, scaled so the cubic's residual it implies has the measured spread
     df = f[1] - f[0]
     wts = np.full(len(f), 2 * df)
     wts[[0, -1]] = df
@@ -243,7 +293,7 @@ def estimate_noise(x, period, dt, max_lag=None, spikes=0, exclude=None, kinks=Fa
     q = _quantum(x)
     if q > 0 and sigma < q / math.sqrt(12):  # a quantizer's noise at least, white
         sigma = q / math.sqrt(12)
-    return NoiseModel(sigma, rho, q, spikes, lower_bound=bool(steep or (edge and shape is not None)))
+    return NoiseModel(sigma, rho, q, spikes, lower_bound=bool(steep or edge))
 
 
 def velocity_noise(sigma_x, n, dt):

@@ -60,6 +60,45 @@ def test_noise_below_the_smoothers_band(kind):
     assert nm.sigma == pytest.approx(true, rel=0.25)
 
 
+def _lowpass_noise(rng, n, knee):
+    e = lfilter(*butter(2, knee / (FS / 2)), rng.standard_normal(n))
+    return e * 40e-6 / e.std()
+
+
+@pytest.mark.parametrize("knee", [90.0, 130.0])
+def test_noise_knee_below_the_cubics_band_measured_between_impacts(knee):
+    """A sensor's 2nd-order low-pass knee below the local cubic's band: from the cubic's residual alone the
+    level is only a lower bound (0.8-0.93 x here); once the impacts are known (exclude), the spectrum is
+    measured further down between them and the level is the true one (the noise's sample spread)."""
+    rng = np.random.default_rng(int(knee))
+    period = 2 * math.pi / OMEGA
+    t, x, jumps = jumping_flight(20.0, 0.1, rng, OMEGA, A, FS)
+    e = _lowpass_noise(rng, len(t), knee)
+    t0 = np.arange(len(t)) / FS
+    assert estimate_noise(A * np.sin(OMEGA * t0) + e, period, 1 / FS).lower_bound
+    near = np.zeros(len(t), bool)
+    near[jumps] = True
+    nm = estimate_noise(x + e, period, 1 / FS, exclude=near)
+    assert not nm.lower_bound
+    assert nm.sigma == pytest.approx(40e-6, rel=0.12)
+
+
+@pytest.mark.parametrize("omega", [36.9, 62.0])
+def test_noise_level_claimed_measured_only_when_it_is(omega):
+    """Knees from 40 to 130 Hz on two rigs: wherever the level is not flagged a lower bound it is the true
+    one to 15 %; where the band measured between impacts still starts above the knee, it is flagged."""
+    period = 2 * math.pi / omega
+    for knee in (40.0, 70.0, 90.0, 110.0, 130.0):
+        rng = np.random.default_rng(int(knee + omega))
+        t, x, jumps = jumping_flight(20.0, 0.1, rng, omega, A, FS)
+        near = np.zeros(len(t), bool)
+        near[jumps] = True
+        nm = estimate_noise(x + _lowpass_noise(rng, len(t), knee), period, 1 / FS, exclude=near)
+        assert nm.lower_bound or nm.sigma == pytest.approx(40e-6, rel=0.15), knee
+    assert nm.sigma == pytest.approx(40e-6, rel=0.15)  # 130 Hz: measured on both rigs
+    assert not nm.lower_bound
+
+
 def test_velocity_jumps_found_and_no_false_ones():
     rng = np.random.default_rng(7)
     period = 2 * math.pi / OMEGA
