@@ -188,6 +188,9 @@ def _restitution_bic(res, n):
 
 
 MAX_RESTITUTION = 1.1  # the largest restitution a curve may need (two errors below it) and still be one
+# the fastest change with impact speed a restitution law has, |d chi / d ln v| (two errors inside it): contact
+# laws give chi ~ v^-p with p up to 1/4 (plastic) or 1 - chi ~ v^(1/5) (viscoelastic), |d chi / d ln v| < 0.3
+MAX_RESTITUTION_SLOPE = 1.0
 
 
 def candidate_restitution(ctx: Ctx):
@@ -238,6 +241,19 @@ def candidate_restitution(ctx: Ctx):
                     note=f"the curve that fits needs a restitution of {chi_nodes[j]:.3g} +- "
                     f"{math.sqrt(abs(cov_chi[j, j])):.2g} at {nodes[j]:.3g} m/s: above 1 an impact gives energy, so "
                     "it is not a restitution law")
+    # a curve that changes faster than any contact law between two neighbouring nodes is a cliff fitted to
+    # another effect's imprint (the blind tune half's bc062, a guide's drag: chi 1.00 -> 0.59 +- 0.02 from
+    # 0.83 to 0.94 m/s, and the held-out half's clean bc2991: 1.21 -> 0.70 from 0.90 to 1.03 m/s, 2.6-3 beyond
+    # two errors per unit ln v; the tune halves' true restitution curves 0.16-0.26)
+    d_chi = np.diff(chi_nodes)
+    se_d = np.sqrt(np.abs(np.diag(cov_chi)[1:] + np.diag(cov_chi)[:-1] - 2 * np.diag(cov_chi, 1)))
+    steep = (np.abs(d_chi) - 2 * se_d) / np.diff(np.log(nodes))
+    if steep.max() > MAX_RESTITUTION_SLOPE:
+        j = int(np.argmax(steep))
+        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
+                    note=f"the curve that fits goes from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} "
+                    f"(+- {se_d[j]:.2g}) between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, faster than any contact "
+                    "law: it is not a restitution law")
     # a straight-line summary of the curve over the impacts (chi0 at zero speed, its fall per m/s)
     s = np.abs(wv)
     S = np.column_stack([np.ones_like(s), -s])

@@ -184,8 +184,9 @@ def restitution_of(v):
     return min(0.98, DAMPER["chi"] * (abs(v) / V_REF) ** -POWER_P)
 
 
-def simulate_damper(duration=8.0, fs=2000.0, seed=2):
-    """Primary and loose mass between two walls (rigid impacts, momentum kept, e(v) of the impact speed)."""
+def simulate_damper(duration=8.0, fs=2000.0, seed=2, law=restitution_of, speeds=None):
+    """Primary and loose mass between two walls (rigid impacts, momentum kept, e = law(v) of the impact
+    speed; each impact speed appended to `speeds` if given)."""
     F = cubic_friction(**PAPER)
     m, half = DAMPER["m"], DAMPER["d"] / 2
 
@@ -211,7 +212,9 @@ def simulate_damper(duration=8.0, fs=2000.0, seed=2):
         t, y = sol.t[-1], sol.y[:, -1].copy()
         if sol.status == 1:  # an impact: momentum kept, relative velocity reversed times e(v)
             V, V2 = y[1], y[3]
-            e = restitution_of(V - V2)
+            e = law(V - V2)
+            if speeds is not None:
+                speeds.append(abs(V - V2))
             P = M * V + m * V2
             y[1] = (P - m * e * (V - V2)) / (M + m)
             y[3] = y[1] + e * (V - V2)
@@ -235,6 +238,24 @@ def test_power_law_restitution_is_recovered(tmp_path):
     assert np.max(np.abs(np.interp(s, nodes, chi) - truth)) < tol, (nodes, chi, se)
     assert tol < 0.3 * (truth.max() - truth.min())  # the check is tighter than the law's own variation
     assert c["cv_gain"] > 0.05 and c["delta_bic"] > 10
+
+
+def test_a_cliff_in_the_restitution_is_not_taken_for_a_restitution_law(tmp_path):
+    """e dropping from 0.95 to 0.5 within 4 % of impact speed (|de / d ln v| ~ 11, where contact laws stay
+    under 0.3): the curve that fits it is set aside as no restitution law (the blind catalogue's false alarms
+    had such cliffs), with the reason; the power law above (|de / d ln v| = 0.3 e) is kept."""
+    speeds = []
+    simulate_damper(speeds=speeds)
+    v_step = float(np.median(speeds))
+
+    def cliff(v):
+        return 0.95 - 0.45 * min(1.0, max(0.0, (abs(v) - v_step) / (0.04 * v_step) + 0.5))
+
+    t, X = simulate_damper(law=cliff)
+    d = diagnose(load_recording(write(tmp_path, "cliff", t, X, PAPER, DAMPER)))
+    c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
+    assert not c["applicable"] and "faster than any contact law" in c["note"], c
+    assert d["verdict"]["effect"] != "restitution_velocity"
 
 
 def test_each_law_is_told_from_the_other_fitted_beside_it(runs):
