@@ -92,6 +92,8 @@ class Ctx:
     simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
     impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples
     pulses: Pulses | None = None  # an accelerometer's acceleration around each isolated impact
+    impacts_between_others: int = 0  # of the impacts, found by the gap search (runtime/gap_search.py)
+    free_flight_across_impacts: bool = False  # no window clear of impacts: the free flight fitted across them
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -241,6 +243,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     if not accel:  # a displacement's velocity is smoothed
         v = savgol_filter(x, odd(period / 8 / dt), 3, deriv=1, delta=dt)
     imp, keep, v2s, half, rm, detected, flights = None, None, None, None, 0.0, None, None
+    across = False
     if rec.rig.has_damper:
         half = rec.rig.clearance_m / 2
         rm = rec.rig.secondary_mass_kg / rec.rig.primary_mass_kg
@@ -306,7 +309,8 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                         break
                 if keep.sum() > 30 * wf_half:
                     break
-            if keep.sum() <= 30 * wf_half:
+            across = bool(keep.sum() <= 30 * wf_half)
+            if across:
                 log("impacts leave no free flight to fit: the free-flight group is fitted across them")
                 keep, support = None, SUPPORTS_DAMPER[0]
             elif support != SUPPORTS_DAMPER[0]:
@@ -329,7 +333,8 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
-              rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise)
+              rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise,
+              impacts_between_others=len(_gap_found or []), free_flight_across_impacts=across)
     if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)

@@ -63,6 +63,11 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         c.pop("_design", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
+    if ctx.noise is not None:  # the noise as a process: its kind, autocorrelation, whether sigma is a lower bound
+        baseline["noise"] = ctx.noise.as_dict()
+    if ctx.imp is not None:
+        baseline["impacts_between_others"] = ctx.impacts_between_others
+        baseline["free_flight_across_impacts"] = ctx.free_flight_across_impacts
     if ctx.impulse_width is not None:
         baseline["impulse_width_samples"] = ctx.impulse_width
     if ctx.visibility is not None:

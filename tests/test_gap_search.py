@@ -37,6 +37,7 @@ def test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps(tmp_pat
     added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
     assert len(added) >= 0.5 * missed_first.sum()
     assert (~_matched(added, true[:, 0])).sum() <= 1
+    assert ctx.impacts_between_others == len(added)  # what diagnose's JSON reports (baseline.impacts_between_others)
 
 
 @pytest.mark.parametrize("seed", [2088])
