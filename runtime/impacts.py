@@ -312,8 +312,9 @@ def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None,
 
 
 @numba.njit(cache=True)
-def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, out_end):
-    """Secondary flights under guide drag (generated kernel), each shot to reach the next wall position.
+def _dragged_flights(t_imp, pos, t0, dt, v1, rm, c_nd, mu_nd, x0w, x0w2, out_start, out_end):
+    """Secondary flights under guide drag (generated kernel: viscous c_nd, dry mu_nd, units k / omega and
+    k x0), each shot to reach the next wall position.
 
     Integrates y2' = a(y2 - y1(t)) with the primary's measured velocity y1 (samples from t0, step dt),
     semi-implicit steps of dt/2; the start velocity of each flight by secant iterations."""
@@ -336,7 +337,7 @@ def _dragged_flights(t_imp, pos, t0, dt, v1, rm, mu_nd, x0w, x0w2, out_start, ou
                     i = len(v1) - 2
                 fr = f - i
                 y1 = v1[i] * (1 - fr) + v1[i + 1] * fr
-                a = ext.secondary_friction_secondary_acceleration((v - y1) / x0w, rm, 0.0, mu_nd) * x0w2
+                a = ext.secondary_friction_secondary_acceleration((v - y1) / x0w, rm, c_nd, mu_nd) * x0w2
                 v += h * a
                 x += h * v
             return x, v

@@ -1,6 +1,6 @@
 """Rival effects fitted together: two candidates that each take up the same misfit alone (a general
 spring law and a general friction law in the free flight; a wrong clearance and a speed-dependent
-restitution in the impact law) are refitted side by side, and one is named only when it still adds
+restitution, or a wrong clearance and a guide's drag, in the impact law) are refitted side by side, and one is named only when it still adds
 Delta BIC > 10 beside the other while the other adds no more than 10 beside it."""
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def clearance_and_restitution(ctx: Ctx, nodes):
     clearance scaled and the restitution a curve through `nodes` (m/s of approach speed), each alone and
     both together, the scale minimised over the clearance candidate's range: a wrong clearance and a
     speed-dependent restitution both move the secondary's jumps, and fitted together the one missing is
-    the one that still takes up its part (dict: base, clearance, restitution, joint)."""
+    the one that still takes up its part (dict: base, clearance_asymmetry, restitution_velocity, joint)."""
     from scipy.optimize import minimize_scalar
 
     from .candidate_forms import node_weights
@@ -60,11 +60,63 @@ def clearance_and_restitution(ctx: Ctx, nodes):
                               method="bounded")
         return min(float(opt.fun), vals[j])
 
-    return {"base": chi2(1.0, "baseline"), "clearance": best_q("baseline"), "restitution": chi2(1.0, curve),
-            "joint": best_q(curve)}
+    return {"base": chi2(1.0, "baseline"), "clearance_asymmetry": best_q("baseline"),
+            "restitution_velocity": chi2(1.0, curve), "joint": best_q(curve)}
 
 
-RIVALS_IN_IMPACT_LAW = ("clearance_asymmetry", "restitution_velocity")
+def clearance_and_drag(ctx: Ctx, drag):
+    """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
+    clearance scaled and the secondary's guide dragged as the drag candidate found (`drag`: its params,
+    dry mu, viscous c / (m omega) or both), each alone and both together (the scale over the clearance
+    candidate's range, the drag from the candidate's values): a clearance too long and a drag both make the
+    secondary's flights take longer (dict: base, clearance_asymmetry, secondary_friction, joint)."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    from .candidates import MAX_VISCOUS_DRAG, dragged_flights
+
+    ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
+    omega = ctx.coef["omega"]
+    free = [k for k in ("mu", "c_over_m_omega") if k in drag]  # the drag's form
+    d0 = np.array([drag[k] for k in free])
+    bounds = [CLEARANCE_RANGE] + [(0.0, 1.0) if k == "mu" else (0.0, MAX_VISCOUS_DRAG) for k in free]
+
+    def chi2(p):
+        p = np.clip(p, [b[0] for b in bounds], [b[1] for b in bounds])
+        law = dict(zip(free, p[1:]))
+        fl = dragged_flights(ctx, law.get("mu", 0.0), clearance_scale=p[0], ok=ok0, c=law.get("c_over_m_omega", 0.0))
+        res = impact_law_residuals(ctx.imp, fl, omega, only=only0)
+        if res is None or len(res[0]) != len(sig0):
+            return 1e300
+        return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
+
+    grid = np.linspace(*CLEARANCE_RANGE, 31)
+    vals = [chi2(np.r_[q, 0.0 * d0]) for q in grid]
+    j = int(np.argmin(vals))
+    opt = minimize_scalar(lambda q: chi2(np.r_[q, 0.0 * d0]), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),
+                          method="bounded")
+    q_alone, clearance = (float(opt.x), float(opt.fun)) if opt.fun < vals[j] else (float(grid[j]), vals[j])
+    alone = minimize(lambda d: chi2(np.r_[1.0, d]), d0, method="L-BFGS-B", bounds=bounds[1:], options={"eps": 1e-4})
+    drag_alone = min(float(alone.fun), chi2(np.r_[1.0, d0]))
+    joint = min(clearance, drag_alone)
+    for start in (np.r_[q_alone, 0.0 * d0], np.r_[1.0, d0]):
+        r = minimize(chi2, start, method="L-BFGS-B", bounds=bounds, options={"eps": 1e-4})
+        joint = min(joint, float(r.fun))
+    return {"base": chi2(np.r_[1.0, 0.0 * d0]), "clearance_asymmetry": clearance, "secondary_friction": drag_alone,
+            "joint": joint}
+
+
+# pairs of impact-law effects that each take up the same misfit alone, and how to fit each pair together
+RIVALS_IN_IMPACT_LAW = {("clearance_asymmetry", "restitution_velocity"), ("clearance_asymmetry", "secondary_friction")}
+
+
+def rival_of(best, cands):
+    """The candidate that rivals `best` in the impact law and also takes up the misfit (Delta BIC > 10 and
+    the RMS gain, accepted or not), or None."""
+    DELTA_BIC, MIN_GAIN, _ = _rules()
+    names = {a if b == best["effect"] else b for a, b in RIVALS_IN_IMPACT_LAW if best["effect"] in (a, b)}
+    fits = [c for c in cands if c["effect"] in names and c is not best and c.get("applicable")
+            and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
+    return max(fits, key=lambda c: c["delta_bic"]) if fits else None
 
 
 def cannot_tell(wg, effects, why):
@@ -75,21 +127,29 @@ def cannot_tell(wg, effects, why):
             "units": units(wg.name), "ambiguous": list(effects)}
 
 
-def clearance_or_restitution(ctx: Ctx, pair, wg):
-    """Both take up the misfit: fitted together (candidates.clearance_and_restitution), one is named if it adds
-    Delta BIC > 10 beside the other and the other adds no more than 10 beside it (each gets `beside_other`,
-    the loser `named` False); None then, else the `unexplained` verdict saying why (both add: the recording
-    holds both, or cannot tell them apart; neither: each takes up the same misfit)."""
+def one_or_other(ctx: Ctx, pair, wg):
+    """Both of a rival pair take up the misfit: fitted together (clearance_and_restitution or
+    clearance_and_drag), one is named if it adds Delta BIC > 10 beside the other and the other adds no more
+    than 10 beside it (each gets `beside_other`, the loser `named` False); None then, else the
+    `unexplained` verdict saying why (both add: the recording holds both, or cannot tell them apart;
+    neither: each takes up the same misfit)."""
     DELTA_BIC, _, _ = _rules()
-    rest = next(c for c in pair if c["effect"] == "restitution_velocity")
-    n = int(rest["params"]["nodes"])
-    nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
-    x = clearance_and_restitution(ctx, nodes)
+    names = {c["effect"] for c in pair}
     L = math.log(max(len(ctx.il[0]), 2))
-    beside = {"clearance_asymmetry": x["restitution"] - x["joint"] - L,
-              "restitution_velocity": x["clearance"] - x["joint"] - (n - 1) * L}
-    a, b = RIVALS_IN_IMPACT_LAW
+    k = {"clearance_asymmetry": 1, "secondary_friction": 1}
+    if "restitution_velocity" in names:
+        rest = next(c for c in pair if c["effect"] == "restitution_velocity")
+        n = int(rest["params"]["nodes"])
+        nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
+        x = clearance_and_restitution(ctx, nodes)
+        k["restitution_velocity"] = n - 1
+    else:
+        drag = next(c for c in pair if c["effect"] == "secondary_friction")
+        x = clearance_and_drag(ctx, drag["params"])
+        k["secondary_friction"] = sum(key in drag["params"] for key in ("mu", "c_over_m_omega"))
+    a, b = sorted(names)
     rival = {a: b, b: a}
+    beside = {e: x[rival[e]] - x["joint"] - k[e] * L for e in names}
     pick = max(beside, key=beside.get)
     told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
     for c in pair:
@@ -97,9 +157,8 @@ def clearance_or_restitution(ctx: Ctx, pair, wg):
                              "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
     if told:
         return None
-    return cannot_tell(wg, RIVALS_IN_IMPACT_LAW, "each take it up: fitted together, the clearance adds Delta BIC "
-                       f"{beside['clearance_asymmetry']:.0f} beside the restitution curve, the curve "
-                       f"{beside['restitution_velocity']:.0f} beside the clearance, so the recording cannot tell which")
+    return cannot_tell(wg, (a, b), f"each take it up: fitted together, {a} adds Delta BIC {beside[a]:.0f} beside "
+                       f"{b}, which adds {beside[b]:.0f} beside it, so the recording cannot tell which")
 
 
 def spring_or_friction(ctx: Ctx, cands, best, wg):

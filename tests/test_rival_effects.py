@@ -33,3 +33,37 @@ def test_the_simulators_effect_is_the_one_that_adds_beside_its_rival(tmp_path, s
     if label == "clearance_asymmetry":  # the sheet's clearance is off by the truth's factor
         true_over_sheet = truth["true"]["d"] / sheet["clearance_m"]
         assert abs(cands[label]["params"]["clearance_over_sheet"] / true_over_sheet - 1) < 0.02
+
+
+def test_a_guides_drag_adds_beside_a_clearance_that_also_takes_it_up(tmp_path):
+    """Blind seed 2078 (accelerometer, 0.3 %; the simulator's drag Coulomb mu 0.063 plus viscous): a
+    clearance alone also takes up much of the misfit; fitted together, the drag adds beside the clearance
+    and the clearance adds nothing beside the drag, so the drag is named."""
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2078)
+    assert truth["label"] == "secondary_friction"
+    d = diagnose(load_recording(csv, rig))
+    cands = {c["effect"]: c for c in d["candidates"]}
+    assert d["verdict"]["effect"] == "secondary_friction"
+    assert cands["clearance_asymmetry"]["accepted"]
+    b = cands["secondary_friction"]["beside_other"]
+    assert b["other"] == "clearance_asymmetry" and b["delta_bic"] > 10 >= b["other_delta_bic"]
+
+
+@pytest.mark.parametrize("seed", [2028, 60])
+def test_a_viscous_drag_is_fitted_as_one(tmp_path, seed):
+    """Blind seeds 2028 and 60 (accelerometers, 0.1 %): the simulator's drag is purely viscous,
+    c / (m omega) 0.094 and 0.36; the drag candidate picks a viscous law (alone or beside a dry part
+    that stays small) and its c to 25 %. A dry drag alone, the old candidate, found mu = 0 on such
+    recordings of the tune halves."""
+    from impactdamper.runtime.baseline import build_context
+    from impactdamper.runtime.candidates import candidate_secondary_friction
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    drag = truth["true"]["drag"]
+    assert truth["label"] == "secondary_friction" and drag["mu"] == 0
+    c_true = truth["strength"]  # c / (m omega), tests/blind_catalogue.py
+    res = candidate_secondary_friction(build_context(load_recording(csv, rig)))
+    p = res["params"]
+    assert "c_over_m_omega" in p, p
+    assert abs(p["c_over_m_omega"] / c_true - 1) < 0.25, (p, c_true)
+    assert p.get("mu", 0.0) < 0.05  # the blind catalogue's dry drags: mu 0.03-0.25
