@@ -19,6 +19,19 @@ def _rules():
     return verdict.DELTA_BIC, verdict.MIN_GAIN, verdict.units
 
 
+# fitted beside the one named, its rival may still take up this share of what the named one adds: at 0.1 %
+# noise a curve's imperfect form leaves a little the rival takes up (blind tune half's bc2136, a
+# restitution: 6337 beside the clearance, the clearance 21 beside it), no more
+RIVAL_SHARE = 0.05
+
+
+def told_apart(mine, theirs):
+    """Whether a law adding Delta BIC `mine` beside its rival, which adds `theirs` beside it, is the one:
+    more than 10, while the rival adds no more than 10 or RIVAL_SHARE of it."""
+    DELTA_BIC, _, _ = _rules()
+    return mine > DELTA_BIC and theirs <= max(DELTA_BIC, RIVAL_SHARE * mine)
+
+
 def partial_chi2(ctx: Ctx, design, other):
     """How much the law with weak-form columns `design` still takes up (chi^2, the free-flight group's
     count, residuals capped as the verdict caps them) with the law of columns `other` fitted beside it."""
@@ -130,10 +143,9 @@ def cannot_tell(wg, effects, why):
 def one_or_other(ctx: Ctx, pair, wg):
     """Both of a rival pair take up the misfit: fitted together (clearance_and_restitution or
     clearance_and_drag), one is named if it adds Delta BIC > 10 beside the other and the other adds no more
-    than 10 beside it (each gets `beside_other`, the loser `named` False); None then, else the
-    `unexplained` verdict saying why (both add: the recording holds both, or cannot tell them apart;
+    than 10 (or RIVAL_SHARE of it) beside it (each gets `beside_other`, the loser `named` False); None
+    then, else the `unexplained` verdict saying why (both add: the recording holds both, or cannot tell them apart;
     neither: each takes up the same misfit)."""
-    DELTA_BIC, _, _ = _rules()
     names = {c["effect"] for c in pair}
     L = math.log(max(len(ctx.il[0]), 2))
     k = {"clearance_asymmetry": 1, "secondary_friction": 1}
@@ -151,7 +163,7 @@ def one_or_other(ctx: Ctx, pair, wg):
     rival = {a: b, b: a}
     beside = {e: x[rival[e]] - x["joint"] - k[e] * L for e in names}
     pick = max(beside, key=beside.get)
-    told = beside[pick] > DELTA_BIC >= beside[rival[pick]]
+    told = told_apart(beside[pick], beside[rival[pick]])
     for c in pair:
         c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
                              "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
@@ -180,7 +192,7 @@ def spring_or_friction(ctx: Ctx, cands, best, wg):
         best["beside_other"] = {"other": other["effect"], "delta_bic": mine - best["_design"].shape[1] * math.log(n),
                                 "other_delta_bic": theirs - other["_design"].shape[1] * math.log(n)}
         b = best["beside_other"]
-        if not b["delta_bic"] > DELTA_BIC >= b["other_delta_bic"]:
+        if not told_apart(b["delta_bic"], b["other_delta_bic"]):
             return cannot_tell(wg, (best["effect"], other["effect"]), f"each take it up: fitted together, "
                                f"{best['effect']} adds Delta BIC {b['delta_bic']:.0f} to {other['effect']}, which "
                                f"adds {b['other_delta_bic']:.0f} to it, so the recording cannot tell which")

@@ -67,3 +67,16 @@ def test_a_viscous_drag_is_fitted_as_one(tmp_path, seed):
     assert "c_over_m_omega" in p, p
     assert abs(p["c_over_m_omega"] / c_true - 1) < 0.25, (p, c_true)
     assert p.get("mu", 0.0) < 0.05  # the blind catalogue's dry drags: mu 0.03-0.25
+
+
+def test_a_rival_taking_up_a_sliver_beside_a_strong_law_does_not_hide_it(tmp_path):
+    """Blind seed 2136 (accelerometer, 0.1 %; an exponential restitution curve): fitted together, the curve
+    adds thousands of Delta BIC beside the clearance, the clearance a few tens beside it (the curve's form
+    is not the simulator's): the curve is named, as its rival takes up under 5 % of what it adds."""
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2136)
+    assert truth["label"] == "restitution_velocity"
+    d = diagnose(load_recording(csv, rig))
+    b = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")["beside_other"]
+    assert b["other"] == "clearance_asymmetry" and b["other_delta_bic"] > 10  # the absolute rule alone: unexplained
+    assert b["other_delta_bic"] < 0.05 * b["delta_bic"]
+    assert d["verdict"]["effect"] == "restitution_velocity"
