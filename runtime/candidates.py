@@ -519,8 +519,11 @@ def explain(effect, params, errors):
         return ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
                          for k, v in items if isinstance(v, (int, float)))
 
-    ps = fmt((k, v) for k, v in params.items() if "sheet" not in k)
-    sheet = fmt((k, v) for k, v in params.items() if "sheet" in k)
+    def read(k):  # a value read from the rig sheet (belt_speed_sheet_m_per_s), not a fitted ratio to it
+        return "sheet" in k and "over_sheet" not in k
+
+    ps = fmt((k, v) for k, v in params.items() if not read(k))
+    sheet = fmt((k, v) for k, v in params.items() if read(k))
     if sheet:
         ps += f"; from the rig sheet: {sheet}"
     return f"left out: {eff.physics}. Fitted: {ps}."
