@@ -230,13 +230,15 @@ def candidate_restitution(ctx: Ctx):
     cov_p = np.linalg.pinv((F * wts[:, None]).T @ (F * wts[:, None])) * max(float(np.mean((r[half:] / sig[half:]) ** 2)), 1.0)
     cov_chi = cov_p * (1 + q) ** 2
     # a coefficient of restitution above 1 would have each such impact give energy: a curve that needs one
-    # (beyond two of its errors and a tenth more for the slowest impacts, whose speeds are the least sure)
-    # is not a restitution law but another effect's imprint on the impact law (the blind held-out half's
+    # (beyond two of its errors and a tenth more) is not a restitution law but another effect's imprint on the impact law (the blind held-out half's
     # bc2889, a clearance 9 % short: nodes 1.35 and 1.53 +- 0.06; on the tune halves the true restitution
     # curves reach 1.04 at most)
-    above = chi_nodes - 2 * np.sqrt(np.abs(np.diag(cov_chi)))
+    # (not at the slowest node: its approach speeds are the smallest and share the error of the secondary's
+    # flight with its jump, which pulls the node up beyond its stated error; on the tune halves' clean
+    # recordings it lands at 1.3-3.5 where the truth is 0.75, on a true power law capped at 1, 1.34 +- 0.07)
+    above = (chi_nodes - 2 * np.sqrt(np.abs(np.diag(cov_chi))))[1:]
     if above.max() > MAX_RESTITUTION:
-        j = int(np.argmax(above))
+        j = 1 + int(np.argmax(above))
         return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
                     note=f"the curve that fits needs a restitution of {chi_nodes[j]:.3g} +- "
                     f"{math.sqrt(abs(cov_chi[j, j])):.2g} at {nodes[j]:.3g} m/s: above 1 an impact gives energy, so "
@@ -247,9 +249,9 @@ def candidate_restitution(ctx: Ctx):
     # two errors per unit ln v; the tune halves' true restitution curves 0.16-0.26)
     d_chi = np.diff(chi_nodes)
     se_d = np.sqrt(np.abs(np.diag(cov_chi)[1:] + np.diag(cov_chi)[:-1] - 2 * np.diag(cov_chi, 1)))
-    steep = (np.abs(d_chi) - 2 * se_d) / np.diff(np.log(nodes))
-    if steep.max() > MAX_RESTITUTION_SLOPE:
-        j = int(np.argmax(steep))
+    steep = ((np.abs(d_chi) - 2 * se_d) / np.diff(np.log(nodes)))[1:]  # (the slowest node: as above)
+    if len(steep) and steep.max() > MAX_RESTITUTION_SLOPE:
+        j = 1 + int(np.argmax(steep))
         return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
                     note=f"the curve that fits goes from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} "
                     f"(+- {se_d[j]:.2g}) between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, faster than any contact "

@@ -271,3 +271,21 @@ def test_each_law_is_told_from_the_other_fitted_beside_it(runs):
             assert b is not None and b["other"] == other
         if b is not None:
             assert b["delta_bic"] > 10 and b["delta_bic"] > b["other_delta_bic"]
+
+
+def test_the_slowest_node_does_not_decide_whether_a_curve_is_a_restitution_law(tmp_path):
+    """Blind seed 3145 (0.1 % noise, displacement): e = chi (v / v_ref)^-0.44, capped at 1 by the simulator.
+    The fitted curve's slowest node (the smallest approach speeds, whose error the secondary's flight shares
+    with its jump) comes out well above 1 (on clean recordings of the tune halves 1.3-3.5 where the truth
+    is 0.75); judged on it, the true restitution was set aside as 'an impact giving energy' and a clearance
+    named instead. Judged on the other nodes, the restitution is named."""
+    import blind_catalogue as bc
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 3145)
+    assert truth["label"] == "restitution_velocity"
+    d = diagnose(load_recording(csv, rig))
+    c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
+    assert c["applicable"], c
+    p, e = c["params"], c["errors"]
+    assert p["chi_node1"] - 2 * e["chi_node1"] > 1.1  # the slowest node alone would have ruled it out
+    assert d["verdict"]["effect"] == "restitution_velocity"
