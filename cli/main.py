@@ -33,8 +33,9 @@ def emit(args, data: dict, human: str):
     text = json.dumps(_clean(data), indent=2) + "\n"
     if args.json == "-":
         sys.stdout.write(text)
-    else:
+    else:  # the file holds the data; the reader still sees the answer
         write_atomic(Path(args.json), text)
+        print(human)
         print(f"wrote {args.json}", file=sys.stderr)
 
 

@@ -205,3 +205,10 @@ def test_debug_after_the_command_is_explained(capsys):
     with pytest.raises(SystemExit) as e:
         main(["solve", "--d0", "1", "--rm", "0.1", "--chi", "0.8", "--debug"])
     assert e.value.code == 2 and "--debug goes before the command" in capsys.readouterr().err
+
+
+def test_json_to_a_file_still_prints_the_answer(tmp_path, capsys):
+    code, out, err = run(["limit-cycle", f"--json={tmp_path / 'lc.json'}"], capsys)
+    assert code == 0 and "wrote" in err
+    assert json.loads((tmp_path / "lc.json").read_text())["A1"] > 0
+    assert out.strip() and not out.lstrip().startswith("{")  # the human summary, not the JSON

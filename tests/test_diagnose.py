@@ -151,3 +151,30 @@ def test_real_recordings(tmp_path, stem, expected):
     if stem == "k168Nm_v42":  # the belt speed is fitted from the stick phases, the file name says 42 um/s
         p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
         assert p["belt_speed_m_per_s"] == pytest.approx(42e-6, rel=0.1)
+
+
+def _documented_keys():
+    """The keys docs/diagnose-output.md lists without a condition ("- `a.b`: ..." items), as
+    (section, key): section "candidates" for the keys of each candidate entry, else "" (the top level)."""
+    import re
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "diagnose-output.md").read_text()
+    keys, section = [], ""
+    for line in text.splitlines():
+        if line.startswith("## "):
+            section = "candidates" if "candidates" in line else ""
+        m = re.match(r"- `([a-z_.]+)`(?:, `([a-z_.]+)`)?(?:, `([a-z_.]+)`)?( \(when| \(on an)?", line)
+        if m and not m.group(4):
+            keys += [(section, k) for k in m.groups()[:3] if k]
+    return keys
+
+
+def test_the_documented_output_keys_are_in_the_output(results):
+    d, _ = results["clean, damper"]
+    keys = _documented_keys()
+    assert {("", "baseline.noise"), ("", "baseline.impacts_between_others"), ("candidates", "applicable")} <= set(keys)
+    for section, key in keys:
+        for node in (d["candidates"] if section else [d]):
+            for part in key.split("."):
+                assert isinstance(node, dict) and part in node, key
+                node = node[part]
