@@ -223,6 +223,11 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     limits = {k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
+    if eid == "stick_slip":
+        # its evidence is the stick phases (the belt speed held), not the size of a parameter: a limit from
+        # the errors of its belt speed and static excess read as "nothing larger" where it was named
+        # with far smaller values (k168Nm_v42: s_static 0.0145, such a 'limit' 2.4)
+        limits = {}
     return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups), "detection_limit": limits,
             "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
