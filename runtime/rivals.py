@@ -1,7 +1,8 @@
 """Rival effects fitted together: two candidates that each take up the same misfit alone (a general
 spring law and a general friction law in the free flight; a wrong clearance and a speed-dependent
-restitution, or a wrong clearance and a guide's drag, in the impact law) are refitted side by side, and one is named only when it still adds
-Delta BIC > 10 beside the other while the other adds no more than 10 beside it."""
+restitution, or a wrong clearance and a guide's drag, in the impact law) are refitted side by side,
+and one is named only when it still adds Delta BIC > 10 beside the other while the other adds no more
+than 10 (or RIVAL_SHARE of what the first adds) beside it."""
 from __future__ import annotations
 
 import math
@@ -85,7 +86,7 @@ def clearance_and_drag(ctx: Ctx, drag):
     secondary's flights take longer (dict: base, clearance_asymmetry, secondary_friction, joint)."""
     from scipy.optimize import minimize, minimize_scalar
 
-    from .candidates import MAX_VISCOUS_DRAG, dragged_flights
+    from .guide_drag import MAX_VISCOUS_DRAG, dragged_flights
 
     ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
     omega = ctx.coef["omega"]
@@ -142,10 +143,9 @@ def cannot_tell(wg, effects, why):
 
 def one_or_other(ctx: Ctx, pair, wg):
     """Both of a rival pair take up the misfit: fitted together (clearance_and_restitution or
-    clearance_and_drag), one is named if it adds Delta BIC > 10 beside the other and the other adds no more
-    than 10 (or RIVAL_SHARE of it) beside it (each gets `beside_other`, the loser `named` False); None
-    then, else the `unexplained` verdict saying why (both add: the recording holds both, or cannot tell them apart;
-    neither: each takes up the same misfit)."""
+    clearance_and_drag), one is named if told_apart (each gets `beside_other`, the loser `named` False);
+    None then, else the `unexplained` verdict saying why (both add: the recording holds both, or cannot
+    tell them apart; neither: each takes up the same misfit)."""
     names = {c["effect"] for c in pair}
     L = math.log(max(len(ctx.il[0]), 2))
     k = {"clearance_asymmetry": 1, "secondary_friction": 1}

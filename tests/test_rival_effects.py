@@ -56,7 +56,7 @@ def test_a_viscous_drag_is_fitted_as_one(tmp_path, seed):
     that stays small) and its c to 25 %. A dry drag alone, the old candidate, found mu = 0 on such
     recordings of the tune halves."""
     from impactdamper.runtime.baseline import build_context
-    from impactdamper.runtime.candidates import candidate_secondary_friction
+    from impactdamper.runtime.guide_drag import candidate as candidate_secondary_friction
 
     csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
     drag = truth["true"]["drag"]
