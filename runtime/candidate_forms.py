@@ -229,33 +229,34 @@ def candidate_restitution(ctx: Ctx):
     wts = 1 / (sig[half:] * ctx.coef["omega"])
     cov_p = np.linalg.pinv((F * wts[:, None]).T @ (F * wts[:, None])) * max(float(np.mean((r[half:] / sig[half:]) ** 2)), 1.0)
     cov_chi = cov_p * (1 + q) ** 2
+    # Two checks that a curve is a restitution law at all, neither at the slowest node: its approach speeds
+    # are the smallest and share the error of the secondary's flight with its jump, which pulls the node up
+    # beyond its stated error (on the tune halves' clean recordings to 1.3-3.5 where the truth is 0.75; on
+    # a true power law capped at 1, to 1.34 +- 0.07).
+    def not_a_law(why):
+        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
+                    note=f"the curve that fits {why}: it is not a restitution law")
+
     # a coefficient of restitution above 1 would have each such impact give energy: a curve that needs one
-    # (beyond two of its errors and a tenth more) is not a restitution law but another effect's imprint on the impact law (the blind held-out half's
-    # bc2889, a clearance 9 % short: nodes 1.35 and 1.53 +- 0.06; on the tune halves the true restitution
-    # curves reach 1.04 at most)
-    # (not at the slowest node: its approach speeds are the smallest and share the error of the secondary's
-    # flight with its jump, which pulls the node up beyond its stated error; on the tune halves' clean
-    # recordings it lands at 1.3-3.5 where the truth is 0.75, on a true power law capped at 1, 1.34 +- 0.07)
+    # (beyond two of its errors and a tenth more) is another effect's imprint on the impact law (the blind
+    # held-out half's bc2889, a clearance 9 % short: nodes 1.35 and 1.53 +- 0.06; on the tune halves the
+    # true restitution curves reach 1.04 at most)
     above = (chi_nodes - 2 * np.sqrt(np.abs(np.diag(cov_chi))))[1:]
     if above.max() > MAX_RESTITUTION:
         j = 1 + int(np.argmax(above))
-        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
-                    note=f"the curve that fits needs a restitution of {chi_nodes[j]:.3g} +- "
-                    f"{math.sqrt(abs(cov_chi[j, j])):.2g} at {nodes[j]:.3g} m/s: above 1 an impact gives energy, so "
-                    "it is not a restitution law")
+        return not_a_law(f"needs a restitution of {chi_nodes[j]:.3g} +- {math.sqrt(abs(cov_chi[j, j])):.2g} at "
+                         f"{nodes[j]:.3g} m/s, and above 1 an impact gives energy")
     # a curve that changes faster than any contact law between two neighbouring nodes is a cliff fitted to
     # another effect's imprint (the blind tune half's bc062, a guide's drag: chi 1.00 -> 0.59 +- 0.02 from
     # 0.83 to 0.94 m/s, and the held-out half's clean bc2991: 1.21 -> 0.70 from 0.90 to 1.03 m/s, 2.6-3 beyond
     # two errors per unit ln v; the tune halves' true restitution curves 0.16-0.26)
     d_chi = np.diff(chi_nodes)
     se_d = np.sqrt(np.abs(np.diag(cov_chi)[1:] + np.diag(cov_chi)[:-1] - 2 * np.diag(cov_chi, 1)))
-    steep = ((np.abs(d_chi) - 2 * se_d) / np.diff(np.log(nodes)))[1:]  # (the slowest node: as above)
+    steep = ((np.abs(d_chi) - 2 * se_d) / np.diff(np.log(nodes)))[1:]  # (not from the slowest node)
     if len(steep) and steep.max() > MAX_RESTITUTION_SLOPE:
         j = 1 + int(np.argmax(steep))
-        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
-                    note=f"the curve that fits goes from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} "
-                    f"(+- {se_d[j]:.2g}) between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, faster than any contact "
-                    "law: it is not a restitution law")
+        return not_a_law(f"goes from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} (+- {se_d[j]:.2g}) "
+                         f"between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, faster than any contact law")
     # a straight-line summary of the curve over the impacts (chi0 at zero speed, its fall per m/s)
     s = np.abs(wv)
     S = np.column_stack([np.ones_like(s), -s])

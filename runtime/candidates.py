@@ -373,7 +373,11 @@ def candidate_stick_slip(ctx: Ctx):
     return dict(group=g, k=3 if fitted is not None else 2, params=params,
                 errors={"belt_speed_m_per_s": V_err,
                         "s_static": float(np.nanstd(rel) / math.sqrt(max(1, len(ends))))},
-                cv_gain=float(np.mean(gains)), mask=mask)
+                cv_gain=float(np.mean(gains)), mask=mask,
+                # its evidence is the stick phases (the belt speed held), not the size of a parameter: a
+                # limit from these errors read "nothing larger than s_static 2.4" on k168Nm_v42, named
+                # with 0.0145
+                limit_from_errors=False)
 
 
 FITTERS = {

@@ -113,22 +113,23 @@ def candidate(ctx: Ctx):
     pb, gb, eb, cvb = _drag_both(ctx, ok, start)
     logn = math.log(max(len(g.r), 2))
     both = gb is not None and float(np.sum(gb.z2)) + 2 * logn < float(np.sum(g.z2)) + logn
+
+    def keyed(**by_form):  # a drag's values under their reported names: as fitted, and in model units
+        out = {}
+        if "dry" in by_form:
+            out.update(mu=by_form["dry"], mu_drag=by_form["dry"] * to_nd)
+        if "viscous" in by_form:
+            out.update(c_over_m_omega=by_form["viscous"], c_drag=by_form["viscous"] * ctx.rm)
+        return out
+
     if both:
         g, cv, k_il = gb, cvb, 2
-        params = {"mu": pb[0], "mu_drag": pb[0] * to_nd, "c_over_m_omega": pb[1], "c_drag": pb[1] * ctx.rm}
-        errors = {"mu": eb[0], "mu_drag": eb[0] * to_nd, "c_over_m_omega": eb[1], "c_drag": eb[1] * ctx.rm}
+        params, errors = keyed(dry=pb[0], viscous=pb[1]), keyed(dry=eb[0], viscous=eb[1])
     else:
         k_il = 1
-        if form == "dry":
-            params, errors = {"mu": q, "mu_drag": q * to_nd}, {"mu": err, "mu_drag": err * to_nd}
-        else:
-            params, errors = ({"c_over_m_omega": q, "c_drag": q * ctx.rm},
-                              {"c_over_m_omega": err, "c_drag": err * ctx.rm})
+        params = keyed(**{form: q})
         # the other form's error too: a detection limit for each form of drag
-        for f, (_, _, e, _) in usable.items():
-            if f != form:
-                errors.update({"mu": e, "mu_drag": e * to_nd} if f == "dry" else
-                              {"c_over_m_omega": e, "c_drag": e * ctx.rm})
+        errors = keyed(**{form: err}) | keyed(**{f: r[2] for f, r in usable.items() if f != form})
     groups = {"impact_law": g}
     # the guide is part of the primary: between impacts it feels the reaction of the same drag
     ff = candidate_free_flight(ctx, "secondary_friction", ("c_drag", "mu_drag"), True)
@@ -136,5 +137,4 @@ def candidate(ctx: Ctx):
         groups["free_flight"] = ff["group"]
         params.update({"c_drag (free flight)": ff["params"]["c_drag"], "mu_drag (free flight)": ff["params"]["mu_drag"]})
         errors.update({"c_drag (free flight)": ff["errors"]["c_drag"], "mu_drag (free flight)": ff["errors"]["mu_drag"]})
-    return dict(groups=groups, k=k_il + (2 if ff is not None else 0), params=params, errors=errors, cv_gain=cv,
-                drag_form="both" if both else form)
+    return dict(groups=groups, k=k_il + (2 if ff is not None else 0), params=params, errors=errors, cv_gain=cv)

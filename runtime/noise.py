@@ -257,13 +257,12 @@ def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False):
     # the level from the residuals' median spread (undetected impacts touch a minority of samples),
     # the shape of the spectrum from their products
     level = (1.4826 * float(np.median(np.abs(r[good] - np.median(r[good]))))) ** 2
-    # spectra on a grid: the residual's (a tapered autocovariance), the filter's gain |1 - S|^2; the
-    # noise's is their ratio where the filter passes it; below, where the fit takes the noise for
-    # motion, the sensor's spectral shape fitted where it is measured (noise_shape), else flat
+    # the noise's spectrum where the cubic passes it (_residual_spectrum); below, where the fit takes the
+    # noise for motion, the sensor's spectral shape fitted where it is measured (noise_shape), else flat
     ok = gain > 0.5
     shape, edge, slope = _shape_below(f, Pn, ok, kinks)
     steep = _steeper(slope, STEEP)
-    if (_steeper(slope, STEEP_BELOW) or edge) and exclude is not None and not kinks:
+    if (_steeper(slope, STEEP_BELOW) or edge) and exclude is not None:  # (with kinks: no slope, no edge)
         # the cubic's band may leave the level below it a lower bound: measure further down, between impacts
         m_long = odd(LONG_PERIODS * period / dt, lo=m + 2)
         _, good_long, Pn_long, gain_long = _residual_spectrum(x, m_long, LONG_DEGREE, exclude, f, need_clear=True)

@@ -45,14 +45,24 @@ def partial_chi2(ctx: Ctx, design, other):
     return chi2(other) - chi2(np.column_stack([design, other]))
 
 
+def best_clearance_scale(chi2):
+    """(scale, chi2 there) minimising chi2(scale) over the clearance candidate's range: a grid, then
+    bounded between the best point's neighbours."""
+    from scipy.optimize import minimize_scalar
+
+    grid = np.linspace(*CLEARANCE_RANGE, 31)
+    vals = [chi2(q) for q in grid]
+    j = int(np.argmin(vals))
+    opt = minimize_scalar(chi2, bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]), method="bounded")
+    return (float(opt.x), float(opt.fun)) if opt.fun < vals[j] else (float(grid[j]), vals[j])
+
+
 def clearance_and_restitution(ctx: Ctx, nodes):
     """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
     clearance scaled and the restitution a curve through `nodes` (m/s of approach speed), each alone and
     both together, the scale minimised over the clearance candidate's range: a wrong clearance and a
     speed-dependent restitution both move the secondary's jumps, and fitted together the one missing is
     the one that still takes up its part (dict: base, clearance_asymmetry, restitution_velocity, joint)."""
-    from scipy.optimize import minimize_scalar
-
     from .candidate_forms import node_weights
 
     ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
@@ -66,16 +76,9 @@ def clearance_and_restitution(ctx: Ctx, nodes):
             return 1e300
         return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
 
-    def best_q(model):
-        grid = np.linspace(*CLEARANCE_RANGE, 31)
-        vals = [chi2(q, model) for q in grid]
-        j = int(np.argmin(vals))
-        opt = minimize_scalar(lambda q: chi2(q, model), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),
-                              method="bounded")
-        return min(float(opt.fun), vals[j])
-
-    return {"base": chi2(1.0, "baseline"), "clearance_asymmetry": best_q("baseline"),
-            "restitution_velocity": chi2(1.0, curve), "joint": best_q(curve)}
+    return {"base": chi2(1.0, "baseline"),
+            "clearance_asymmetry": best_clearance_scale(lambda q: chi2(q, "baseline"))[1],
+            "restitution_velocity": chi2(1.0, curve), "joint": best_clearance_scale(lambda q: chi2(q, curve))[1]}
 
 
 def clearance_and_drag(ctx: Ctx, drag):
@@ -84,7 +87,7 @@ def clearance_and_drag(ctx: Ctx, drag):
     dry mu, viscous c / (m omega) or both), each alone and both together (the scale over the clearance
     candidate's range, the drag from the candidate's values): a clearance too long and a drag both make the
     secondary's flights take longer (dict: base, clearance_asymmetry, secondary_friction, joint)."""
-    from scipy.optimize import minimize, minimize_scalar
+    from scipy.optimize import minimize
 
     from .guide_drag import MAX_VISCOUS_DRAG, dragged_flights
 
@@ -103,12 +106,7 @@ def clearance_and_drag(ctx: Ctx, drag):
             return 1e300
         return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
 
-    grid = np.linspace(*CLEARANCE_RANGE, 31)
-    vals = [chi2(np.r_[q, 0.0 * d0]) for q in grid]
-    j = int(np.argmin(vals))
-    opt = minimize_scalar(lambda q: chi2(np.r_[q, 0.0 * d0]), bounds=(grid[max(0, j - 1)], grid[min(30, j + 1)]),
-                          method="bounded")
-    q_alone, clearance = (float(opt.x), float(opt.fun)) if opt.fun < vals[j] else (float(grid[j]), vals[j])
+    q_alone, clearance = best_clearance_scale(lambda q: chi2(np.r_[q, 0.0 * d0]))
     alone = minimize(lambda d: chi2(np.r_[1.0, d]), d0, method="L-BFGS-B", bounds=bounds[1:], options={"eps": 1e-4})
     drag_alone = min(float(alone.fun), chi2(np.r_[1.0, d0]))
     joint = min(clearance, drag_alone)

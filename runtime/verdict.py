@@ -220,14 +220,11 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # standard error s takes (p / s)^2 off the chi^2 of the group (Fisher information of the parameter,
     # as the fitter's standard error gives it); named it is once that passes every rule above
     need = math.sqrt(naming_chi2(res["k"], n_tot, g0.n_eff, g.misfit, lim[main]))
-    limits = {k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
+    # (none from a fitter whose evidence is not the size of a parameter: limit_from_errors False)
+    limits = ({k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
+              if res.get("limit_from_errors", True) else {})
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
-    if eid == "stick_slip":
-        # its evidence is the stick phases (the belt speed held), not the size of a parameter: a limit from
-        # the errors of its belt speed and static excess read as "nothing larger" where it was named
-        # with far smaller values (k168Nm_v42: s_static 0.0145, such a 'limit' 2.4)
-        limits = {}
     return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups), "detection_limit": limits,
             "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
@@ -298,8 +295,8 @@ def decide(ctx: Ctx, cands, mismatch):
     # clearance and a guide's drag: when the best is one of a pair and the other also takes up the misfit
     # (accepted or not: the blind held-out half's bc2509, a clearance, had the restitution accepted and the
     # clearance short of it), both are fitted together; the one named must still add Delta BIC > 10 beside
-    # the other, and the other no more than 10 (behind a better candidate elsewhere, e.g. a contact, they
-    # only follow it). The drag's pair from the held-out half 2899-3023's bc2911: a drag named a clearance,
+    # the other, and the other no more than 10 or its RIVAL_SHARE (rivals.told_apart; behind a better
+    # candidate elsewhere, e.g. a contact, they only follow it). The drag's pair from the held-out half 2899-3023's bc2911: a drag named a clearance,
     # Delta BIC 1207 against 960, a hair inside the AMBIGUOUS ratio below
     compared = set()
     while ok and ctx.il is not None:

@@ -151,6 +151,7 @@ def test_real_recordings(tmp_path, stem, expected):
     if stem == "k168Nm_v42":  # the belt speed is fitted from the stick phases, the file name says 42 um/s
         p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
         assert p["belt_speed_m_per_s"] == pytest.approx(42e-6, rel=0.1)
+        assert "stick_slip" not in d["detection_limits"]  # named by its stick phases, not by a strength
 
 
 def _documented_keys():
