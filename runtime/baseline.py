@@ -94,6 +94,7 @@ class Ctx:
     pulses: Pulses | None = None  # an accelerometer's acceleration around each isolated impact
     impacts_between_others: int = 0  # of the impacts, found by the gap search (runtime/gap_search.py)
     free_flight_across_impacts: bool = False  # no window clear of impacts: the free flight fitted across them
+    friction_free_fit: dict | None = None  # alpha, beta, gamma fitted without the sheet's (coef: held to it)
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -225,6 +226,34 @@ def impulse_group(pulses: Pulses, Tc, accel_noise, K=0, shape=None) -> Group:
                  r.size * share / accel_noise.tau, block)
 
 
+FRICTION_SD_FLOOR = 0.1  # of the largest friction term's force at the motion's amplitude: a coefficient near 0
+
+
+def _hold_friction_to_sheet(wf, rig, free_coef, r):
+    """The sheet's alpha, beta, gamma as a Gaussian prior on the free-flight fit, one standard deviation
+    the sheet's tolerance of each (no tighter than FRICTION_SD_FLOOR of the largest term's share of the
+    force at the motion's velocity amplitude, for a coefficient near zero).
+
+    Why: on a near-harmonic motion u^2 and u'^2 both are a constant and a second harmonic, so an even law of
+    the displacement and the X'^2 friction term take each other's place (the spring's even detection limit
+    was 5x its odd one on the blind tune halves), and a friction law beyond the cubic is mostly taken up by
+    refitting the cubic. A sheet that gives the friction settles what the motion cannot."""
+    w = free_coef["omega"]
+    x0 = free_coef["x0"]
+    nd = np.array([rig.friction[k] for k in ("alpha", "beta", "gamma")])
+    to_wf = np.array([1 / w, 1 / (x0 * w**2), 1 / (x0**2 * w**3)])  # a1, b1, c1 of alpha, beta, gamma
+    used = np.zeros(len(wf.v), bool)
+    for c in wf.centres:
+        used[c - wf.half:c + wf.half + 1] = True
+    amp = float(np.sqrt(2) * np.std(wf.v[used])) / (x0 * w)  # the velocity amplitude, units x0 omega
+    force = np.abs(nd) * amp ** np.arange(1, 4)
+    sd = rig.friction_tolerance * np.maximum(np.abs(nd), FRICTION_SD_FLOOR * force.max() / amp ** np.arange(1, 4))
+    # the sign convention of the weak form's columns: X = ... - a1 X' + b1 X'^2 - c1 X'^3
+    mean = nd * to_wf
+    row_sigma = float(np.sqrt(np.mean((r * wf.norm) ** 2)))
+    wf.set_friction_prior(mean, sd * to_wf, row_sigma)
+
+
 def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=None) -> Ctx:
     accel = rec.displacement is None
     if accel:  # an accelerometer's velocity is its first integral, sharp at impacts
@@ -329,12 +358,17 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
     theta, r, _ = wf.fit()
     wf.sigma_noise = _free_flight_sigma(t, x, v, omega_rig, keep, support, knots, accel, noise, r)
+    free_coef = wf.coefficients(theta, rec.rig.static_offset_m)
+    if rec.rig.friction:
+        _hold_friction_to_sheet(wf, rec.rig, free_coef, r)
+        theta, r, _ = wf.fit()
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
               rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise,
-              impacts_between_others=len(_gap_found or []), free_flight_across_impacts=across)
+              impacts_between_others=len(_gap_found or []), free_flight_across_impacts=across,
+              friction_free_fit={k: free_coef[k] for k in ("alpha", "beta", "gamma")})
     if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)

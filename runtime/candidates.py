@@ -15,7 +15,7 @@ from ..generated import extensions as ext
 from .baseline import CLEARANCE_RANGE, Ctx, Group, impulse_group
 from .impacts import fit_impacts, impact_law_residuals
 from .noise import velocity_noise
-from .signal import lstsq, odd
+from .signal import odd
 from . import candidate_forms
 from . import guide_drag
 from . import impulse_shape
@@ -347,7 +347,7 @@ def candidate_stick_slip(ctx: Ctx):
     A, b = wf.masked(~mask)
 
     def fit(rows):
-        th = lstsq(A[rows], b[rows])
+        th = wf.solve(A[rows], b[rows])
         return (b - A @ th) / wf.norm
 
     r = fit(np.ones(len(b), bool))

@@ -34,6 +34,7 @@ RIG_KEYS = {
     "clearance_m": "d, total free travel of the secondary, m (> 0)",
     "restitution": "chi (0 < chi <= 1)",
     "friction": '{"alpha": .., "beta": .., "gamma": ..}',
+    "friction_tolerance": "relative uncertainty of the sheet's friction coefficients (> 0; default 0.1)",
     "source": "provenance and attribution (free text or object)",
     "fitted": '{"keys": [..], "by": ".."}: which keys were fitted, not measured (identify --write-rig)',
 }
@@ -51,6 +52,7 @@ class RigSheet:
     clearance_m: float | None = None
     restitution: float | None = None
     friction: dict | None = None
+    friction_tolerance: float = 0.1  # diagnose holds its fit of alpha, beta, gamma to the sheet's within this
     source: object = None
     fitted: dict | None = None
 
@@ -160,6 +162,8 @@ def load_rig(path) -> tuple[RigSheet, list]:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InputError(f"{path}: friction.{k} must be a finite number, got {json.dumps(v)}")
         vals["friction"] = {k: float(fr[k]) for k in ("alpha", "beta", "gamma")}
+    if data.get("friction_tolerance") is not None:
+        vals["friction_tolerance"] = _positive(path, "friction_tolerance", data["friction_tolerance"])
     vals["source"] = data.get("source")
     fitted = data.get("fitted")
     if fitted is not None:

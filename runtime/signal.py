@@ -234,9 +234,13 @@ class WeakForm:
         self.norm = float(np.sum(phi) * self.dt)
         self.b = self.conv(x)
         xdd = self.conv(x, ddphi) / L**2
-        span = t[-1] - t[0]
+        # the offset's knots span the windows only: beyond them (an integrated recording's ends, left out)
+        # a basis function with a sliver of support in the first window is barely determined, and its
+        # coefficient ran to 3000 m on the blind tune half's bc2024, the offset with it inside the windows
+        t_lo, t_hi = t[c[0] - self.half], t[c[-1] + self.half]
+        span = t_hi - t_lo
         n_knots = int(min(120, max(2, round(span / (knots or 6 * period)) + 1)))
-        knot_t = np.linspace(t[0], t[-1], n_knots)
+        knot_t = np.linspace(t_lo, t_hi, n_knots)
         self.knot_t = knot_t
         self.spline = None
         if smooth_offset:
@@ -244,9 +248,9 @@ class WeakForm:
             # (the sensor's slow drift) that piecewise-linear pieces would leave in the residual
             from scipy.interpolate import BSpline
 
-            kn = np.concatenate([[t[0]] * 3, knot_t, [t[-1]] * 3])
+            kn = np.concatenate([[t_lo] * 3, knot_t, [t_hi] * 3])
             self.spline = kn
-            B = BSpline.design_matrix(np.clip(t, t[0], t[-1]), kn, 3).toarray()
+            B = BSpline.design_matrix(np.clip(t, t_lo, t_hi), kn, 3).toarray()
             n_knots = B.shape[1]
             H = np.column_stack([self.conv(B[:, i]) for i in range(n_knots)])
         else:
@@ -260,6 +264,30 @@ class WeakForm:
         # cross-validation halves: alternate blocks of two natural periods, so every offset knot has
         # training data on both sides
         self.block = ((t[c] - t[0]) / (2 * period)).astype(int) % 2
+        self.prior = None  # rows (P, p) appended to every fit: the friction's prior (set_friction_prior)
+
+    def set_friction_prior(self, mean, sd, row_sigma):
+        """Hold the X'-law's coefficients (a1, b1, c1) to `mean` +- `sd` (Gaussian) in every fit.
+
+        A window's residual has spread `row_sigma` (b's units) and the windows overlap four-fold, so the
+        data's information on theta is A^T A / (4 row_sigma^2); a prior row of weight 2 row_sigma / sd adds
+        1 / sd^2 to it, and the covariance that callers form from the returned A (pinv(A^T A) times four
+        times the residual's variance) holds the prior as well."""
+        P = np.zeros((3, self.base.shape[1]))
+        w = 2.0 * row_sigma / np.asarray(sd, float)
+        P[np.arange(3), self.nh + 1 + np.arange(3)] = w
+        self.prior = (P, w * np.asarray(mean, float))
+
+    def solve(self, A, b):
+        """Least squares of A theta = b with the prior's rows (A's columns beyond the baseline's are free)."""
+        return lstsq(*self.with_prior(A, b))
+
+    def with_prior(self, A, b):
+        if self.prior is None:
+            return A, b
+        P, p = self.prior
+        P = np.column_stack([P, np.zeros((3, A.shape[1] - P.shape[1]))])
+        return np.vstack([A, P]), np.concatenate([b, p])
 
     def residual_sigma(self, noise: NoiseModel):
         """Standard deviation (m) of one window's residual due to the measurement noise."""
@@ -285,14 +313,15 @@ class WeakForm:
     def fit(self, extra=None, rows=None):
         A = self.base if extra is None else np.column_stack([self.base, extra])
         sel = slice(None) if rows is None else rows
-        theta = lstsq(A[sel], self.b[sel])
-        return theta, (self.b - A @ theta) / self.norm, A
+        theta = self.solve(A[sel], self.b[sel])
+        # (A with the prior's rows: the information callers form from it includes the prior)
+        return theta, (self.b - A @ theta) / self.norm, self.with_prior(A, self.b)[0]
 
     def offset(self, theta, t):
         if self.spline is not None:
             from scipy.interpolate import BSpline
 
-            return BSpline(self.spline, theta[: self.nh], 3)(np.clip(t, self.t[0], self.t[-1]))
+            return BSpline(self.spline, theta[: self.nh], 3)(np.clip(t, self.spline[0], self.spline[-1]))
         return np.interp(t, self.knot_t, theta[: self.nh])
 
     def coefficients(self, theta, x0_fixed=None):
