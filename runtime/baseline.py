@@ -188,7 +188,10 @@ def impulses_no_flight_needs(imp: Impacts, half, t, x, period):
     med = float(np.median(np.abs(imp.dv)))
     out = []
     for k in range(1, len(imp.t) - 1):
-        if abs(imp.dv[k]) < 0.1 * med:
+        # (a spike integrated is a step of the velocity: a detection whose local fit finds no jump at all
+        # is no spike either, and interpolating the samples around it takes out an impact's pulse: the
+        # held-out bc3151, 22 such of 25, 100 samples)
+        if ACCEL_MIN_JUMP_Z * imp.dv_sigma[k] <= abs(imp.dv[k]) < 0.1 * med:
             pair = _sub(imp, np.array([k - 1, k + 1]))
             # at no wall even were the clearance the smallest the candidates consider: a sheet's clearance
             # too large would otherwise take the loose mass's real small impacts for spikes (the blind tune

@@ -105,3 +105,31 @@ def test_test_functions_shorten_to_fit_between_dense_impacts(tmp_path):
     omega_true = math.sqrt(truth["true"]["k"] / truth["true"]["M"])
     assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
     assert ctx.groups["free_flight"].misfit < 2.0
+
+
+def test_a_detection_without_a_jump_is_not_taken_for_a_spike(tmp_path, monkeypatch):
+    """Blind seed 3151 (clean, acceleration, 0.1 %, 30 impacts a second, six spikes): a spike integrated is a
+    step of the velocity, so only an impulse with a jump that no flight of the loose mass needs is one.
+    Detections whose local fits find no jump at all had been taken for spikes too (22 of 25), and the
+    samples around them interpolated away (100, the impacts' pulses with them): the recording was called
+    `unexplained`. Now every impulse taken out is at one of the simulator's spikes."""
+    from impactdamper.runtime import baseline
+
+    runs = {}
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 3151, runs=runs)
+    assert truth["sensor"] == "acceleration" and truth["label"] == "none"
+    taken = []
+    original = baseline.impulses_no_flight_needs
+
+    def spy(imp, *args):
+        out = original(imp, *args)
+        taken.extend(imp.t[out].tolist())
+        return out
+
+    monkeypatch.setattr(baseline, "impulses_no_flight_needs", spy)
+    ctx = build_context(load_recording(csv, rig))
+    spikes = np.array([s["index"] for s in truth["noise"]["spikes"]]) / bc.FS
+    assert taken, "the spike between the impacts is found"
+    assert all(np.min(np.abs(spikes - tk)) <= 3 / bc.FS for tk in taken)
+    assert ctx.spikes <= 4 * len(spikes) + 10  # the despiker's and the interpolated samples: the spikes' only
+    assert len(ctx.imp.t) >= 0.9 * len(_true_impact_times(runs, t))
