@@ -12,7 +12,7 @@ from scipy.signal import savgol_filter
 
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
-from .baseline import CLEARANCE_RANGE, Ctx, Group, impulse_group
+from .baseline import CLEARANCE_RANGE, Z_CAP, Ctx, Group, impulse_group
 from .impacts import fit_impacts, impact_law_residuals
 from .noise import velocity_noise
 from .signal import odd
@@ -310,24 +310,66 @@ def fit_belt_speed(ctx: Ctx):
 def _slope_through_stick_phases(ctx: Ctx, V):
     for _ in range(2):
         mask, _, _ = stick_phases(ctx, V0=V)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-        sxx, sxy, slopes = 0.0, 0.0, []
-        for lo, hi in zip(edges[::2], edges[1::2]):
-            if hi - lo < 3:
-                continue
-            tt, xx = ctx.t[lo:hi] - ctx.t[lo:hi].mean(), ctx.x[lo:hi] - ctx.x[lo:hi].mean()
-            sxx += float(np.dot(tt, tt))
-            sxy += float(np.dot(tt, xx))
-            slopes.append(float(np.dot(tt, xx) / np.dot(tt, tt)))
-        if sxx <= 0:
+        fitted = _phase_slope(ctx, mask)
+        if fitted is None:
             return None
-        V = sxy / sxx
+        V, err = fitted
+    return V, err, mask
+
+
+def _phase_slope(ctx: Ctx, mask):
+    """(slope of X through the phases of `mask`, one intercept each, m/s; its standard error) or None."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    sxx, sxy, slopes = 0.0, 0.0, []
+    for lo, hi in zip(edges[::2], edges[1::2]):
+        if hi - lo < 3:
+            continue
+        tt, xx = ctx.t[lo:hi] - ctx.t[lo:hi].mean(), ctx.x[lo:hi] - ctx.x[lo:hi].mean()
+        sxx += float(np.dot(tt, tt))
+        sxy += float(np.dot(tt, xx))
+        slopes.append(float(np.dot(tt, xx) / np.dot(tt, tt)))
+    if sxx <= 0:
+        return None
     # the slope's error: the noise over the stick phases (with its correlation), or the scatter from
     # phase to phase when that is larger (a belt whose speed wanders)
     err = ctx.sigma_x * math.sqrt(getattr(ctx.noise, "tau", 1.0) / sxx)
     if len(slopes) > 2:
         err = max(err, float(np.std(slopes)) / math.sqrt(len(slopes)))
-    return V, err, mask
+    return sxy / sxx, err
+
+
+STICK_TRIMS = (0.0, 0.1, 0.2, 0.3, 0.4)  # share of each stick phase's length trimmed at both ends, tried
+
+
+def _trimmed(mask, share):
+    out = np.zeros_like(mask)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2]):
+        m = int(share * (b - a))
+        out[a + m:b - m] = True
+    return out
+
+
+def _stick_mask_by_the_fit(wf, mask, g0):
+    """(mask, A, b): the stick phases trimmed at both ends by the share of their length whose masked weak
+    form fits best (chi^2 capped as the verdict caps it).
+
+    The phases are found where the smoothed velocity stays near the belt speed; at 1 % noise its window is
+    long and the motion's approach to the belt speed passes for sticking: a sliding sample taken as stuck
+    leaves its spring force in the residual (the blind tune half's bc100: 25 % of the samples 'stuck', 13 %
+    true, the stick-slip model misfitting 40000 chi^2 worse than the baseline; trimmed by a fifth, 4600 better).
+    Where the mass sticks the model says X'' = 0, so the model itself tells where it does."""
+    best = None
+    for share in STICK_TRIMS:
+        m = _trimmed(mask, share) if share else mask
+        if m.mean() < MIN_STICK_FRACTION and best is not None:
+            break
+        A, b = wf.masked(~m)
+        r = (b - A @ wf.solve(A, b)) / wf.norm
+        chi2 = float(np.sum(np.minimum((r / g0.sigma) ** 2, Z_CAP**2)))
+        if best is None or chi2 < best[0]:
+            best = (chi2, m, A, b)
+    return best[1:]
 
 
 def candidate_stick_slip(ctx: Ctx):
@@ -344,14 +386,17 @@ def candidate_stick_slip(ctx: Ctx):
         return dict(group=None, k=2, params={"stick_fraction": frac}, errors={}, cv_gain=0.0,
                     note=f"the mass moves with the belt in only {frac * 100:.1f} % of the samples")
     wf = ctx.wf
-    A, b = wf.masked(~mask)
+    g0 = ctx.groups["free_flight"]
+    mask, A, b = _stick_mask_by_the_fit(wf, mask, g0)
+    frac = float(mask.mean())
+    if fitted is not None and _phase_slope(ctx, mask) is not None:
+        V0, V_err = _phase_slope(ctx, mask)  # the belt speed again, through the phases' stuck part only
 
     def fit(rows):
         th = wf.solve(A[rows], b[rows])
         return (b - A @ th) / wf.norm
 
     r = fit(np.ones(len(b), bool))
-    g0 = ctx.groups["free_flight"]
     g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
     gains = []
     for blk in (0, 1):

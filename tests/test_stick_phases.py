@@ -1,0 +1,43 @@
+"""Stick phases told by the model: where the mass sticks the weak form says X'' = 0, so the phases found
+from the smoothed velocity are trimmed to what that model fits best (candidates._stick_mask_by_the_fit).
+Blind tune-half seeds, checked against the simulator's own stick fraction and belt speed."""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import blind_catalogue as bc  # noqa: E402
+
+from impactdamper.runtime.baseline import build_context  # noqa: E402
+from impactdamper.runtime.candidates import candidate_stick_slip, stick_phases  # noqa: E402
+from impactdamper.runtime.recording import load_recording  # noqa: E402
+
+
+@pytest.mark.parametrize("seed", [100, 2112])
+def test_stick_fraction_is_the_simulators(tmp_path, seed):
+    """Seed 100 (displacement, 1 % white noise): the smoothed velocity's window is long and a quarter of
+    the samples passed for stuck where 13 % are; seed 2112 (accelerometer, 0.1 %, a damper): 7 % for 5.6 %,
+    and the phases' sliding edges made the stick-slip model fit worse than the baseline."""
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    assert truth["label"] == "stick_slip"
+    ctx = build_context(load_recording(csv, rig))
+    true_frac = truth["stats_effect_on"]["stick_fraction"]
+    found = stick_phases(ctx, V0=sheet["belt_speed_m_per_s"])[0].mean()
+    res = candidate_stick_slip(ctx)
+    frac = res["params"]["stick_fraction"]
+    assert abs(frac / true_frac - 1) < 0.3
+    assert abs(frac - true_frac) < abs(found - true_frac)
+    assert res["params"]["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.01)
+
+
+def test_accelerometer_stick_slip_with_a_damper_is_named(tmp_path):
+    """Seed 2112 was `unexplained` with the untrimmed phases (the stick-slip model's chi^2 2466 worse
+    than the baseline's); trimmed, it is named, its belt speed fitted to the simulator's."""
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2112)
+    d = diagnose(load_recording(csv, rig))
+    assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
+    p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+    assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.002)
