@@ -351,7 +351,7 @@ def _trimmed(mask, share):
 
 
 def _stick_mask_by_the_fit(wf, mask, g0):
-    """(mask, A, b): the stick phases trimmed at both ends by the share of their length whose masked weak
+    """(mask, A, b, share): the stick phases trimmed at both ends by the share of their length whose masked weak
     form fits best (chi^2 capped as the verdict caps it).
 
     The phases are found where the smoothed velocity stays near the belt speed; at 1 % noise its window is
@@ -368,7 +368,7 @@ def _stick_mask_by_the_fit(wf, mask, g0):
         r = (b - A @ wf.solve(A, b)) / wf.norm
         chi2 = float(np.sum(np.minimum((r / g0.sigma) ** 2, Z_CAP**2)))
         if best is None or chi2 < best[0]:
-            best = (chi2, m, A, b)
+            best = (chi2, m, A, b, share)
     return best[1:]
 
 
@@ -387,9 +387,9 @@ def candidate_stick_slip(ctx: Ctx):
                     note=f"the mass moves with the belt in only {frac * 100:.1f} % of the samples")
     wf = ctx.wf
     g0 = ctx.groups["free_flight"]
-    mask, A, b = _stick_mask_by_the_fit(wf, mask, g0)
+    mask, A, b, trim = _stick_mask_by_the_fit(wf, mask, g0)
     frac = float(mask.mean())
-    if fitted is not None and _phase_slope(ctx, mask) is not None:
+    if trim and fitted is not None and _phase_slope(ctx, mask) is not None:
         V0, V_err = _phase_slope(ctx, mask)  # the belt speed again, through the phases' stuck part only
 
     def fit(rows):
