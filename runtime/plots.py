@@ -354,7 +354,7 @@ def bifurcation_diagram(path, panels):
         axl.axhline(0, color="0.6", lw=0.6)
         axl.set(xlabel=D0, ylabel=r"$\lambda_{max}$ (per $\tau$)")
     # one legend for all panels, outside the axes, each entry once
-    handles, labels = {}, []
+    handles = {}
     for a in axes[0]:
         for h, lab in zip(*a.get_legend_handles_labels()):
             handles.setdefault(lab, h)
