@@ -89,8 +89,8 @@ def _add_format(p):
 
 def _add_recording(p):
     """A command that reads a recording (docs/recording-format.md)."""
-    p.add_argument("recording", help="NAME.csv (time_s, displacement_m; see docs/recording-format.md), or NAME.npz, "
-                                     "NAME.parquet")
+    p.add_argument("recording", help="NAME.csv (time_s and displacement_m or acceleration_m_per_s2; see "
+                                     "docs/recording-format.md), or NAME.npz, NAME.parquet")
     p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
     p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
 
@@ -464,7 +464,14 @@ def cmd_diagnose(args):
                  plots_dir=args.plots, plots_format=args.format or "png")
     v = d["verdict"]
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
-             f"  RMS ({v['group']}, m): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
+             f"  RMS ({v['group']}, {v.get('units', 'm')}): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
+    fr = d["baseline"].get("friction")
+    if fr:  # the fit held to the sheet's friction (runtime/baseline._hold_friction_to_sheet)
+        p = d["baseline"]["params"]
+        lines.append("  friction: fitted with the rig sheet's as a prior (tolerance "
+                     f"{fr['tolerance'] * 100:g} %): " + ", ".join(
+                         f"{k} {p[k]:.4g} (from the rig sheet {fr['sheet'][k]:.4g}, fitted without it "
+                         f"{fr['fitted_without_sheet'][k]:.4g})" for k in ("alpha", "beta", "gamma")))
     lines.append("where: " + d["mismatch"]["summary"])
     lims = d.get("detection_limits") or {}
     undetermined = {lim["not determinable"] for lim in lims.values() if "not determinable" in lim}
@@ -668,7 +675,8 @@ def build_parser():
                        description="Calibrate the paper's model to a recording piece by piece (between impacts, at "
                                    "impacts), locate where it misfits, test candidate physics (derivation/"
                                    "extensions.py) by BIC with a noise model and held-out data, and say which effect "
-                                   "is missing, none, or unexplained.")
+                                   "is missing, none, or unexplained. The rig sheet's friction, when it gives one, is a "
+                                   "prior on the fit (friction_tolerance); --json's keys: docs/diagnose-output.md.")
     _add_recording(p)
     p.add_argument("--plots", metavar="DIR", help="write the figures recording, residual, where and simulation_check into DIR (and pulses, when an accelerometer's contact is named)")
     _add_format(p)

@@ -95,6 +95,7 @@ class Ctx:
     impacts_between_others: int = 0  # of the impacts, found by the gap search (runtime/gap_search.py)
     free_flight_across_impacts: bool = False  # no window clear of impacts: the free flight fitted across them
     friction_free_fit: dict | None = None  # alpha, beta, gamma fitted without the sheet's (coef: held to it)
+    friction_prior_sd: dict | None = None  # the prior's standard deviation of each (non-dimensional)
 
     def impact_law_rm_chi(self):
         """(rm, chi) fitted by the impact law, or None when it was not fitted or they are unphysical
@@ -255,6 +256,7 @@ def _hold_friction_to_sheet(wf, rig, free_coef, r):
     mean = nd * to_wf
     row_sigma = float(np.sqrt(np.mean((r * wf.norm) ** 2)))
     wf.set_friction_prior(mean, sd * to_wf, row_sigma)
+    return dict(zip(("alpha", "beta", "gamma"), map(float, sd)))
 
 
 def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=None) -> Ctx:
@@ -362,8 +364,9 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     theta, r, _ = wf.fit()
     wf.sigma_noise = _free_flight_sigma(t, x, v, omega_rig, keep, support, knots, accel, noise, r)
     free_coef = wf.coefficients(theta, rec.rig.static_offset_m)
+    prior_sd = None
     if rec.rig.friction:
-        _hold_friction_to_sheet(wf, rec.rig, free_coef, r)
+        prior_sd = _hold_friction_to_sheet(wf, rec.rig, free_coef, r)
         theta, r, _ = wf.fit()
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
@@ -371,7 +374,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
               rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise,
               impacts_between_others=len(_gap_found or []), free_flight_across_impacts=across,
-              friction_free_fit={k: free_coef[k] for k in ("alpha", "beta", "gamma")})
+              friction_free_fit={k: free_coef[k] for k in ("alpha", "beta", "gamma")}, friction_prior_sd=prior_sd)
     if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)

@@ -65,7 +65,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
     if rec.rig.friction:  # the fit held to the sheet's friction (baseline._hold_friction_to_sheet), and without
         baseline["friction"] = {"sheet": dict(rec.rig.friction), "tolerance": rec.rig.friction_tolerance,
-                                "fitted_without_sheet": {k: float(v) for k, v in ctx.friction_free_fit.items()}}
+                                "fitted_without_sheet": {k: float(v) for k, v in ctx.friction_free_fit.items()},
+                                "prior_sd": ctx.friction_prior_sd}
     if ctx.noise is not None:  # the noise as a process: its kind, autocorrelation, whether sigma is a lower bound
         baseline["noise"] = ctx.noise.as_dict()
     if ctx.imp is not None:

@@ -164,6 +164,8 @@ def load_rig(path) -> tuple[RigSheet, list]:
         vals["friction"] = {k: float(fr[k]) for k in ("alpha", "beta", "gamma")}
     if data.get("friction_tolerance") is not None:
         vals["friction_tolerance"] = _positive(path, "friction_tolerance", data["friction_tolerance"])
+        if fr is None:
+            warnings.append(f"{path}: friction_tolerance ignored: the sheet gives no friction for it to qualify")
     vals["source"] = data.get("source")
     fitted = data.get("fitted")
     if fitted is not None:

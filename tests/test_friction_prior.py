@@ -48,21 +48,29 @@ def test_prior_rows_give_the_gaussian_combination_of_fit_and_sheet():
     assert wf.fit()[0][blk] == pytest.approx(free, rel=1e-4)
 
 
-def test_an_even_spring_law_is_named_with_the_sheets_friction(tmp_path):
+def test_an_even_spring_law_is_named_with_the_sheets_friction(tmp_path, capsys):
     """Blind tune seed 2102 (accelerometer, 0.3 %; the simulator's spring k (x + q x^2/L + r x^4/L^3),
     q 0.118): on a near-harmonic motion u^2 and u'^2 are both a constant and a second harmonic, so fitted
     freely the X'^2 friction term takes the even spring law's place; held to the sheet's friction
     (within its 10 %) it cannot, and the spring is named."""
     import json
 
-    from impactdamper.runtime.diagnose import diagnose
-    from impactdamper.runtime.recording import load_recording
+    from impactdamper.cli.main import main
 
     csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2102)
     assert truth["label"] == "spring_nonlinearity" and truth["true"]["spring"]["form"] == "quad_quartic"
-    d = diagnose(load_recording(csv, rig))
+    out = tmp_path / "d.json"
+    assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
+    text = capsys.readouterr().out
+    d = json.loads(out.read_text())
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
     fr = d["baseline"]["friction"]
+    # the text says the friction was held to the sheet's, with both values beside the fitted one
+    assert "friction: fitted with the rig sheet's as a prior (tolerance 10 %)" in text
+    assert f"from the rig sheet {sheet['friction']['beta']:.4g}" in text
+    # each coefficient's prior width: the tolerance times the larger of |coefficient| and the floor
+    for k in ("alpha", "beta", "gamma"):
+        assert fr["prior_sd"][k] >= 0.1 * abs(sheet["friction"][k]) * (1 - 1e-12)
     true_beta = truth["nondim"]["beta"]
     # freely fitted, beta is pulled far off (by the spring's q x0 / L, about 0.05) ...
     assert abs(fr["fitted_without_sheet"]["beta"] - true_beta) > 0.01

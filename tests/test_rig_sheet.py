@@ -192,3 +192,17 @@ def test_simulate_reports_the_hardest_impact_in_si(capsys):
     code, out, err = run(["simulate", "--d0", "1.6", "--rm", "0", "--chi", "0.8", "--periods", "60",
                           "--lyapunov-periods", "0", "--json"], capsys)
     assert "impact_speed_max_m_per_s" not in json.loads(out)["si"]
+
+
+@pytest.mark.parametrize("bad", [-1, 0, "abc", True])
+def test_friction_tolerance_must_be_a_positive_number(tmp_path, bad):
+    from impactdamper.runtime.params import InputError
+    from impactdamper.runtime.recording import load_rig
+
+    with pytest.raises(InputError, match="friction_tolerance"):
+        load_rig(_sheet(tmp_path, friction_tolerance=bad))
+    sheet, warnings = load_rig(_sheet(tmp_path, friction_tolerance=0.05))
+    assert sheet.friction_tolerance == 0.05 and not warnings
+    assert load_rig(_sheet(tmp_path, friction=None))[0].friction_tolerance == 0.1  # the default
+    _, warnings = load_rig(_sheet(tmp_path, friction=None, friction_tolerance=0.05))
+    assert any("friction_tolerance ignored" in w for w in warnings)
