@@ -203,13 +203,19 @@ def run(rec_or_sig, baseline=None, augment=True) -> dict:
     return out
 
 
+def _hz(d, digits=3):
+    """A frequency for the summaries: a simulation that comes to rest has none to measure."""
+    f = d.get("frequency_Hz")
+    return f"{f:.{digits}g}" if f is not None and np.isfinite(f) else "none (at rest)"
+
+
 def summary(out) -> str:
     def mm(d, k="amplitude_m"):
         v = d.get(k, float("nan"))
         return ("0 mm" if abs(v) < 1e-12 else f"{v * 1e3:.3g} mm") if np.isfinite(v) else "n/a"
 
     b, a, r = out["baseline"], out.get("augmented"), out["recording"]
-    fq = lambda d: f"{d.get('frequency_Hz', float('nan')):.3g}"  # noqa: E731
+    fq = _hz
     if a is None:
         return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), recording "
                 f"{mm(r)} (no augmented model simulated: only track_friction has a simulation so far); cycle "
@@ -336,7 +342,7 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
     out = {"recording": rec_m, "baseline": sim_m,
            "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
-    fq = lambda d: f"{d.get('frequency_Hz', float('nan')):.4g}"  # noqa: E731
+    fq = lambda d: _hz(d, 4)  # noqa: E731
     out["summary"] = (f"amplitude: baseline simulation {sim_m['amplitude_m'] * 1e3:.4g} mm, recording "
                       f"{rec_m['amplitude_m'] * 1e3:.4g} mm; frequency {fq(sim_m)} / {fq(rec_m)} Hz; impacts per cycle "
                       f"{sim_m.get('impacts_per_cycle', float('nan')):.3g} / {rec_m.get('impacts_per_cycle', float('nan')):.3g} "

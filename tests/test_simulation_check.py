@@ -191,3 +191,14 @@ def test_mass_across_impacts_is_no_finding_about_the_rig():
     em = {"effective_mass_kg": 0.658, "effective_mass_sigma_kg": 0.0019, "ratio_to_sheet": 1.174, "ratio_sigma": 0.003}
     assert "a finding about the rig:" in sc.mass_line(em)
     assert "not a finding about the rig" in sc.mass_line(dict(em, across_impacts=True))
+
+
+def test_a_simulation_at_rest_has_no_frequency_in_the_summary():
+    """A baseline fitted with friction that damps (alpha > 0, e.g. across stick phases) comes to rest: its
+    summary says so rather than printing 'nan'."""
+    from impactdamper.runtime.simulation_check import summary
+
+    rest = {"amplitude_m": 0.0, "steady_amplitude_m": 0.0, "cycle_amplitude_m": 0.0, "frequency_Hz": float("nan")}
+    rec = {"amplitude_m": 1.76e-4, "cycle_amplitude_m": 5.3e-6, "frequency_Hz": 9.59}
+    text = summary({"baseline": rest, "recording": rec})
+    assert "frequency none (at rest) / 9.59 Hz" in text and "nan" not in text
