@@ -237,6 +237,12 @@ MIN_STICK_FRACTION = 0.02  # sustained sticking in at least this share of the sa
 STICK_TOL_SIGMAS = 4.0
 
 
+def runs_of(mask):
+    """(start, stop) of each run of True in a boolean array (stop exclusive)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(mask).astype(int), [0]])))
+    return list(zip(edges[::2], edges[1::2]))
+
+
 def stick_phases(ctx: Ctx, V0=None):
     """Samples where the mass moves with the belt for a sustained time: (mask, belt speed used, velocity).
 
@@ -260,8 +266,7 @@ def stick_phases(ctx: Ctx, V0=None):
     # sustained: runs at least one window long; a window reads the belt speed only when it lies
     # mostly inside the stick, so each run is trimmed by a quarter window at both ends
     mask = np.zeros_like(near)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], near.astype(int), [0]])))
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in runs_of(near):
         if b - a >= n_w:
             mask[a + n_w // 4:b - n_w // 4] = True
     return mask, V0, v
@@ -279,9 +284,8 @@ def _flat_runs_speed(ctx: Ctx):
     sigma_a = math.sqrt(ctx.noise.var(w_a)) if ctx.noise is not None else float("inf")
     amp = 0.5 * float(np.ptp(ctx.x - ctx.offset))
     flat = np.abs(a) < max(4 * sigma_a, 0.02 * ctx.omega_rig**2 * amp)
-    runs = np.flatnonzero(np.diff(np.concatenate([[0], flat.astype(int), [0]])))
     sel = np.zeros(len(flat), bool)
-    for lo, hi in zip(runs[::2], runs[1::2]):
+    for lo, hi in runs_of(flat):
         if hi - lo >= n_w:
             sel[lo:hi] = True
     if sel.mean() < 0.01 or np.median(np.abs(ctx.v[sel])) < 1e-12:
@@ -319,9 +323,8 @@ def _slope_through_stick_phases(ctx: Ctx, V):
 
 def _phase_slope(ctx: Ctx, mask):
     """(slope of X through the phases of `mask`, one intercept each, m/s; its standard error) or None."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
     sxx, sxy, slopes = 0.0, 0.0, []
-    for lo, hi in zip(edges[::2], edges[1::2]):
+    for lo, hi in runs_of(mask):
         if hi - lo < 3:
             continue
         tt, xx = ctx.t[lo:hi] - ctx.t[lo:hi].mean(), ctx.x[lo:hi] - ctx.x[lo:hi].mean()
@@ -343,8 +346,7 @@ STICK_TRIMS = (0.0, 0.1, 0.2, 0.3, 0.4)  # share of each stick phase's length tr
 
 def _trimmed(mask, share):
     out = np.zeros_like(mask)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in runs_of(mask):
         m = int(share * (b - a))
         out[a + m:b - m] = True
     return out
