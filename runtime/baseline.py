@@ -246,10 +246,7 @@ def _hold_friction_to_sheet(wf, rig, free_coef, r):
     x0 = free_coef["x0"]
     nd = np.array([rig.friction[k] for k in ("alpha", "beta", "gamma")])
     to_wf = np.array([1 / w, 1 / (x0 * w**2), 1 / (x0**2 * w**3)])  # a1, b1, c1 of alpha, beta, gamma
-    used = np.zeros(len(wf.v), bool)
-    for c in wf.centres:
-        used[c - wf.half:c + wf.half + 1] = True
-    amp = float(np.sqrt(2) * np.std(wf.v[used])) / (x0 * w)  # the velocity amplitude, units x0 omega
+    amp = float(np.sqrt(2) * np.std(wf.v[wf.covered()])) / (x0 * w)  # the velocity amplitude, units x0 omega
     force = np.abs(nd) * amp ** np.arange(1, 4)
     sd = rig.friction_tolerance * np.maximum(np.abs(nd), FRICTION_SD_FLOOR * force.max() / amp ** np.arange(1, 4))
     # the sign convention of the weak form's columns: X = ... - a1 X' + b1 X'^2 - c1 X'^3

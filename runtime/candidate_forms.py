@@ -87,9 +87,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     # the samples the free-flight windows cover: elsewhere (an integrated recording's ends, where its
     # offset is free) the variable can wander far outside the motion and would set the basis's range
     wf = ctx.wf
-    used = np.zeros(len(u), bool)
-    for c in wf.centres:
-        used[c - wf.half:c + wf.half + 1] = True
+    used = wf.covered()
     centre, half = _scaled_range((up if on_velocity else u)[used])
     # T_j(z) at every sample: the kernel is arithmetic only, so numba compiles (and caches) it for arrays
     raw = np.column_stack(getattr(ext, f"{name}_features")(u, up, rel, centre, half))

@@ -391,8 +391,9 @@ def candidate_stick_slip(ctx: Ctx):
     g0 = ctx.groups["free_flight"]
     mask, A, b, trim = _stick_mask_by_the_fit(wf, mask, g0)
     frac = float(mask.mean())
-    if trim and fitted is not None and _phase_slope(ctx, mask) is not None:
-        V0, V_err = _phase_slope(ctx, mask)  # the belt speed again, through the phases' stuck part only
+    refit = _phase_slope(ctx, mask) if trim and fitted is not None else None
+    if refit is not None:
+        V0, V_err = refit  # the belt speed again, through the phases' stuck part only
 
     def fit(rows):
         th = wf.solve(A[rows], b[rows])

@@ -289,6 +289,13 @@ class WeakForm:
         P = np.column_stack([P, np.zeros((3, A.shape[1] - P.shape[1]))])
         return np.vstack([A, P]), np.concatenate([b, p])
 
+    def covered(self):
+        """Samples some window covers (elsewhere, e.g. an integrated recording's ends, nothing is fitted)."""
+        used = np.zeros(len(self.t), bool)
+        for c in self.centres:
+            used[c - self.half:c + self.half + 1] = True
+        return used
+
     def residual_sigma(self, noise: NoiseModel):
         """Standard deviation (m) of one window's residual due to the measurement noise."""
         return math.sqrt(noise.var(self.k_lin))

@@ -215,15 +215,14 @@ def summary(out) -> str:
         return ("0 mm" if abs(v) < 1e-12 else f"{v * 1e3:.3g} mm") if np.isfinite(v) else "n/a"
 
     b, a, r = out["baseline"], out.get("augmented"), out["recording"]
-    fq = _hz
     if a is None:
         return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), recording "
                 f"{mm(r)} (no augmented model simulated: only track_friction has a simulation so far); cycle "
-                f"amplitude {mm(b, 'cycle_amplitude_m')} / {mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(r)} Hz")
+                f"amplitude {mm(b, 'cycle_amplitude_m')} / {mm(r, 'cycle_amplitude_m')}; frequency {_hz(b)} / {_hz(r)} Hz")
     return (f"amplitude: baseline simulation {mm(b)} (steady state {mm(b, 'steady_amplitude_m')}), augmented "
             f"(track_friction) {mm(a)}{'' if a.get('status') == 'ok' else ' (' + a.get('status', '') + ')'}, "
             f"recording {mm(r)}; cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / "
-            f"{mm(r, 'cycle_amplitude_m')}; frequency {fq(b)} / {fq(a)} / {fq(r)} Hz; spectrum off by "
+            f"{mm(r, 'cycle_amplitude_m')}; frequency {_hz(b)} / {_hz(a)} / {_hz(r)} Hz; spectrum off by "
             f"{b.get('spectrum_distance_decades', float('nan')):.2g} / {a.get('spectrum_distance_decades', float('nan')):.2g} "
             "decades (RMS, 0-3 natural frequencies)")
 
@@ -342,9 +341,8 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
     out = {"recording": rec_m, "baseline": sim_m,
            "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
-    fq = lambda d: _hz(d, 4)  # noqa: E731
     out["summary"] = (f"amplitude: baseline simulation {sim_m['amplitude_m'] * 1e3:.4g} mm, recording "
-                      f"{rec_m['amplitude_m'] * 1e3:.4g} mm; frequency {fq(sim_m)} / {fq(rec_m)} Hz; impacts per cycle "
+                      f"{rec_m['amplitude_m'] * 1e3:.4g} mm; frequency {_hz(sim_m, 4)} / {_hz(rec_m, 4)} Hz; impacts per cycle "
                       f"{sim_m.get('impacts_per_cycle', float('nan')):.3g} / {rec_m.get('impacts_per_cycle', float('nan')):.3g} "
                       "(the named effect's simulation with a damper: not implemented yet)")
     res = public(out)
