@@ -413,6 +413,8 @@ def candidate_stick_slip(ctx: Ctx):
     rel = (ctx.x[ends] - ctx.offset[ends]) / x0 if len(ends) else np.array([np.nan])
     params = {"belt_speed_m_per_s": V0, "v_belt_nondim": V0 / (x0 * w), "s_static": float(np.nanmean(rel)),
               "stick_fraction": frac, "stick_phases": int(len(ends))}
+    if trim:  # the phases found from the velocity were cut back by the fit: say by how much
+        params["stick_phases_trimmed_share"] = float(trim)
     if fitted is None:  # not fitted: named as the sheet's
         params["belt_speed_sheet_m_per_s"] = float(params.pop("belt_speed_m_per_s"))
         params["v_belt_nondim_sheet"] = float(params.pop("v_belt_nondim"))

@@ -28,6 +28,7 @@ def test_stick_fraction_is_the_simulators(tmp_path, seed):
     frac = res["params"]["stick_fraction"]
     assert abs(frac / true_frac - 1) < 0.3
     assert abs(frac - true_frac) < abs(found - true_frac)
+    assert res["params"]["stick_phases_trimmed_share"] > 0  # the output says the phases were cut back
     assert res["params"]["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.01)
 
 
