@@ -49,6 +49,14 @@ NULL_UNEXPLAINED = 3.0
 
 
 MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise: flights cannot be rebuilt
+# Where the free flights miss no impact (impacts_all_seen): at least ALL_SEEN of the baseline's simulated
+# impacts above the noise, at least ALL_FOUND of those found, and the free-flight misfit a law of the motion
+# must exceed there: 10 % above the largest that such clean displacement recordings of the two tune halves
+# reach (1.20, bc2072; 11 of them, 5 without a damper; chosen there only). With ALL_SEEN 0.95 the clean
+# bc056 (visible 0.950) would count, misfit 1.59.
+ALL_SEEN = 0.97
+ALL_FOUND = 0.95
+FREE_FLIGHT_ALL_SEEN = 1.32
 
 
 def impacts_lost(vis) -> bool:
@@ -72,6 +80,33 @@ def units(group):
 
 def misfit_limits(ctx: Ctx):
     return MISFIT_BY_SENSOR["displacement" if ctx.rec.displacement is not None else "acceleration"]
+
+
+def impacts_all_seen(ctx: Ctx) -> bool:
+    """A displacement recording whose free flights cannot cross an impact nobody found: no damper, or the
+    baseline's simulation has at most 1 - ALL_SEEN of its impacts below this recording's noise and the
+    detector found nearly as many as the noise lets one see (null_model.impact_visibility); not with a
+    noise level that is only a lower bound (the visibility is then overstated)."""
+    if ctx.rec.displacement is None or getattr(ctx.noise, "lower_bound", False):
+        return False
+    if not ctx.rec.rig.has_damper:
+        return True
+    v = ctx.visibility
+    return bool(v and v.get("impacts") and v["visible_fraction"] >= ALL_SEEN
+                and v["detected"] >= ALL_FOUND * v["visible"])
+
+
+def naming_limits(ctx: Ctx):
+    """The misfit a group must exceed before an effect may be named there: misfit_limits, except a
+    displacement's free flights where every impact is seen (impacts_all_seen), which need FREE_FLIGHT_ALL_SEEN.
+    The clean recordings' larger free-flight misfits come from impacts the detector misses (the tune half's
+    bc092: 117 of 305 windows hold one); where none is missed, a law of the motion the limit would hide
+    (bc084's spring: misfit 1.44 against a limit of 2.28) has only the noise to beat. `unexplained` keeps
+    misfit_limits."""
+    lim = dict(misfit_limits(ctx))
+    if impacts_all_seen(ctx):
+        lim["free_flight"] = min(lim["free_flight"], FREE_FLIGHT_ALL_SEEN)
+    return lim
 
 # --- localization --------------------------------------------------------------------------------
 def localize(ctx: Ctx) -> dict:
@@ -198,7 +233,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     dbic = dchi2 - res["k"] * math.log(max(n_tot, 2))
     # it must remove most of the excess misfit (above noise) of a group it acts on that misfits: the
     # one where it removes most (a guide's drag shows in the impact law, its reaction less between impacts)
-    lim = misfit_limits(ctx)
+    lim = naming_limits(ctx)
 
     def share(nm):
         m0, m1 = ctx.groups[nm].misfit, groups[nm].misfit
