@@ -89,9 +89,9 @@ def cmd_design(args):
 
     from ..runtime.design import Problem, study
     from ..runtime.design_report import text, to_json, write_outputs
-    from ..runtime.params import PAPER_RIG, InputError
+    from ..runtime.params import FRICTION, PAPER_RIG, InputError
     from ..runtime.recording import load_rig
-    from ..runtime.rigsetup import FRICTION, setup
+    from ..runtime.rigsetup import setup
     from ..runtime.sweep import Progress
     from .main import emit
 

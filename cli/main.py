@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from ..runtime.files import write_atomic
-from ..runtime.params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, InputError
+from ..runtime.params import FRICTION, PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, InputError
 from .rig import apply_rig, check_outputs, with_si
 from .rig import warn as _warn
 from .usage import JSON_FILE, Parser, split_json_eq
@@ -471,7 +471,7 @@ def cmd_diagnose(args):
         lines.append("  friction: fitted with the rig sheet's as a prior (tolerance "
                      f"{fr['tolerance'] * 100:g} %): " + ", ".join(
                          f"{k} {p[k]:.4g} (from the rig sheet {fr['sheet'][k]:.4g}, fitted without it "
-                         f"{fr['fitted_without_sheet'][k]:.4g})" for k in ("alpha", "beta", "gamma")))
+                         f"{fr['fitted_without_sheet'][k]:.4g})" for k in FRICTION))
     lines.append("where: " + d["mismatch"]["summary"])
     lims = d.get("detection_limits") or {}
     undetermined = {lim["not determinable"] for lim in lims.values() if "not determinable" in lim}

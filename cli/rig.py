@@ -29,7 +29,8 @@ def check_outputs(args):
 def apply_rig(args):
     """Fill the parameters not given on the command line from the rig sheet (or the paper's defaults), and keep
     where each came from and the SI rig in args.setup."""
-    from ..runtime.rigsetup import COMMAND_LINE, DAMPER, FRICTION, setup
+    from ..runtime.params import DAMPER, FRICTION
+    from ..runtime.rigsetup import COMMAND_LINE, setup
 
     kind = getattr(args, "rig_params", None)
     if kind is None:

@@ -20,6 +20,7 @@ from .impacts import Impacts, detect_impacts, fit_impacts, impact_law_residuals,
 from .impulse_shape import Pulses
 from .recording import Recording
 from .noise import NoiseModel, acceleration_noise, estimate_noise
+from .params import FRICTION
 from .signal import WeakForm, accelerometer_signal, despike, displacement_signal, odd
 
 # test-function supports (natural periods) with impacts, longest first: they must fit between them
@@ -244,7 +245,7 @@ def _hold_friction_to_sheet(wf, rig, free_coef, r):
     refitting the cubic. A sheet that gives the friction settles what the motion cannot."""
     w = free_coef["omega"]
     x0 = free_coef["x0"]
-    nd = np.array([rig.friction[k] for k in ("alpha", "beta", "gamma")])
+    nd = np.array([rig.friction[k] for k in FRICTION])
     to_wf = np.array([1 / w, 1 / (x0 * w**2), 1 / (x0**2 * w**3)])  # a1, b1, c1 of alpha, beta, gamma
     amp = float(np.sqrt(2) * np.std(wf.v[wf.covered()])) / (x0 * w)  # the velocity amplitude, units x0 omega
     force = np.abs(nd) * amp ** np.arange(1, 4)
@@ -253,7 +254,7 @@ def _hold_friction_to_sheet(wf, rig, free_coef, r):
     mean = nd * to_wf
     row_sigma = float(np.sqrt(np.mean((r * wf.norm) ** 2)))
     wf.set_friction_prior(mean, sd * to_wf, row_sigma)
-    return dict(zip(("alpha", "beta", "gamma"), map(float, sd)))
+    return dict(zip(FRICTION, map(float, sd)))
 
 
 def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=None) -> Ctx:
@@ -371,7 +372,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     ctx = Ctx(rec, t, x, v, dt, sigma_x, omega_rig, rec.rig.static_offset_m, wf, theta, coef, offset, imp, v2s, half,
               rm, groups, int(len(spikes)) + _respiked, detected=detected, noise=noise,
               impacts_between_others=len(_gap_found or []), free_flight_across_impacts=across,
-              friction_free_fit={k: free_coef[k] for k in ("alpha", "beta", "gamma")}, friction_prior_sd=prior_sd)
+              friction_free_fit={k: free_coef[k] for k in FRICTION}, friction_prior_sd=prior_sd)
     if imp is not None and not accel:  # (integrated, an impulse sampled once is no clean kink)
         groups["impact_shape"] = Group("impact_shape", imp.shape_r, np.full(len(imp.shape_r), sigma_x),
                                        len(imp.shape_r) / 2.0 / noise.tau, imp.shape_block)

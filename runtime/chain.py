@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .signal import despike, displacement_signal
-from .params import InputError
+from .params import DAMPER, FRICTION, InputError
 from .recording import Recording
 
 
@@ -62,7 +62,7 @@ def simulated_motion(sheet_rig, periods=400) -> dict:
     from .rigsetup import setup, si_simulation
     from .simulate import simulate
 
-    st = setup({k: None for k in ("alpha", "beta", "gamma", "d0", "rm", "chi")}, sheet_rig, "the fitted sheet")
+    st = setup({k: None for k in FRICTION + DAMPER}, sheet_rig, "the fitted sheet")
     r = simulate(Params(**st.values), periods=periods).as_dict()
     si = si_simulation(st.rig, r)
     return {"amplitude_m": si["amplitude_mm"] * 1e-3, "frequency_Hz": si["frequency_Hz"], "status": r["status"],

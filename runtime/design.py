@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 
 from .analytic import solve_all
-from .params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Params, Rig
+from .params import FRICTION, PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Params, Rig
 from .simulate import simulate, start_state
 from .sweep import sweep
 
@@ -85,7 +85,7 @@ class Problem:
     def A_u(self):
         """The amplitude scale: the uncontrolled steady amplitude of the nominal friction, simulated (eq. (11)'s
         A1 is close for the paper's friction but not for strongly nonlinear identified laws)."""
-        return uncontrolled_amplitude(tuple(self.friction[k] for k in ("alpha", "beta", "gamma")), self.periods)
+        return uncontrolled_amplitude(tuple(self.friction[k] for k in FRICTION), self.periods)
 
     def default_d0_range(self):
         """Half clearances from 0.08 to 1 uncontrolled amplitude (the paper's 0.2-2.4 on its rig)."""
@@ -141,7 +141,7 @@ def draw_samples(problem: Problem, n: int, seed: int) -> Samples:
 
 
 def _sample_friction(problem, samples, j):
-    return {k: problem.friction[k] * samples.friction_scale[j, i] for i, k in enumerate(("alpha", "beta", "gamma"))}
+    return {k: problem.friction[k] * samples.friction_scale[j, i] for i, k in enumerate(FRICTION)}
 
 
 def _chi(material: Material, z):

@@ -11,6 +11,8 @@ from dataclasses import dataclass, replace
 
 # Eq. (12): the paper's identified friction coefficients.
 PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA = -0.04, -0.0099, 0.0088
+FRICTION = ("alpha", "beta", "gamma")  # the friction law's coefficients (eq. (6)), in this order everywhere
+DAMPER = ("d0", "rm", "chi")  # the damper's: clearance, mass ratio, restitution
 
 
 class InputError(ValueError):
@@ -33,7 +35,7 @@ class Params:
     chi: float = 0.8
 
     def __post_init__(self):
-        for name in ("alpha", "beta", "gamma", "d0", "rm", "chi"):
+        for name in FRICTION + DAMPER:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InputError(f"{name} must be a finite number, got {v!r}")
@@ -61,7 +63,7 @@ class Params:
         return replace(self, **kw)
 
     def as_dict(self):
-        return {f: getattr(self, f) for f in ("alpha", "beta", "gamma", "d0", "rm", "chi")}
+        return {f: getattr(self, f) for f in FRICTION + DAMPER}
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_atomic
-from .params import InputError
+from .params import FRICTION, InputError
 from .tables import UNIT_COLUMNS, read_table, to_si
 
 TIME = "time_s"
@@ -155,13 +155,13 @@ def load_rig(path) -> tuple[RigSheet, list]:
     if fr is not None:
         if not isinstance(fr, dict):
             raise InputError(f"{path}: friction must be an object {RIG_KEYS['friction']}, got {json.dumps(fr)}")
-        for k in ("alpha", "beta", "gamma"):
+        for k in FRICTION:
             if k not in fr:
                 raise InputError(f"{path}: friction is missing {k!r} ({RIG_KEYS['friction']})")
             v = fr[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InputError(f"{path}: friction.{k} must be a finite number, got {json.dumps(v)}")
-        vals["friction"] = {k: float(fr[k]) for k in ("alpha", "beta", "gamma")}
+        vals["friction"] = {k: float(fr[k]) for k in FRICTION}
     if data.get("friction_tolerance") is not None:
         vals["friction_tolerance"] = _positive(path, "friction_tolerance", data["friction_tolerance"])
         if fr is None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .params import PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Rig
+from .params import DAMPER, FRICTION, PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA, PAPER_RIG, InputError, Rig
 
 SHEET = "from the rig sheet"
 FITTED = "fitted"
@@ -17,8 +17,6 @@ COMMAND_LINE = "from the command line"
 PAPER = "the paper's eq. (12)"
 PAPER_RIG_NAME = "the paper's rig (section 4: M = 0.56 kg, k = 763 N/m, x0 = 10 mm)"
 NO_DAMPER = "unused: no damper (rm = 0)"
-FRICTION = ("alpha", "beta", "gamma")
-DAMPER = ("d0", "rm", "chi")
 # without a damper the walls are put this far away (in x0) that they are never reached: d0 and chi then play no part
 UNREACHED_D0, UNUSED_CHI = 1.0e3, 1.0
 

@@ -30,7 +30,7 @@ import numpy as np
 from . import dop853
 from . import integrator as ig
 from .files import write_atomic
-from .params import InputError, Params
+from .params import FRICTION, InputError, Params
 from .simulate import DEFAULT_INTEGRATOR, INTEGRATORS, measure, prepare
 
 COLUMNS = ["case", "method", "d0", "rm", "chi", "alpha", "beta", "gamma", "start", "periods", "status", "Ac_over_Au",
@@ -126,7 +126,7 @@ def grid(d0s, rms, chis, starts=("limit-cycle",)):
 
 def _row(method, case, periods, **kw):
     row = dict.fromkeys(COLUMNS, "")
-    row.update({k: case[k] for k in ("case", "alpha", "beta", "gamma") if k in case})
+    row.update({k: case[k] for k in ("case",) + FRICTION if k in case})
     row.update(method=method, d0=case["d0"], rm=case["rm"], chi=case["chi"], start=case.get("start", ""),
                periods=periods if method == "numeric" else "")
     row.update(kw)
@@ -140,7 +140,7 @@ def run_numeric_chunk(cases, friction, periods, measure_fraction=0.25, rtol=1e-9
     cache, prepared, rows = {}, [], [None] * len(cases)
     for i, c in enumerate(cases):
         try:
-            fr = {**friction, **{k: c[k] for k in ("alpha", "beta", "gamma") if k in c}}
+            fr = {**friction, **{k: c[k] for k in FRICTION if k in c}}
             p = Params(d0=c["d0"], rm=c["rm"], chi=c["chi"], **fr)
             prepared.append((i, prepare(p, c.get("start", "limit-cycle"), periods, measure_fraction, start_cache=cache)))
         except InputError as exc:
@@ -258,7 +258,7 @@ def sweep(cases, method="numeric", friction=None, periods=400, backend="local", 
     friction = dict(friction or {})
     fr = Params(**friction)
     # a case may carry its own friction (design samples it); the others take `friction`
-    cases = [dict(c, case=i, **{k: c.get(k, getattr(fr, k)) for k in ("alpha", "beta", "gamma")})
+    cases = [dict(c, case=i, **{k: c.get(k, getattr(fr, k)) for k in FRICTION})
              for i, c in enumerate(cases)]
     fn = CHUNK_FUNCS[method]
     if backend not in ("local", "dask"):
