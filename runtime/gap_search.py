@@ -20,9 +20,12 @@ import numpy as np
 from .baseline import CLEARANCE_RANGE
 from .impacts import Impacts, secondary_flights, velocity_jump_beats_step
 
-# |dv| / its standard error for an impact found in a gap (chosen on the blind tune halves: clean recordings'
-# gaps reach 6.3 where no impact is inside; missed impacts of a tenth of a metre per second 7.4-40)
-GAP_Z = 8.0
+# |dv| / its standard error for an impact found in a gap, chosen on the blind tune halves' 67 displacement
+# recordings with a damper: where the simulator put no impact inside, gaps reach 4.4 on the clean ones (noise
+# level not a lower bound), 7.9 where a compliant contact or a strong spring bends the flight. At 6 rather
+# than 8, 169 more of the simulator's impacts are found (60 on the 21 clean recordings) for 38 more
+# detections away from any (9 on contacts, whose contacts the simulator does not list as impacts; 12 on springs)
+GAP_Z = 6.0
 MARGIN = 3  # samples left out next to each found impact (its time is known to about a sample)
 EDGE = 10  # samples: a jump this close to a gap's end is the found impact itself, timed a little off
 MAX_ROUNDS = 3

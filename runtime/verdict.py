@@ -20,15 +20,15 @@ MIN_CV_GAIN = 0.05  # the same on data the candidate was not fitted on
 # halves reach (tests/blind_catalogue.py, seeds 0-124 and 2016-2140 even: 42 clean of 126; chosen there
 # only), over the clean recordings that reach this rule (not those whose noise level is a lower bound or
 # whose impacts are lost in the noise: decide says `none` for them first), and not below 1.1 (a misfit
-# must exceed the noise). Set again after the impacts the local windows miss were searched for between
-# the others (runtime/gap_search.py): largest clean displacement free_flight 2.07 (was 2.28), impact_law
-# 1.41 (was 1.68); accelerometer free_flight 1.55, impact_law 0.64. (impact_shape: no clean recording's
-# exceeds 0.87, its limit kept at 1.5.) impulse_shape (an accelerometer's pulses, runtime/impulse_shape.py):
+# must exceed the noise). Set again when the gap search (runtime/gap_search.py) took its threshold from
+# 8 to 6: largest clean displacement free_flight 2.08 (bc2054; was 2.15), impact_law 1.46 (bc2054; was
+# 1.51); accelerometer free_flight 1.64 (bc108, since the sheet's friction became a prior), impact_law
+# 0.64. (impact_shape: no clean recording's exceeds 0.87, its limit kept at 1.5.) impulse_shape (an accelerometer's pulses, runtime/impulse_shape.py):
 # the 8 clean accelerometer recordings with isolated impacts reach 0.95 (0.61-0.95), every effect other
 # than a contact 2.01 at most (a stick-slip), contacts 23-28.
 MISFIT_BY_SENSOR = {
-    "displacement": {"free_flight": 2.28, "impact_shape": 1.5, "impact_law": 1.55},
-    "acceleration": {"free_flight": 1.71, "impulse_shape": 1.05, "impact_law": 1.1},
+    "displacement": {"free_flight": 2.29, "impact_shape": 1.5, "impact_law": 1.60},
+    "acceleration": {"free_flight": 1.81, "impulse_shape": 1.05, "impact_law": 1.1},
 }
 MISFIT = MISFIT_BY_SENSOR["displacement"]
 # an RMS gain, fitted and held out, that names an effect even below the clean recordings' misfit limit (the
@@ -52,11 +52,11 @@ MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise
 # Where the free flights miss no impact (impacts_all_seen): at least ALL_SEEN of the baseline's simulated
 # impacts above the noise, at least ALL_FOUND of those found, and the free-flight misfit a law of the motion
 # must exceed there: 10 % above the largest that such clean displacement recordings of the two tune halves
-# reach (1.20, bc2072; 11 of them, 5 without a damper; chosen there only). With ALL_SEEN 0.95 the clean
-# bc056 (visible 0.950) would count, misfit 1.59.
+# reach (1.13, bc2126; 10 of them, 5 without a damper; chosen there only). With ALL_SEEN 0.95 the clean
+# bc056 (visible 0.96) would count, misfit 1.37.
 ALL_SEEN = 0.97
 ALL_FOUND = 0.95
-FREE_FLIGHT_ALL_SEEN = 1.32
+FREE_FLIGHT_ALL_SEEN = 1.24
 
 
 def impacts_lost(vis) -> bool:
@@ -101,7 +101,7 @@ def naming_limits(ctx: Ctx):
     displacement's free flights where every impact is seen (impacts_all_seen), which need FREE_FLIGHT_ALL_SEEN.
     The clean recordings' larger free-flight misfits come from impacts the detector misses (the tune half's
     bc092: 117 of 305 windows hold one); where none is missed, a law of the motion the limit would hide
-    (bc084's spring: misfit 1.44 against a limit of 2.28) has only the noise to beat. `unexplained` keeps
+    (bc084's spring: misfit 1.44 against a limit of 2.29) has only the noise to beat. `unexplained` keeps
     misfit_limits."""
     lim = dict(misfit_limits(ctx))
     if impacts_all_seen(ctx):

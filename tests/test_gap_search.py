@@ -51,3 +51,17 @@ def test_what_the_gaps_add_to_a_clean_recording_are_impacts(tmp_path, seed):
     added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
     assert _matched(added, true[:, 0]).all()
     assert _matched(true[:, 0], ctx.imp.t).mean() >= _matched(true[:, 0], first.imp.t).mean()
+
+
+def test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else(tmp_path):
+    """Blind seed 110 (clean, 0.3 % white noise, about 29 impacts a second): between the found impacts the
+    flight model finds the simulator's impacts the local windows missed (a threshold the tune halves' empty
+    gaps, 4.4 at most on clean recordings, stay below), and next to nothing that is not one."""
+    rec, true = _truth_and_context(tmp_path, 110)
+    first = build_context(rec, _gap_found=[])
+    ctx = build_context(rec)
+    added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
+    real = _matched(added, true[:, 0])
+    assert real.sum() >= 8, (real.sum(), len(added))
+    assert (~real).sum() <= 1
+    assert _matched(true[:, 0], ctx.imp.t).sum() > _matched(true[:, 0], first.imp.t).sum() + 7

@@ -37,7 +37,7 @@ def test_the_relaxed_limit_applies_only_where_no_impact_can_hide():
 
 def test_a_spring_below_the_clean_limit_is_named_where_every_impact_is_seen(tmp_path):
     """Blind tune seed 84 (displacement, 0.1 %, the simulator's spring k x c tanh^2(x/L), c 0.04): its free
-    flights misfit less than the clean recordings' limit (2.28, set by impacts the detector misses on other
+    flights misfit less than the clean recordings' limit (2.29, set by impacts the detector misses on other
     recordings), but here the detector finds the impacts the baseline's simulation says are visible, and the
     spring is named."""
     from impactdamper.cli.main import main
