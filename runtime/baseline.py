@@ -26,6 +26,7 @@ from .signal import WeakForm, accelerometer_signal, despike, displacement_signal
 # test-function supports (natural periods) with impacts, longest first: they must fit between them
 SUPPORTS_DAMPER = (0.2, 0.14, 0.1, 0.07)
 CLEARANCE_RANGE = (0.7, 1.3)  # true clearance / the sheet's that the candidates consider (clearance_asymmetry)
+LOWER_BOUND_MIN_SHARE = 0.1  # ... and, with a noise level that is only a lower bound, this share of the median jump
 ACCEL_MIN_JUMP_Z = 5.0  # an accelerometer's detection is an impact when its local fit's jump is this many errors
 FAINT = 0.6  # detection threshold (relative) below which an impact cannot hide in a free-flight window
 Z_CAP = 30.0  # residual / noise beyond which a residual counts as an outlier (leftover spike), capped
@@ -304,6 +305,11 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                 # noise this low, not an impact (the tune half's bc108: 20 such, |dv| / error < 2.1, the true
                 # impacts' > 50); as impacts they would cut the secondary's flights in two
                 real = np.abs(imp.dv) >= ACCEL_MIN_JUMP_Z * imp.dv_sigma
+                if noise.lower_bound:
+                    # with a noise level that is only a lower bound every z is overstated: a jump under a
+                    # tenth of the median is the band-limited noise's (the tune half's bc070: 32 such, 2-4 %
+                    # of the median jump at z 5-9; its true impacts' z are in the hundreds)
+                    real &= np.abs(imp.dv) >= LOWER_BOUND_MIN_SHARE * np.median(np.abs(imp.dv[real]))
                 if not real.all() and real.sum() >= 8:
                     log(f"{int((~real).sum())} detections dropped: no jump in their local fits")
                     keep_idx = np.flatnonzero(real)

@@ -133,3 +133,25 @@ def test_a_detection_without_a_jump_is_not_taken_for_a_spike(tmp_path, monkeypat
     assert all(np.min(np.abs(spikes - tk)) <= 3 / bc.FS for tk in taken)
     assert ctx.spikes <= 4 * len(spikes) + 10  # the despiker's and the interpolated samples: the spikes' only
     assert len(ctx.imp.t) >= 0.9 * len(_true_impact_times(runs, t))
+
+
+def test_with_the_noise_level_only_a_lower_bound_noise_is_not_taken_for_impacts(tmp_path):
+    """Blind tune seed 70 (accelerometer, 1 % low-pass noise below the motion's band, so its level is only a
+    lower bound and every z overstated; the true clearance 1.125 x the sheet's): tiny jumps of the
+    band-limited noise (a few per cent of the median) passed the detector and cut the loose mass's flights,
+    and the clearance fitted 0.72 x the sheet's. Without them every detection is one of the simulator's
+    impacts and the clearance comes out as the simulator's."""
+    from impactdamper.runtime.candidates import candidate_asymmetry
+
+    runs = {}
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 70, runs=runs)
+    ctx = build_context(load_recording(csv, rig))
+    assert ctx.noise.lower_bound
+    tp = runs["t_pre"]
+    true_t = np.array([i[0] - tp for i in runs["on"].impacts if 0 <= i[0] - tp < t[-1]])
+    off = np.array([np.min(np.abs(true_t - x)) for x in ctx.imp.t])
+    assert np.all(off < 2e-3), int(np.sum(off >= 2e-3))
+    assert len(ctx.imp.t) >= 0.95 * len(true_t)
+    q = candidate_asymmetry(ctx)["params"]["clearance_over_sheet"]
+    true_q = truth["true"]["d"] / sheet["clearance_m"]
+    assert abs(q - true_q) < 0.01 * true_q, (q, true_q)
