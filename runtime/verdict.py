@@ -57,6 +57,10 @@ MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise
 ALL_SEEN = 0.97
 ALL_FOUND = 0.95
 FREE_FLIGHT_ALL_SEEN = 1.24
+# ... and the RMS gain, fitted and held out, that names an impact-law effect there whatever the group's
+# misfit: 10 % above the largest any clean recording's impact-law candidate reaches on the tune halves
+# (0.265, bc2054's restitution; 0.256 on an accelerometer)
+SEEN_STRONG_GAIN = 0.3
 
 
 def impacts_lost(vis) -> bool:
@@ -203,14 +207,14 @@ def worst_group(ctx: Ctx):
     return max(ctx.groups.values(), key=lambda g: g.misfit / lim[g.name])
 
 
-def naming_chi2(k, n_tot, n_group, m1, limit):
+def naming_chi2(k, n_tot, n_group, m1, limit, strong_gain=STRONG_GAIN):
     """The chi^2 an effect must take off its group to be named (score_candidate's rules), for a recording
     whose group misfits m1 x noise over n_group residuals once the effect is fitted out: Delta BIC,
     then with the group's misfit m_b^2 = m1^2 + chi2 / n_group before it, the RMS gain (1 - m1 / m_b),
     a misfit above the clean recordings' limit or a strong gain, and the share of the excess explained."""
     bic = DELTA_BIC + k * math.log(max(n_tot, 2))
     gain = n_group * m1**2 * (1 / (1 - MIN_GAIN) ** 2 - 1)
-    strong = n_group * m1**2 * (1 / (1 - STRONG_GAIN) ** 2 - 1)
+    strong = n_group * m1**2 * (1 / (1 - strong_gain) ** 2 - 1)
     misfit = min(n_group * max(limit**2 - m1**2, 0.0), strong)
     explained = n_group * MIN_EXPLAINED / (1 - MIN_EXPLAINED) * max(m1**2 - 1, 0.0)
     return max(bic, gain, misfit, explained)
@@ -249,12 +253,17 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # a group misfits when above what clean recordings show, or, for an effect that takes most of its
     # residual away on data it was not fitted on too, above the noise at all
     strong = min(gain, res["cv_gain"]) > STRONG_GAIN and g0.misfit > 1.0
+    # where every impact is seen, the impact law's modelled noise may exceed its residual's (bc2058, a
+    # restitution: misfit 1.00 x noise, and the effect takes 35 % of it off, 51 % held out): a gain no
+    # clean recording's impact-law candidate reaches names the effect there whatever the misfit
+    strong_gain = SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else STRONG_GAIN
+    seen_strong = strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
-                    and (g0.misfit > lim[main] or strong) and explained > MIN_EXPLAINED)
+                    and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
     # the smallest value of each parameter this recording would have revealed: a parameter of
     # standard error s takes (p / s)^2 off the chi^2 of the group (Fisher information of the parameter,
     # as the fitter's standard error gives it); named it is once that passes every rule above
-    need = math.sqrt(naming_chi2(res["k"], n_tot, g0.n_eff, g.misfit, lim[main]))
+    need = math.sqrt(naming_chi2(res["k"], n_tot, g0.n_eff, g.misfit, lim[main], strong_gain))
     # (none from a fitter whose evidence is not the size of a parameter: limit_from_errors False)
     limits = ({k: float(need * v) for k, v in res["errors"].items() if np.isfinite(v) and v > 0}
               if res.get("limit_from_errors", True) else {})
