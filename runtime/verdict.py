@@ -58,8 +58,8 @@ ALL_SEEN = 0.97
 ALL_FOUND = 0.95
 FREE_FLIGHT_ALL_SEEN = 1.24
 # ... and the RMS gain, fitted and held out, that names an impact-law effect there whatever the group's
-# misfit: 10 % above the largest any clean recording's impact-law candidate reaches on the tune halves
-# (0.265, bc2054's restitution; 0.256 on an accelerometer)
+# misfit, on either sensor: 10 % above the largest any clean recording's impact-law candidate reaches on
+# the tune halves (0.265, bc2054's restitution, a displacement; 0.256, bc094's, an accelerometer)
 SEEN_STRONG_GAIN = 0.3
 
 
@@ -87,11 +87,11 @@ def misfit_limits(ctx: Ctx):
 
 
 def impacts_all_seen(ctx: Ctx) -> bool:
-    """A displacement recording whose free flights cannot cross an impact nobody found: no damper, or the
-    baseline's simulation has at most 1 - ALL_SEEN of its impacts below this recording's noise and the
-    detector found nearly as many as the noise lets one see (null_model.impact_visibility); not with a
-    noise level that is only a lower bound (the visibility is then overstated)."""
-    if ctx.rec.displacement is None or getattr(ctx.noise, "lower_bound", False):
+    """A recording whose flights cannot cross an impact nobody found: no damper, or the baseline's
+    simulation has at most 1 - ALL_SEEN of its impacts below this recording's noise and the detector found
+    nearly as many as the noise lets one see (null_model.impact_visibility); not with a noise level that
+    is only a lower bound (the visibility is then overstated)."""
+    if getattr(ctx.noise, "lower_bound", False):
         return False
     if not ctx.rec.rig.has_damper:
         return True
@@ -103,12 +103,13 @@ def impacts_all_seen(ctx: Ctx) -> bool:
 def naming_limits(ctx: Ctx):
     """The misfit a group must exceed before an effect may be named there: misfit_limits, except a
     displacement's free flights where every impact is seen (impacts_all_seen), which need FREE_FLIGHT_ALL_SEEN.
-    The clean recordings' larger free-flight misfits come from impacts the detector misses (the tune half's
+    (An accelerometer's clean free flights misfit for other reasons: its limits stay.) The clean
+    recordings' larger free-flight misfits come from impacts the detector misses (the tune half's
     bc092: 117 of 305 windows hold one); where none is missed, a law of the motion the limit would hide
     (bc084's spring: misfit 1.44 against a limit of 2.29) has only the noise to beat. `unexplained` keeps
     misfit_limits."""
     lim = dict(misfit_limits(ctx))
-    if impacts_all_seen(ctx):
+    if ctx.rec.displacement is not None and impacts_all_seen(ctx):
         lim["free_flight"] = min(lim["free_flight"], FREE_FLIGHT_ALL_SEEN)
     return lim
 

@@ -4,6 +4,8 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
+
 from impactdamper.runtime import verdict
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -54,20 +56,22 @@ def test_a_spring_below_the_clean_limit_is_named_where_every_impact_is_seen(tmp_
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
 
 
-def test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen(tmp_path):
-    """Blind tune seed 2076 (displacement, 0.1 %, the simulator's viscous-and-dry drag of the loose mass on
-    its guide): every impact seen, the impact law misfits 1.33 x noise, below the clean recordings' limit,
-    but the drag takes off more of it, fitted and held out, than any clean recording's impact-law candidate
-    does (SEEN_STRONG_GAIN); named beside its rivals (a clearance, a restitution law) fitted with it."""
+@pytest.mark.parametrize("seed", [2076, 2028])
+def test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen(tmp_path, seed):
+    """Blind tune seeds 2076 (displacement) and 2028 (accelerometer), 0.1 %, the simulator's drag of the
+    loose mass on its guide: every impact seen, the impact law misfits less than the clean recordings'
+    limit (1.33 and 0.77 x noise), but the drag takes off more of it, fitted and held out, than any clean
+    recording's impact-law candidate does (SEEN_STRONG_GAIN); named beside its rivals (a clearance, a
+    restitution law) fitted with it."""
     from impactdamper.cli.main import main
 
-    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2076)
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
     assert truth["label"] == "secondary_friction"
     out = tmp_path / "d.json"
     assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
     d = json.loads(out.read_text())
     il = d["baseline"]["groups"]["impact_law"]["misfit"]
-    assert il < verdict.MISFIT_BY_SENSOR["displacement"]["impact_law"]
+    assert il < verdict.MISFIT_BY_SENSOR[truth["sensor"]]["impact_law"]
     drag = next(c for c in d["candidates"] if c["effect"] == "secondary_friction")
     assert min(drag["gain"], drag["cv_gain"]) > verdict.SEEN_STRONG_GAIN > verdict.MIN_GAIN
     assert d["verdict"]["effect"] == "secondary_friction", d["verdict"]["explanation"]
