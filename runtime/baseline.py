@@ -312,7 +312,12 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                     real &= np.abs(imp.dv) >= LOWER_BOUND_MIN_SHARE * np.median(np.abs(imp.dv[real]))
                 if not real.all() and real.sum() >= 8:
                     log(f"{int((~real).sum())} detections dropped: no jump in their local fits")
-                    keep_idx = np.flatnonzero(real)
+                    # fit_impacts leaves out a detection too close to its neighbours for a local fit: the
+                    # fitted impacts are matched to their detections by time, and only those without a jump
+                    # go (indexing the detections by the fits' order dropped real impacts instead: the tune
+                    # half's bc114, chattering, lost 60 of its 303 impacts and kept 34 jumps of nothing)
+                    fitted = np.abs(t[peaks][None, :] - imp.t[:, None]).argmin(axis=1)
+                    keep_idx = np.setdiff1d(np.arange(len(peaks)), fitted[~real])
                     peaks, walls = peaks[keep_idx], walls[keep_idx]
                     detected = (peaks, walls, W)
                     imp = fit_impacts(t, x, peaks, walls, W, noise=noise)

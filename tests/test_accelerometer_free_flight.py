@@ -155,3 +155,19 @@ def test_with_the_noise_level_only_a_lower_bound_noise_is_not_taken_for_impacts(
     q = candidate_asymmetry(ctx)["params"]["clearance_over_sheet"]
     true_q = truth["true"]["d"] / sheet["clearance_m"]
     assert abs(q - true_q) < 0.01 * true_q, (q, true_q)
+
+
+def test_detections_without_a_jump_are_dropped_and_no_impact_with_them(tmp_path):
+    """Blind tune seed 114 (accelerometer, 0.1 %, chattering: impacts 7-13 ms apart, the true clearance
+    0.824 x the sheet's). Detections too close to a neighbour for a local fit are left out of the fits;
+    the detections without a jump must be found by time, not by the fits' order (which dropped 60 of the
+    simulator's 303 impacts and kept 34 jumps of nothing). Now every detection is one of its impacts and
+    nearly all of them are found."""
+    runs = {}
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 114, runs=runs)
+    ctx = build_context(load_recording(csv, rig))
+    true_t = _true_impact_times(runs, t)
+    off = np.array([np.min(np.abs(true_t - x)) for x in ctx.imp.t])
+    assert np.all(off < 2e-3), int(np.sum(off >= 2e-3))
+    found = np.array([np.min(np.abs(ctx.imp.t - x)) < 2e-3 for x in true_t])
+    assert found.mean() > 0.9, found.mean()
