@@ -49,15 +49,14 @@ NULL_UNEXPLAINED = 3.0
 
 
 MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise: flights cannot be rebuilt
-# Where the free flights miss no impact (impacts_all_seen): at least ALL_SEEN of the baseline's simulated
-# impacts above the noise, at least ALL_FOUND of those found, and the free-flight misfit a law of the motion
-# must exceed there: 10 % above the largest that such clean displacement recordings of the two tune halves
-# reach (1.13, bc2126; 10 of them, 5 without a damper; chosen there only). With ALL_SEEN 0.95 the clean
-# bc056 (visible 0.96) would count, misfit 1.37.
+# Where the flights miss no impact (impacts_all_seen): at least ALL_SEEN of the baseline's simulated impacts
+# above the noise and at least ALL_FOUND of those found. (A free-flight limit of 1.24 there, 10 % above the
+# tune halves' 10 such clean displacement recordings, named a clean one of the held-out half 3529-3653 a
+# friction law: bc3583, misfit 1.90 with every impact seen. Withdrawn: the free flights misfit for more
+# than missed impacts.)
 ALL_SEEN = 0.97
 ALL_FOUND = 0.95
-FREE_FLIGHT_ALL_SEEN = 1.24
-# ... and the RMS gain, fitted and held out, that names an impact-law effect there whatever the group's
+# The RMS gain, fitted and held out, that names an impact-law effect there whatever the group's
 # misfit, on either sensor: 10 % above the largest any clean recording's impact-law candidate reaches on
 # the tune halves (0.265, bc2054's restitution, a displacement; 0.256, bc094's, an accelerometer)
 SEEN_STRONG_GAIN = 0.3
@@ -100,18 +99,6 @@ def impacts_all_seen(ctx: Ctx) -> bool:
                 and v["detected"] >= ALL_FOUND * v["visible"])
 
 
-def naming_limits(ctx: Ctx):
-    """The misfit a group must exceed before an effect may be named there: misfit_limits, except a
-    displacement's free flights where every impact is seen (impacts_all_seen), which need FREE_FLIGHT_ALL_SEEN.
-    (An accelerometer's clean free flights misfit for other reasons: its limits stay.) The clean
-    recordings' larger free-flight misfits come from impacts the detector misses (the tune half's
-    bc092: 117 of 305 windows hold one); where none is missed, a law of the motion the limit would hide
-    (bc084's spring: misfit 1.44 against a limit of 2.29) has only the noise to beat. `unexplained` keeps
-    misfit_limits."""
-    lim = dict(misfit_limits(ctx))
-    if ctx.rec.displacement is not None and impacts_all_seen(ctx):
-        lim["free_flight"] = min(lim["free_flight"], FREE_FLIGHT_ALL_SEEN)
-    return lim
 
 # --- localization --------------------------------------------------------------------------------
 def localize(ctx: Ctx) -> dict:
@@ -238,7 +225,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     dbic = dchi2 - res["k"] * math.log(max(n_tot, 2))
     # it must remove most of the excess misfit (above noise) of a group it acts on that misfits: the
     # one where it removes most (a guide's drag shows in the impact law, its reaction less between impacts)
-    lim = naming_limits(ctx)
+    lim = misfit_limits(ctx)
 
     def share(nm):
         m0, m1 = ctx.groups[nm].misfit, groups[nm].misfit
