@@ -99,7 +99,6 @@ def impacts_all_seen(ctx: Ctx) -> bool:
                 and v["detected"] >= ALL_FOUND * v["visible"])
 
 
-
 # --- localization --------------------------------------------------------------------------------
 def localize(ctx: Ctx) -> dict:
     g = ctx.groups["free_flight"]
