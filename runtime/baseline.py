@@ -312,12 +312,11 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                     real &= np.abs(imp.dv) >= LOWER_BOUND_MIN_SHARE * np.median(np.abs(imp.dv[real]))
                 if not real.all() and real.sum() >= 8:
                     log(f"{int((~real).sum())} detections dropped: no jump in their local fits")
-                    # fit_impacts leaves out a detection too close to its neighbours for a local fit: the
-                    # fitted impacts are matched to their detections by time, and only those without a jump
-                    # go (indexing the detections by the fits' order dropped real impacts instead: the tune
-                    # half's bc114, chattering, lost 60 of its 303 impacts and kept 34 jumps of nothing)
-                    fitted = np.abs(t[peaks][None, :] - imp.t[:, None]).argmin(axis=1)
-                    keep_idx = np.setdiff1d(np.arange(len(peaks)), fitted[~real])
+                    # fit_impacts leaves out a detection too close to its neighbours for a local fit: only
+                    # the detections of fits without a jump go (indexing the detections by the fits' order
+                    # dropped real impacts instead: the tune half's bc114, chattering, lost 60 of its 303
+                    # impacts and kept 34 jumps of nothing)
+                    keep_idx = np.setdiff1d(np.arange(len(peaks)), imp.detection[~real])
                     peaks, walls = peaks[keep_idx], walls[keep_idx]
                     detected = (peaks, walls, W)
                     imp = fit_impacts(t, x, peaks, walls, W, noise=noise)
@@ -332,6 +331,9 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
                 if len(stray):
                     log(f"{len(stray)} impulses no flight of the loose mass explains are kept as impacts "
                         + ("(spikes already taken out once)" if _respiked else "(no acceleration sample stands out)"))
+            if len(imp.t) < len(peaks):  # (their neighbours' flights run across them)
+                log(f"{len(peaks) - len(imp.t)} detections too close to a neighbour for a local fit are left out "
+                    "of the impact law")
             # free-flight windows must not contain an impact, even a faint one (a lower threshold)
             faint, _, _ = detect_impacts(t, x, period, noise, scale=FAINT)
             faint = np.union1d(faint, gap_peaks).astype(int)  # and not the impacts found between the others

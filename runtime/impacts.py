@@ -31,6 +31,7 @@ class Impacts:
     t_sigma: np.ndarray | None = None  # standard error of each impact time, s
     x_sigma: np.ndarray | None = None  # standard error of each impact's displacement, m
     law_scale: float = 1.0  # the impact law's noise, calibrated by simulation (baseline._impact_law_scale)
+    detection: np.ndarray | None = None  # each impact's index among the detections fit_impacts was given
 
 
 def jump_filter(N, omega, dt):
@@ -215,13 +216,15 @@ def _ramp(s, Tc):
 
 
 def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, refine=True):
-    """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump."""
+    """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump.
+    A detection too close to its neighbours for a local fit (2 W samples between the midpoints) is left
+    out; `detection` says which of `peaks` each fitted impact is."""
     dt = float(t[1] - t[0])
     noise = noise or NoiseModel(1.0, np.ones(1))
     sigma_x = noise.sigma
     n_side = 2 * W
     res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
-    res_xsig = []
+    res_xsig, res_k = [], []
     span = t[-1] - t[0]
     mids = np.concatenate([[0], (peaks[1:] + peaks[:-1]) // 2, [len(t) - 1]])
     for k, (i, wall) in enumerate(zip(peaks, walls)):
@@ -263,6 +266,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
             sig_tau = dt
         rss, tau, coef, V = best
         res_t.append(t[i] + tau)
+        res_k.append(k)
         res_w.append(wall)
         res_x.append(coef[0])
         res_vb.append(coef[1])
@@ -277,7 +281,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
     cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
     return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
                    np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
-                   sigma_x, dt, np.array(res_stau), np.array(res_xsig))
+                   sigma_x, dt, np.array(res_stau), np.array(res_xsig), detection=np.array(res_k, dtype=int))
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,
