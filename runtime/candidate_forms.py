@@ -238,19 +238,20 @@ def candidate_restitution(ctx: Ctx):
     # (beyond two of its errors and a tenth more) is another effect's imprint on the impact law (the blind
     # held-out half's bc2889, a clearance 9 % short: nodes 1.35 and 1.53 +- 0.06; on the tune halves the
     # true restitution curves reach 1.04 at most)
-    above = (chi_nodes - 2 * np.sqrt(np.abs(np.diag(cov_chi))))[1:]
+    se_chi = np.sqrt(np.abs(np.diag(cov_chi)))
+    above = (chi_nodes - 2 * se_chi)[1:]
     if above.max() > MAX_RESTITUTION:
         j = 1 + int(np.argmax(above))
-        return not_a_law(f"needs a restitution of {chi_nodes[j]:.3g} +- {math.sqrt(abs(cov_chi[j, j])):.2g} at "
-                         f"{nodes[j]:.3g} m/s, and above 1 an impact gives energy")
+        return not_a_law(f"needs a restitution of {chi_nodes[j]:.3g} +- {se_chi[j]:.2g} at {nodes[j]:.3g} m/s, "
+                         "and above 1 an impact gives energy")
     # below zero the loose mass would not rebound from the wall at all: a curve that needs that at any node
     # (two errors and more; at the slowest node too, whose bias is upward) is another effect's imprint (the
     # blind held-out half 3403-3527's bc3499, a stick-slip: -0.15 +- 0.02 at 0.18 m/s)
-    below = chi_nodes + 2 * np.sqrt(np.abs(np.diag(cov_chi)))
+    below = chi_nodes + 2 * se_chi
     if below.min() < 0:
         j = int(np.argmin(below))
-        return not_a_law(f"needs a restitution of {chi_nodes[j]:.3g} +- {math.sqrt(abs(cov_chi[j, j])):.2g} at "
-                         f"{nodes[j]:.3g} m/s, and below 0 the loose mass would not rebound")
+        return not_a_law(f"needs a restitution of {chi_nodes[j]:.3g} +- {se_chi[j]:.2g} at {nodes[j]:.3g} m/s, "
+                         "and below 0 the loose mass would not rebound")
     # a curve that changes faster than any contact law between two neighbouring nodes is a cliff fitted to
     # another effect's imprint (the blind tune half's bc062, a guide's drag: chi 1.00 -> 0.59 +- 0.02 from
     # 0.83 to 0.94 m/s, and the held-out half's clean bc2991: 1.21 -> 0.70 from 0.90 to 1.03 m/s, 2.6-3 beyond
