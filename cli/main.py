@@ -227,6 +227,8 @@ def cmd_simulate(args):
     from ..runtime.simulate import simulate
 
     p = Params(d0=args.d0, rm=args.rm, chi=args.chi, **_friction(args))
+    if args.write_recording:
+        return _write_recording(args, p)
     if args.starts:
         from ..runtime.simulate import attractors
 
@@ -266,6 +268,30 @@ def cmd_simulate(args):
     rig = args.setup.rig
     emit(args, *with_si(args, d, human, si_simulation(rig, d) if rig else None))
     return 0 if r.status == "ok" else 4
+
+
+def _write_recording(args, p):
+    """simulate --rig RIG.json --write-recording OUT.csv: the steady motion as a recording plus its rig sheet."""
+    from ..runtime.recording_writer import rig_sheet_of, simulated_recording, write_recording
+
+    rig = args.setup.rig
+    if rig is None:
+        raise InputError("--write-recording needs --rig RIG.json (a recording is in SI: the rig's mass, stiffness "
+                         "and static offset set its scales)")
+    t, X, status = simulated_recording(p, rig, args.sampling_Hz, args.seconds, args.noise_m, args.seed,
+                                       start=args.start, transient_periods=args.periods)
+    provenance = {"simulated_by": "impactdamper simulate", "params": p.as_dict(), "sampling_Hz": args.sampling_Hz,
+                  "noise_m": args.noise_m, "seed": args.seed, "transient_periods": args.periods}
+    sheet = rig_sheet_of(p, rig, getattr(args, "belt_speed_m_per_s", None), provenance)
+    csv_path, json_path = write_recording(args.write_recording, t, X, sheet)
+    d = {"recording": str(csv_path), "rig_sheet": str(json_path), "samples": len(t), "seconds": float(t[-1]),
+         "sampling_Hz": args.sampling_Hz, "noise_m": args.noise_m, "status": status, "params": p.as_dict(),
+         "rig_setup": args.setup.as_dict()}
+    human = (f"wrote {csv_path} ({len(t)} samples, {t[-1]:.4g} s at {args.sampling_Hz:g} Hz, displacement in m, "
+             f"white noise {args.noise_m:g} m) and its rig sheet {json_path}, after {args.periods:g} natural periods "
+             f"from '{args.start}'; try `impactdamper diagnose {csv_path}`")
+    emit(args, d, human + "\n" + args.setup.describe())
+    return 0
 
 
 def parse_range(name, text):
@@ -462,6 +488,7 @@ def cmd_diagnose(args):
     _warn(rec.warnings)
     d = diagnose(rec, log=(lambda m: print(m, file=sys.stderr)) if args.verbose else (lambda m: None),
                  plots_dir=args.plots, plots_format=args.format or "png")
+    _warn(d["warnings"][len(rec.warnings):])  # those about the calibrated model (runtime/diagnose.unphysical)
     v = d["verdict"]
     lines = [f"verdict: {v['effect']}", f"  {v['explanation']}",
              f"  RMS ({v['group']}, {v.get('units', 'm')}): before {v['rms_before']:.4g}, after {v['rms_after']:.4g}"]
@@ -472,13 +499,15 @@ def cmd_diagnose(args):
                      f"{fr['tolerance'] * 100:g} %): " + ", ".join(
                          f"{k} {p[k]:.4g} (from the rig sheet {fr['sheet'][k]:.4g}, fitted without it "
                          f"{fr['fitted_without_sheet'][k]:.4g})" for k in FRICTION))
+    lines.append("  baseline: " + _baseline_line(d["baseline"]))
     lines.append("where: " + d["mismatch"]["summary"])
     lims = d.get("detection_limits") or {}
     undetermined = {lim["not determinable"] for lim in lims.values() if "not determinable" in lim}
     if v["effect"] in ("none", "unexplained") and undetermined:  # runtime/diagnose.lost_in_noise
         lines.append("  detection limits " + "; ".join(sorted(undetermined)))
     elif v["effect"] in ("none", "unexplained") and lims:
-        lines.append("  nothing larger than: " + "; ".join(
+        lines.append("  detection limits (nothing departing from the baseline by more than this, per parameter: the "
+                     "size of a new term, or the change of a paper value such as the clearance): " + "; ".join(
             f"{e}: " + ", ".join(f"{k} {x:.2g}" for k, x in lim.items()) for e, lim in lims.items()))
     sc = d.get("simulation_check", {})  # runtime/simulation_check.py
     lines.append("simulation check: " + (sc["summary"] if sc.get("status") == "ok" else sc.get("note", "not run")))
@@ -494,6 +523,18 @@ def cmd_diagnose(args):
             lines.append(f"  {c['effect']:<22} not applicable: {c['note']}")
     emit(args, d, "\n".join(lines))
     return 0
+
+
+def _baseline_line(b):
+    """The calibrated paper model, each parameter with where it comes from (diagnose's baseline.origin)."""
+    p, o = b["params"], b.get("origin", {})
+    parts = [f"omega {p['omega']:.5g} rad/s ({o.get('omega', '?')})", f"x0 {p['x0'] * 1e3:.4g} mm ({o.get('x0', '?')})",
+             f"alpha {p['alpha']:.4g}, beta {p['beta']:.4g}, gamma {p['gamma']:.4g} ({o.get('friction', '?')})"]
+    if "rm" in p:
+        parts.append(f"rm {p['rm']:.4g}, chi {p['chi']:.4g} ({o.get('rm, chi', '?')})")
+    elif "rm, chi" in o:
+        parts.append(f"rm, chi {o['rm, chi']}")
+    return "; ".join(parts)
 
 
 def cmd_convert(args):
@@ -616,6 +657,16 @@ def build_parser():
     p.add_argument("--starts", type=_count("starts"), default=0, metavar="N",
                    help="simulate from N starts (limit-cycle, rest, then seeded random states) and list the "
                         "distinct steady states instead")
+    g = p.add_argument_group("a simulated recording (needs --rig): the steady motion after --periods, written in "
+                             "the recording format with its rig sheet beside it (OUT.json), for diagnose/identify")
+    g.add_argument("--write-recording", metavar="OUT.csv", help="write time_s, displacement_m here")
+    g.add_argument("--sampling-Hz", dest="sampling_Hz", type=_number("sampling-Hz", 0, lo_open=True), default=2000.0,
+                   help="sampling rate, Hz (default 2000)")
+    g.add_argument("--seconds", type=_number("seconds", 0, lo_open=True), default=20.0,
+                   help="length of the recording, s (default 20)")
+    g.add_argument("--noise-m", dest="noise_m", type=_number("noise-m", 0), default=0.0,
+                   help="white sensor noise, standard deviation in m (default 0)")
+    g.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
 
     p = _subcommand(sub, "orbit", cmd_orbit, "exact periodic orbit by shooting, with Floquet multipliers",
                     "Newton on the impact return map (section: just after a right-wall impact) for the impact "

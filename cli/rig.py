@@ -19,7 +19,7 @@ def check_outputs(args):
 
     if getattr(args, "json", None) not in (None, "-"):
         check_output_file(args.json, "--json")
-    for attr, option in (("plot", "--plot"), ("write_rig", "--write-rig")):
+    for attr, option in (("plot", "--plot"), ("write_rig", "--write-rig"), ("write_recording", "--write-recording")):
         if getattr(args, attr, None):
             check_output_file(getattr(args, attr), option)
     if args.command == "sweep":
@@ -47,6 +47,7 @@ def apply_rig(args):
         ranges = {k: given.pop(k) for k in DAMPER}
         given.update({k: None for k in DAMPER})
     args.setup = setup(given, sheet, args.rig, damper=kind != "friction")
+    args.belt_speed_m_per_s = getattr(sheet, "belt_speed_m_per_s", None)  # with_si checks the motion against it
     for k in names:
         if kind == "ranges" and k in DAMPER and ranges[k] is not None:
             args.setup.values.pop(k, None)
@@ -65,9 +66,28 @@ def with_si(args, data, human, si):
     if st.rig is None:
         return data, human + "\n" + st.describe()
     data["si"] = si
+    sticks = beyond_belt_speed(si, getattr(args, "belt_speed_m_per_s", None))
+    if sticks:
+        warn([sticks])
+        data.setdefault("warnings", []).append(sticks)
     shown = [_si_text(k, v) for k, v in si.items() if isinstance(v, float) and math.isfinite(v)]
     lines = ["; ".join(shown[i:i + 4]) for i in range(0, len(shown), 4)]
     return data, human + "\n" + st.describe() + "\nin SI: " + "\n       ".join(lines)
+
+
+def beyond_belt_speed(si, belt):
+    """A warning when the primary's velocity amplitude reaches the sheet's belt speed (the slider would then
+    stick on the belt, which eq. (6)'s smooth friction law leaves out), else None."""
+    if not belt or not si:
+        return None
+    v = si.get("velocity_amplitude_m_per_s")
+    if v is None and si.get("amplitude_mm") is not None and si.get("frequency_Hz"):
+        v = si["amplitude_mm"] * 1e-3 * 2 * math.pi * si["frequency_Hz"]  # harmonic estimate
+    if v is None or not math.isfinite(v) or v < abs(belt):
+        return None
+    return (f"the primary's velocity amplitude {v:.3g} m/s reaches the belt speed {abs(belt):.3g} m/s from the rig "
+            "sheet: the slider would stick on the belt, which the smooth friction law of eq. (6) does not model "
+            "(diagnose's stick_slip candidate does)")
 
 
 _UNITS = (("_m_per_s", "m/s"), ("_N_s", "N s"), ("_per_s", "per s"), ("_mm", "mm"), ("_Hz", "Hz"), ("_N", "N"), ("_s", "s"))

@@ -51,22 +51,40 @@ def measured_motion(rec: Recording, omega: float) -> dict:
         lm, l0, lp = np.log(p[i - 1:i + 2])
         if lm - 2 * l0 + lp < 0:
             w += 0.5 * (lm - lp) / (lm - 2 * l0 + lp) * (f[1] - f[0])
-    n = max(int(round(2 * math.pi / w / dt)), 2)
+    amplitude, cycles = median_cycle_amplitude(x, 2 * math.pi / w / dt)
+    return {"amplitude_m": amplitude, "frequency_Hz": float(w / (2 * math.pi)), "cycles": cycles,
+            "amplitude_measure": AMPLITUDE_MEASURE}
+
+
+AMPLITUDE_MEASURE = "median over cycles of half the peak-to-peak"
+
+
+def median_cycle_amplitude(x, samples_per_cycle):
+    """(median over consecutive cycles of half each one's peak-to-peak, number of cycles): the one amplitude
+    measure of both the recording and the simulation, so that an irregular (impacting) motion, whose overall
+    half peak-to-peak exceeds a typical cycle's, compares like with like."""
+    n = max(int(round(samples_per_cycle)), 2)
     cycles = [0.5 * np.ptp(x[i:i + n]) for i in range(0, len(x) - n + 1, n)]
-    return {"amplitude_m": float(np.median(cycles)), "frequency_Hz": float(w / (2 * math.pi)), "cycles": len(cycles)}
+    return float(np.median(cycles)), len(cycles)
 
 
 def simulated_motion(sheet_rig, periods=400) -> dict:
     """`simulate --rig SHEET` in SI: the steady state of the model the sheet describes (limit-cycle start)."""
     from .params import Params
-    from .rigsetup import setup, si_simulation
+    from .rigsetup import setup, si_scales, si_simulation
     from .simulate import simulate
 
     st = setup({k: None for k in FRICTION + DAMPER}, sheet_rig, "the fitted sheet")
-    r = simulate(Params(**st.values), periods=periods).as_dict()
+    res = simulate(Params(**st.values), periods=periods, keep_series=True)
+    r = res.as_dict()
     si = si_simulation(st.rig, r)
-    return {"amplitude_m": si["amplitude_mm"] * 1e-3, "frequency_Hz": si["frequency_Hz"], "status": r["status"],
-            "impacts_per_s": si["impacts_per_s"]}
+    # the recording's measure (median cycle), not simulate's half peak-to-peak of the whole window
+    dtau = float(res.time[1] - res.time[0]) if res.time is not None and len(res.time) > 1 else float("nan")
+    amplitude = (median_cycle_amplitude(res.x1, 2 * math.pi / r["Omega"] / dtau)[0] * si_scales(st.rig)["mm"] * 1e-3
+                 if np.isfinite(dtau) and r["Omega"] > 0 else float("nan"))
+    return {"amplitude_m": amplitude, "half_peak_to_peak_m": si["amplitude_mm"] * 1e-3,
+            "frequency_Hz": si["frequency_Hz"], "status": r["status"], "impacts_per_s": si["impacts_per_s"],
+            "amplitude_measure": AMPLITUDE_MEASURE}
 
 
 def compare(rec: Recording, fit: dict, sheet: dict) -> dict:

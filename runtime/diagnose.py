@@ -79,6 +79,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     if ctx.il is not None:
         p, q = ctx.il[3]
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
+    baseline["origin"] = parameter_origins(rec, ctx)
+    warnings = list(rec.warnings) + unphysical(baseline["params"])
     # per candidate: "nothing larger than this" when the verdict does not name it
     verdict["detection_limits"] = {c["effect"]: c["detection_limit"] for c in cands if c.get("detection_limit")}
     if ctx.null is not None:  # asked for by the verdict (runtime/null_model.py)
@@ -87,7 +89,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
                                   "floors": {k: null_model.floor(ctx.null, k) for k in ctx.groups}}
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
            "detection_limits": verdict["detection_limits"],
-           "recording": rec.path, "warnings": list(rec.warnings)}
+           "recording": rec.path, "warnings": warnings}
     from . import simulation_check  # closing the loop: runtime/simulation_check.py
 
     out["simulation_check"] = simulation_check.for_diagnosis(
@@ -96,6 +98,33 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     lost_in_noise(out)
     if rec.rig.source is not None:
         out["source"] = rec.rig.source
+    return out
+
+
+def parameter_origins(rec: Recording, ctx) -> dict:
+    """Where each baseline parameter comes from: fitted to this recording, or from the rig sheet."""
+    out = {"omega": "fitted", "x0": "from the rig sheet" if rec.rig.static_offset_m is not None else "fitted",
+           "friction": "fitted with the rig sheet's as a prior" if rec.rig.friction else "fitted"}
+    if rec.rig.has_damper:
+        out["rm, chi"] = "fitted (impact law)" if ctx.il is not None else "from the rig sheet"
+        out["clearance"] = "from the rig sheet"
+    return out
+
+
+def unphysical(params: dict) -> list:
+    """Warnings for a calibrated baseline outside the paper's model's domain (its friction law has a
+    limit cycle for alpha < 0 < gamma only; 0 < rm, 0 < chi <= 1): the verdict is then about a model
+    `simulate` would refuse."""
+    out = []
+    a, g = params.get("alpha"), params.get("gamma")
+    if a is not None and g is not None and not (a < 0 < g):
+        out.append(f"the fitted friction law (alpha {a:.3g}, gamma {g:.3g}) is outside alpha < 0 < gamma, where "
+                   "the paper's model has a limit cycle: its fit ran across something it does not model "
+                   "(missed impacts, sticking); read the verdict with care")
+    rm, chi = params.get("rm"), params.get("chi")
+    if rm is not None and chi is not None and not (rm > 0 and 0 < chi <= 1):
+        out.append(f"the impact law's fitted mass ratio {rm:.3g} and restitution {chi:.3g} are unphysical "
+                   "(need rm > 0, 0 < chi <= 1): the simulation check uses the rig sheet's")
     return out
 
 

@@ -184,8 +184,14 @@ def identify(rec: Recording, fit_omega=True) -> dict:
            "methods": {k: f.as_dict() for k, f in fits.items()},
            "spikes_removed": int(len(spikes)), "samples": int(len(t)), "sampling_Hz": 1.0 / dt,
            "omega_rad_per_s": best.omega, "omega_rig_rad_per_s": omega,
-           "effective_mass_kg": rec.rig.spring_stiffness_N_per_m / best.omega**2, "measured_amplitude_m": 0.5 * float(np.ptp(x_clean[len(x) // 2:])),
+           "effective_mass_kg": rec.rig.spring_stiffness_N_per_m / best.omega**2, "measured_half_peak_to_peak_m": 0.5 * float(np.ptp(x_clean[len(x) // 2:])),
            "recording": rec.path, "warnings": list(rec.warnings)}
+    if rec.rig.has_damper:
+        # identify's model has no impacts: the weak form runs across them and the despiker may take them for spikes
+        out["warnings"].append("the rig sheet has an impact damper, but identify fits the primary as a free "
+                               "self-excited oscillator across the impacts: its friction law absorbs the damper "
+                               f"({len(spikes)} samples removed as spikes may be impacts). For a recording with a "
+                               "damper, `impactdamper diagnose` fits between the impacts it detects")
     if abs(best.omega / omega - 1) > 0.05:
         out["warnings"].append(f"the motion's natural frequency is {best.omega / (2 * math.pi):.4g} Hz, the rig sheet's "
                                f"sqrt(k/M) gives {omega / (2 * math.pi):.4g} Hz: M or k on the sheet is off (the fit "

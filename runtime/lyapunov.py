@@ -273,7 +273,14 @@ def classify(params: Params, y0, periods=1000, k=1, V0=None, steps_per_period=ST
     if n_renorm < 2 * BATCHES:
         raise InputError(f"need at least {2 * BATCHES} periods for the Lyapunov exponent, got {periods}")
     if V0 is None:
-        V0 = np.linalg.qr(np.random.default_rng(1).standard_normal((4, k)))[0]
+        if params.rm == 0:
+            # without a damper mass the secondary drifts freely (x2'' = 0): its tangent grows linearly and
+            # would give a spurious exponent ~ log(t) / t; the primary's plane is invariant, so stay in it
+            k = min(k, 2)
+            V0 = np.zeros((4, k))
+            V0[:2, :] = np.linalg.qr(np.random.default_rng(1).standard_normal((2, k)))[0]
+        else:
+            V0 = np.linalg.qr(np.random.default_rng(1).standard_normal((4, k)))[0]
     h = 2 * math.pi / steps_per_period
     logs, section, walls, n_sec, n_imp, y_end, status = tangent_run(
         np.asarray(y0, float), np.ascontiguousarray(V0, float), par, h, 2 * math.pi, n_renorm, params.rm > 0,

@@ -449,7 +449,7 @@ def identification(rep: Report):
             *[f"| {k} | {m[k]['alpha']:.4g} | {m[k]['beta']:.4g} | {m[k]['gamma']:.4g} | {m[k]['x0'] * 1e3:.4f} | "
               f"{m[k]['omega']:.1f} | {m[k]['fit_error']:.3f} |" for k in ("paper", "weak_form")], "",
             f"{fit['spikes_removed']} spikes removed. " + " ".join("Warning: " + w + "." for w in fit["warnings"]) + " The oscillation is small "
-            f"(about {fit['measured_amplitude_m'] * 1e3:.3f} mm about a wandering offset) and its velocity reaches the "
+            f"(about {fit['measured_half_peak_to_peak_m'] * 1e3:.3f} mm about a wandering offset) and its velocity reaches the "
             "drive speed, so the slider nearly sticks: a cubic Taylor series of friction about the drive speed "
             "describes it only roughly (fit error near 1 means one-period predictions are as far off as the "
             "oscillation is large).", "", f"![identify]({rep.fig('identify_k168Nm_v4300')})", "")

@@ -83,7 +83,7 @@ def setup(given: dict, sheet=None, sheet_path=None, damper=True) -> Setup:
     else:
         for k, v in zip(FRICTION, (PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA)):
             if k not in values:
-                values[k], origin[k] = v, PAPER + " (the rig sheet has no friction)"
+                values[k], origin[k] = v, PAPER + ", the rig sheet having no friction"
     if damper:
         if sheet.has_damper:
             si["secondary_mass_kg"] = (sheet.secondary_mass_kg, _origin_of(sheet, "secondary_mass_kg"))

@@ -40,7 +40,7 @@ COLUMNS = ["case", "method", "d0", "rm", "chi", "alpha", "beta", "gamma", "start
 CSV_NAMES = {"d0": "d0_nondim", "rm": "rm_nondim", "chi": "chi_nondim", "alpha": "alpha_nondim",
              "beta": "beta_nondim", "gamma": "gamma_nondim", "periods": "periods_natural",
              "amplitude": "amplitude_nondim", "a1": "a1_nondim", "Omega": "Omega_nondim", "mean": "mean_nondim",
-             "tau1": "tau1_nondim"}
+             "tau1": "tau1_nondim", "impact_speed_max": "impact_speed_max_nondim"}
 # with a rig: its SI description and the measures in SI beside the non-dimensional ones
 RIG_COLUMNS = ["rig_M_kg", "rig_k_N_per_m", "rig_x0_m", "clearance_d_mm", "amplitude_mm", "mean_mm", "frequency_Hz",
                "impacts_per_s", "impact_speed_max_m_per_s"]

@@ -75,3 +75,13 @@ def test_simulate_json_has_the_motion(capsys):
                  "--lyapunov-periods", "400", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["motion"]["class"] == "chaotic" and d["motion"]["ci"][0] > 0 and d["motion"]["lyapunov"] > 0
+
+
+@pytest.mark.parametrize("friction", [[], ["--alpha", "-0.2", "--beta", "0", "--gamma", "0.05"]])
+def test_simulate_without_damper_mass_gives_the_limit_cycles_zero_exponent(capsys, friction):
+    # rm = 0: the secondary drifts freely (x2'' = 0), a tangent along it grows linearly and gave a spurious
+    # lambda_max ~ log(t)/t (0.00136 at 1000 periods, whatever the friction law); the limit cycle's is 0
+    assert main(["simulate", "--d0", "1", "--rm", "0", "--chi", "0.8", "--periods", "200",
+                 "--lyapunov-periods", "1000", "--json"] + friction) == 0
+    m = json.loads(capsys.readouterr().out)["motion"]
+    assert m["class"] == "periodic" and abs(m["lyapunov"]) < 4e-4 and m["ci"][0] <= 0 <= m["ci"][1]
