@@ -92,7 +92,8 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     # tune halves a 6-term 'spring' refitted omega 1.2-4 x on clean recordings)
     x = up if on_velocity else u
     B = np.column_stack([x**m for m in range(keep + 1)])[used]
-    raw[used] = raw[used] - B @ np.linalg.lstsq(B, raw[used], rcond=None)[0]
+    proj = np.linalg.lstsq(B, raw[used], rcond=None)[0]
+    raw[used] = raw[used] - B @ proj
     F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
     g0 = ctx.groups["free_flight"]
     n = _pick_size(wf, F, g0.sigma)
@@ -143,7 +144,11 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     for j in range(n):
         params[f"{prefix}{orders[j]}"] = float(a[j])
         errors[f"{prefix}{orders[j]}"] = float(se[j])
-    return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n])
+    # the law as fitted, for simulating it (runtime/effect_simulation.py): its coefficients, the powers taken
+    # out of each basis function, its range, and the baseline's coefficients refitted beside it
+    law = dict(a=a.copy(), proj=proj[:, :n].copy(), centre=centre, half=half,
+               refit=wf.coefficients(theta, ctx.coef["x0"]))
+    return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n], law=law)
 
 
 def candidate_spring(ctx: Ctx):

@@ -151,7 +151,19 @@ def candidate_asymmetry(ctx: Ctx):
     # the baseline is scale 1: the scan's CV baseline must be scale 1 too
     d = 2 * ctx.half_clearance
     return dict(group=g, k=1, params={"clearance_m": q * d, "clearance_over_sheet": q},
-                errors={"clearance_m": err * d, "clearance_over_sheet": err}, cv_gain=cv)
+                errors={"clearance_m": err * d, "clearance_over_sheet": err}, cv_gain=cv,
+                law=_impact_law_at(ctx, ctx.flights(clearance_scale=q)))
+
+
+def _impact_law_at(ctx: Ctx, flights):
+    """{rm, chi} the impact law refits with these flights (on the baseline's impacts and flights kept), for
+    simulating the candidate (runtime/effect_simulation.py); None where it cannot."""
+    v_start, v_end, _ = flights
+    res = impact_law_residuals(ctx.imp, (v_start, v_end, ctx.flights()[2]), ctx.coef["omega"], only=ctx.il[5])
+    if res is None:
+        return None
+    p, q = res[3]
+    return {"rm": float(q), "chi": float(p[0] * (1 + q) - 1)}
 
 
 def candidate_compliance(ctx: Ctx):

@@ -57,10 +57,14 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
 
         plots.diagnosis(plots_dir, ctx, best, fmt=plots_format)
         verdict["plots"] = str(plots_dir)
+    best_law = None
     for c in cands:
         c.pop("_mask", None)
         c.pop("_group", None)
         c.pop("_design", None)
+        law = c.pop("_law", None)
+        if c is best:
+            best_law = law
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
     if rec.rig.friction:  # the fit held to the sheet's friction (baseline._hold_friction_to_sheet), and without
@@ -92,9 +96,10 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
            "recording": rec.path, "warnings": warnings}
     from . import simulation_check  # closing the loop: runtime/simulation_check.py
 
+    named = None if best is None else {"effect": best["effect"], "params": best["params"], "_law": best_law}
     out["simulation_check"] = simulation_check.for_diagnosis(
         ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands),
-        fmt=plots_format)
+        fmt=plots_format, named=named)
     lost_in_noise(out)
     if rec.rig.source is not None:
         out["source"] = rec.rig.source

@@ -12,8 +12,9 @@ Both are compared with the recording over its second half (the span `identify` m
 amplitude on): amplitude (half peak-to-peak), cycle amplitude (median half peak-to-peak per
 natural period), frequency (spectral centroid about the natural frequency, whole series), mean, the wander of the mean (RMS of one-period means
 about their average), impacts per cycle, the spectrum, and the return map of successive cycle
-maxima. With a damper (damper_check) only the baseline is simulated, by the event-driven
-simulator with rm, chi from diagnose's impact-law fit, and impacts per cycle are compared too.
+maxima. With a damper (damper_check) the baseline is simulated by the event-driven simulator with rm,
+chi from diagnose's impact-law fit, and, when diagnose named an effect of the free flight or the impact
+law, the model with that effect by runtime/effect_simulation.py; impacts per cycle are compared too.
 SI at the boundary (m, s, Hz); the simulations run non-dimensionally.
 """
 from __future__ import annotations
@@ -245,7 +246,8 @@ def figure(path, out):
         # the second half, at most its last 60 natural periods (a long run would bury the figure)
         h = max(len(t) // 2, len(t) - int(60 * 2 * math.pi / out["_omega"] / dt))
         styles = {"recording": ("k", "recording"), "baseline": ("tab:red", "baseline simulation"),
-                  "track_friction": ("tab:blue", "augmented: track_friction")}
+                  "track_friction": ("tab:blue", "augmented: track_friction"),
+                  "augmented": ("tab:blue", out.get("_augmented_label", "augmented"))}
         fig, ax = plt.subplots(2, 2, figsize=(DOUBLE, 4.6))
         peak = None
         for key, (c, lab) in styles.items():
@@ -277,13 +279,13 @@ def figure(path, out):
     return path
 
 
-def for_diagnosis(ctx, verdict, plots_dir=None, augment=True, fmt="png") -> dict:
+def for_diagnosis(ctx, verdict, plots_dir=None, augment=True, fmt="png", named=None) -> dict:
     """diagnose's closing of the loop: its calibrated baseline and the track_friction model simulated
-    against the recording (with a damper: the baseline only, damper_check)."""
+    against the recording (with a damper: damper_check, the baseline and the named effect's model)."""
     rig = ctx.rec.rig
     # augment: track_friction was applicable (a sliding run); its simulation is the only augmented one so far
     if rig.has_damper:
-        return damper_check(ctx, plots_dir, fmt)
+        return damper_check(ctx, plots_dir, fmt, named)
     if not rig.belt_speed_m_per_s:
         return {"status": "not done", "note": "needs belt_speed_m_per_s on the rig sheet (track position V t - X)"}
     sig = heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, ctx.coef["omega"], float(rig.belt_speed_m_per_s))
@@ -307,11 +309,13 @@ def simulate_damper(u0, up0, n, dtau, alpha, beta, gamma, d0, rm, chi):
     return out[0][:, 0], out[1], out[2], ig.STATUS_TEXT[int(out[8])]
 
 
-def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
+def damper_check(ctx, plots_dir=None, fmt="png", named=None) -> dict:
     """With a damper: the calibrated baseline (friction, omega, x0 fitted; rm and chi from the impact
     law where diagnose fitted them, else the sheet's; d0 from the sheet's clearance) simulated from the
-    recording's first state, beside the recording, impacts per cycle included. The augmented model
-    (the named effect) is not simulated for damper effects yet."""
+    recording's first state, beside the recording, impacts per cycle included; and, when diagnose named
+    an effect that runtime/effect_simulation.py carries, the model with that effect (`augmented`)."""
+    from . import effect_simulation
+
     rig = ctx.rec.rig
     c = ctx.coef
     x0, w = c["x0"], c["omega"]
@@ -326,26 +330,42 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
     u0, up0 = ctx.x[i0] / x0 - 1, ctx.v[i0] / (x0 * w)
     u, ev_t, ev_w, status = simulate_damper(u0, up0, m, w * ctx.dt, c["alpha"], c["beta"], c["gamma"], d0, rm, chi)
     ts = ctx.t[i0:] - ctx.t[i0]
-    x = x0 * (1 + u)
     half_t = ts[len(ts) // 2]
-    rec_m = measures(ts, ctx.x[i0:], w)
-    sim_m = measures(ts, x, w)
-    sim_m["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], x, w)
     span = ts[-1] - half_t
-    if ctx.imp is not None and np.isfinite(rec_m.get("frequency_Hz", np.nan)):
-        n_rec = int(np.count_nonzero(ctx.imp.t - ctx.t[i0] >= half_t))
-        rec_m["impacts_per_cycle"] = n_rec / (span * rec_m["frequency_Hz"])
-    if np.isfinite(sim_m.get("frequency_Hz", np.nan)):
-        n_sim = int(np.count_nonzero((np.abs(ev_w) == 1) & (ev_t / w >= half_t)))
-        sim_m["impacts_per_cycle"] = n_sim / (span * sim_m["frequency_Hz"])
+
+    def with_impacts(meas, times_s):
+        if np.isfinite(meas.get("frequency_Hz", np.nan)):
+            meas["impacts_per_cycle"] = int(np.count_nonzero(times_s >= half_t)) / (span * meas["frequency_Hz"])
+        return meas
+
+    rec_m = measures(ts, ctx.x[i0:], w)
+    if ctx.imp is not None:
+        with_impacts(rec_m, ctx.imp.t - ctx.t[i0])
+    x = x0 * (1 + u)
+    sim_m = with_impacts(measures(ts, x, w), ev_t[np.abs(ev_w) == 1] / w)
+    sim_m["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], x, w)
     sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
     out = {"recording": rec_m, "baseline": sim_m,
            "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
-    out["summary"] = (f"amplitude: baseline simulation {sim_m['amplitude_m'] * 1e3:.4g} mm, recording "
-                      f"{rec_m['amplitude_m'] * 1e3:.4g} mm; frequency {_hz(sim_m, 4)} / {_hz(rec_m, 4)} Hz; impacts per cycle "
-                      f"{sim_m.get('impacts_per_cycle', float('nan')):.3g} / {rec_m.get('impacts_per_cycle', float('nan')):.3g} "
-                      "(the named effect's simulation with a damper: not implemented yet)")
+    model = effect_simulation.model_for(ctx, named) if named is not None else None
+    aug_note = None
+    if model is not None and "note" not in model:
+        ua, ta, wa, st_a = effect_simulation.run(model, u0, up0 * w / model["omega"], m, ctx.dt, x0)
+        xa = x0 * (1 + ua)
+        aug = with_impacts(measures(ts, xa, w), ta[np.abs(wa) == 1])
+        aug["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], xa, w)
+        aug.update(status=st_a, model=model["effect"])
+        out["augmented"] = aug
+        out["_series"]["augmented"] = xa
+        out["_augmented_label"] = f"augmented: {model['effect']}"
+    elif model is not None:
+        aug_note = model["note"]
+    for key in ("baseline", "augmented"):
+        if key in out:
+            out[key]["distance_to_recording"] = distance_to_recording(out[key], rec_m)
+    out["summary"] = _damper_summary(out, named, aug_note)
     res = public(out)
+    res["augmented_is_verdict"] = "augmented" in out
     res["status"] = "ok"
     res["effective_mass"] = heldout.effective_mass(heldout.Signal(ctx.t, ctx.x, ctx.v, ctx.dt, w, float("nan")),
                                                    rig.spring_stiffness_N_per_m, rig.primary_mass_kg)
@@ -356,6 +376,43 @@ def damper_check(ctx, plots_dir=None, fmt="png") -> dict:
 
         res["figure"] = str(figure(Path(plots_dir) / f"simulation_check.{fmt}", out))
     return res
+
+
+DISTANCE_MEASURES = ("cycle_amplitude_m", "frequency_Hz", "impacts_per_cycle")
+
+
+def distance_to_recording(sim: dict, rec: dict) -> float:
+    """How far a simulation's statistics are from the recording's: the mean |ln(sim / rec)| over the cycle
+    amplitude, the frequency and the impacts per cycle (those both define; nan if none)."""
+    logs = [abs(math.log(sim[k] / rec[k])) for k in DISTANCE_MEASURES
+            if k in sim and k in rec and np.isfinite(sim[k]) and np.isfinite(rec[k]) and sim[k] > 0 and rec[k] > 0]
+    return float(np.mean(logs)) if logs else float("nan")
+
+
+def _damper_summary(out, named, aug_note):
+    """Baseline / augmented / recording, side by side (the second half of the span: statistics, not
+    trajectories, since impacting motion is sensitive to its start)."""
+    b, a, r = out["baseline"], out.get("augmented"), out["recording"]
+
+    def mm(d, k="amplitude_m"):
+        v = d.get(k, float("nan"))
+        return f"{v * 1e3:.4g} mm" if np.isfinite(v) else "n/a"
+
+    def ipc(d):
+        return f"{d.get('impacts_per_cycle', float('nan')):.3g}"
+
+    if a is None:
+        why = ("nothing named" if named is None else aug_note or f"{named['effect']} not simulated")
+        return (f"amplitude: baseline simulation {mm(b)}, recording {mm(r)}; cycle amplitude "
+                f"{mm(b, 'cycle_amplitude_m')} / {mm(r, 'cycle_amplitude_m')}; frequency {_hz(b, 4)} / {_hz(r, 4)} Hz; "
+                f"impacts per cycle {ipc(b)} / {ipc(r)} (no augmented model: {why})")
+    st = "" if a.get("status") == "ok" else f" ({a['status']})"
+    return (f"amplitude: baseline simulation {mm(b)}, augmented ({a['model']}) {mm(a)}{st}, recording {mm(r)}; "
+            f"cycle amplitude {mm(b, 'cycle_amplitude_m')} / {mm(a, 'cycle_amplitude_m')} / {mm(r, 'cycle_amplitude_m')}; "
+            f"frequency {_hz(b, 4)} / {_hz(a, 4)} / {_hz(r, 4)} Hz; impacts per cycle {ipc(b)} / {ipc(a)} / {ipc(r)}; "
+            f"spectrum off by {b.get('spectrum_distance_decades', float('nan')):.2g} / "
+            f"{a.get('spectrum_distance_decades', float('nan')):.2g} decades; distance to the recording (mean "
+            f"|ln ratio| of those three) {b['distance_to_recording']:.2g} / {a['distance_to_recording']:.2g}")
 
 
 def mass_line(em: dict) -> str:

@@ -262,7 +262,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "params": {k: float(v) for k, v in res["params"].items()},
             "errors": {k: float(v) for k, v in res["errors"].items()}, "accepted": accepted,
             "strong": bool(accepted and strong),
-            "_mask": res.get("mask"), "_group": g, "_design": res.get("design")}
+            "_mask": res.get("mask"), "_group": g, "_design": res.get("design"), "_law": res.get("law")}
 
 
 def _noise_undetermined(ctx: Ctx, wg):

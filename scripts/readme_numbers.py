@@ -295,6 +295,25 @@ def print_gap(d):
 
 
 
+# the stick-slip run diagnosed end to end, and the shipped damper example (data/examples/, tests/make_examples.py),
+# whose figure the README shows (written into docs/ by this run)
+DIAG_V42 = ("cli", "convert", "colas2019", "data/stickslip/k168Nm_v42.mat", "--out", "{tmp}/v42", "&&",
+            "diagnose", "{tmp}/v42/k168Nm_v42.csv")
+DIAG_DRAG = ("cli", "diagnose", "data/examples/damper_guide_drag.csv", "--plots", "docs/diagnose_damper_guide_drag")
+
+
+def candidate_param(effect, key):
+    return lambda d: next(c for c in d["candidates"] if c["effect"] == effect)["params"][key]
+
+
+def v42_belt_over_name(d):
+    return 100 * (candidate_param("stick_slip", "belt_speed_m_per_s")(d) / 42e-6 - 1)
+
+
+def check_value(group, key, scale=1.0):
+    return lambda d: d["simulation_check"][group][key] * scale
+
+
 LIMIT_CYCLE = ("cli", "limit-cycle")
 SOLVE_16 = ("cli", "solve", "--d0", "1.6", "--rm", "0.08", "--chi", "0.8")
 SOLVE_04 = ("cli", "solve", "--d0", "0.4", "--rm", "0.15", "--chi", "0.8")
@@ -412,6 +431,21 @@ REGISTRY = {
     "design_real_d0": Entry(DESIGN_REAL, ("recommended", "d0"), "{:.4g}"),
     "design_real_clearance_mm": Entry(DESIGN_REAL, ("recommended", "clearance_mm"), "{:.2f}"),
     "design_real_Au_mm": Entry(DESIGN_REAL, ("A_u_mm",), "{:.4f}"),
+    # diagnose end to end: the stick-slip run, and the damper example's simulation check
+    "v42_belt": Entry(DIAG_V42, candidate_param("stick_slip", "belt_speed_m_per_s"), "{:.4g}"),
+    "v42_belt_se": Entry(DIAG_V42, lambda d: next(c for c in d["candidates"] if c["effect"] == "stick_slip")
+                         ["errors"]["belt_speed_m_per_s"], "{:.2g}"),
+    "v42_stick_fraction": Entry(DIAG_V42, candidate_param("stick_slip", "stick_fraction"), "{:.4g}"),
+    "v42_stick_phases": Entry(DIAG_V42, candidate_param("stick_slip", "stick_phases"), "{:.0f}"),
+    "v42_belt_over_name_pct": Entry(DIAG_V42, v42_belt_over_name, "{:.0f}"),
+    "v42_verdict": Entry(DIAG_V42, ("verdict", "effect"), "{}"),
+    "v42_wall_s": Entry(DIAG_V42, ("wall_s",), "{:.1f}"),
+    "drag_verdict": Entry(DIAG_DRAG, ("verdict", "effect"), "{}"),
+    "drag_base_cyc_mm": Entry(DIAG_DRAG, check_value("baseline", "cycle_amplitude_m", 1e3), "{:.3g}"),
+    "drag_aug_cyc_mm": Entry(DIAG_DRAG, check_value("augmented", "cycle_amplitude_m", 1e3), "{:.3g}"),
+    "drag_rec_cyc_mm": Entry(DIAG_DRAG, check_value("recording", "cycle_amplitude_m", 1e3), "{:.3g}"),
+    "drag_base_dist": Entry(DIAG_DRAG, check_value("baseline", "distance_to_recording"), "{:.2f}"),
+    "drag_aug_dist": Entry(DIAG_DRAG, check_value("augmented", "distance_to_recording"), "{:.2f}"),
     # Units: from a recording to a simulation of it (k168Nm_v4300)
     "u168_meas_amp_mm": Entry(IDENTIFY_168, ("model_vs_recording", "measured", "amplitude_m"), "{:.4f}"),
     "u168_meas_hz": Entry(IDENTIFY_168, ("model_vs_recording", "measured", "frequency_Hz"), "{:.4f}"),

@@ -179,3 +179,20 @@ def test_the_documented_output_keys_are_in_the_output(results):
             for part in key.split("."):
                 assert isinstance(node, dict) and part in node, key
                 node = node[part]
+
+
+# the named effect's model, simulated (runtime/effect_simulation.py), against the baseline's simulation: on
+# recordings from the test-only simulator, whose force laws differ from the candidates' (a restitution law,
+# Coulomb-viscous drag, a wall-to-wall travel off the sheet, a cubic spring about the unstretched length)
+@pytest.mark.parametrize("name", ["guide drag mu 0.3", "restitution falls 0.3 per m/s", "cubic spring 0.05, damper",
+                                  pytest.param(SHEET_WRONG[0], marks=pytest.mark.xfail(strict=True, reason=(
+                                      "the baseline's rm and chi, fitted with the sheet's short clearance, absorb it "
+                                      "in the long-run statistics: its simulation's cycle amplitude is 14.82 mm, the "
+                                      "recording's 14.84, the true clearance's 13.45")))])
+def test_the_named_effects_simulation_is_closer_to_the_recording(results, name):
+    d, _ = results[name]
+    sc = d["simulation_check"]
+    assert sc["status"] == "ok" and sc["augmented_is_verdict"], sc.get("summary")
+    a, b = sc["augmented"], sc["baseline"]
+    assert a["model"] == d["verdict"]["effect"] and a["status"] == "ok"
+    assert a["distance_to_recording"] < b["distance_to_recording"], sc["summary"]
