@@ -91,7 +91,7 @@ def _add_recording(p):
     """A command that reads a recording (docs/recording-format.md)."""
     p.add_argument("recording", help="NAME.csv (time_s and displacement_m or acceleration_m_per_s2; see "
                                      "docs/recording-format.md), or NAME.npz, NAME.parquet")
-    p.add_argument("--rig", help="rig sheet NAME.json (default: beside the CSV)")
+    p.add_argument("--rig", metavar="RIG.json", help="rig sheet NAME.json (default: beside the CSV)")
     p.add_argument("--drop-bad-rows", action="store_true", help="skip unreadable or non-increasing rows (with a warning)")
 
 

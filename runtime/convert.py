@@ -27,12 +27,12 @@ def colas2019(mat_path, out_dir) -> tuple[Path, Path]:
     from scipy.io import loadmat
 
     mat_path = Path(mat_path)
+    if not mat_path.exists():  # first: a missing file is the likelier mistake than its name's format
+        raise InputError(f"{mat_path}: no such file")
     m = _NAME.search(mat_path.stem)
     if not m:
         raise InputError(f"{mat_path}: the file name must carry k and V as in k168Nm_v4300.mat (k in N/m, V in um/s)")
     k, V = float(m["k"]), float(m["v"]) * 1e-6
-    if not mat_path.exists():
-        raise InputError(f"{mat_path}: no such file")
     try:
         data = loadmat(mat_path)
     except Exception as exc:  # scipy raises several types for a file that is not MATLAB

@@ -171,9 +171,12 @@ def identify(rec: Recording, fit_omega=True) -> dict:
     x0_fixed = rec.rig.static_offset_m
     fits = {}
     # both methods get the de-spiked signal: the comparison is of derivatives and fit, not of cleaning
-    results = {"paper": paper_method(t, x_clean, omega, x0_fixed) + (omega,),
-               "weak_form": weak_form_method(t, x_clean, omega, x0_fixed, fit_omega=fit_omega,
-                                             integrated=rec.displacement is None)}
+    try:
+        results = {"paper": paper_method(t, x_clean, omega, x0_fixed) + (omega,),
+                   "weak_form": weak_form_method(t, x_clean, omega, x0_fixed, fit_omega=fit_omega,
+                                                 integrated=rec.displacement is None)}
+    except InputError as exc:  # say which recording
+        raise InputError(f"{rec.path}: {exc}") from None
     for name, (alpha, beta, gamma, x0, offset, n, w) in results.items():
         score = one_period_error(t, x_clean, offset, w, alpha, beta, gamma, x0) if x0 > 0 else float("inf")
         fits[name] = FrictionFit(name, float(alpha), float(beta), float(gamma), float(x0),

@@ -119,6 +119,9 @@ def test_missing_files_are_named(capsys, tmp_path):
     code, err = run(["identify", str(csv)], capsys)
     assert code == 2 and "rec.json is not beside it" in err and "--rig" in err
     code, err = run(["convert", "colas2019", str(tmp_path / "data.mat"), "--out", str(tmp_path)], capsys)
+    assert code == 2 and "data.mat: no such file" in err  # missing first, whatever the name
+    (tmp_path / "data.mat").write_bytes(b"")
+    code, err = run(["convert", "colas2019", str(tmp_path / "data.mat"), "--out", str(tmp_path)], capsys)
     assert code == 2 and "must carry k and V" in err
     code, err = run(["convert", "colas2019", str(tmp_path / "k10Nm_v5.mat"), "--out", str(tmp_path)], capsys)
     assert code == 2 and "no such file" in err
