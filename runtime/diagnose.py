@@ -52,19 +52,32 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
             log(f"  {eid}: delta BIC {c['delta_bic']:9.1f}, RMS gain {c['gain'] * 100:5.1f} %, CV gain "
                 f"{c['cv_gain'] * 100:5.1f} %" + ("  accepted" if c["accepted"] else ""))
     verdict, best = decide(ctx, cands, mismatch)
+    from . import simulation_check  # closing the loop: runtime/simulation_check.py
+
+    augment = any(c["effect"] == "track_friction" and c["applicable"] for c in cands)
+
+    def check(verdict, best):
+        named = None if best is None else {"effect": best["effect"], "params": best["params"], "_law": best.get("_law")}
+        return simulation_check.for_diagnosis(ctx, verdict, plots_dir, augment=augment, fmt=plots_format, named=named)
+
+    sim = check(verdict, best)
+    while best is not None and simulation_check.contradicts(sim):
+        # the named effect, simulated as fitted, loses the recording's motion: not named; decided again
+        best["accepted"] = False
+        best["note"] = "not named: " + simulation_check.contradiction(sim)
+        log(f"  {best['effect']}: {best['note']}")
+        verdict, best = decide(ctx, cands, mismatch)
+        sim = check(verdict, best)
     if plots_dir:
         from . import plots
 
         plots.diagnosis(plots_dir, ctx, best, fmt=plots_format)
         verdict["plots"] = str(plots_dir)
-    best_law = None
     for c in cands:
         c.pop("_mask", None)
         c.pop("_group", None)
         c.pop("_design", None)
-        law = c.pop("_law", None)
-        if c is best:
-            best_law = law
+        c.pop("_law", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
     if rec.rig.friction:  # the fit held to the sheet's friction (baseline._hold_friction_to_sheet), and without
@@ -94,12 +107,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
            "detection_limits": verdict["detection_limits"],
            "recording": rec.path, "warnings": warnings}
-    from . import simulation_check  # closing the loop: runtime/simulation_check.py
-
-    named = None if best is None else {"effect": best["effect"], "params": best["params"], "_law": best_law}
-    out["simulation_check"] = simulation_check.for_diagnosis(
-        ctx, verdict, plots_dir, augment=any(c["effect"] == "track_friction" and c["applicable"] for c in cands),
-        fmt=plots_format, named=named)
+    out["simulation_check"] = sim
     lost_in_noise(out)
     if rec.rig.source is not None:
         out["source"] = rec.rig.source

@@ -379,6 +379,13 @@ def damper_check(ctx, plots_dir=None, fmt="png", named=None) -> dict:
 
 
 DISTANCE_MEASURES = ("cycle_amplitude_m", "frequency_Hz", "impacts_per_cycle")
+# The named effect's simulation contradicts the verdict when its distance to the recording exceeds this many
+# times the baseline's (and DISTANCE_FLOOR's as many): the effect as fitted loses the motion (a fitted friction
+# law that quenches the oscillation, a drag that stops the impacts). An order of magnitude, set a priori: on
+# the blind catalogue's two tune halves the right names' ratios are 0.03-3.0 (7 of 10 below 1), and the
+# held-out half 3655-3779's two false alarms' 1.4-1.5 (not caught)
+CONTRADICTION_RATIO = 10.0
+DISTANCE_FLOOR = 0.05  # below it, distances are within the cycle-to-cycle scatter of the statistics
 
 
 def distance_to_recording(sim: dict, rec: dict) -> float:
@@ -387,6 +394,30 @@ def distance_to_recording(sim: dict, rec: dict) -> float:
     logs = [abs(math.log(sim[k] / rec[k])) for k in DISTANCE_MEASURES
             if k in sim and k in rec and np.isfinite(sim[k]) and np.isfinite(rec[k]) and sim[k] > 0 and rec[k] > 0]
     return float(np.mean(logs)) if logs else float("nan")
+
+
+def _distances(sim):
+    a, b = sim.get("augmented"), sim.get("baseline")
+    if not a or not b or a.get("status") != "ok":
+        return None
+    da, db = a.get("distance_to_recording"), b.get("distance_to_recording")
+    return (da, db) if da is not None and db is not None and np.isfinite(da) and np.isfinite(db) else None
+
+
+def contradicts(sim) -> bool:
+    """The named effect's simulation is an order of magnitude farther from the recording than the
+    baseline's (CONTRADICTION_RATIO): False when there is nothing to compare."""
+    d = _distances(sim)
+    return bool(d and d[0] > CONTRADICTION_RATIO * max(d[1], DISTANCE_FLOOR))
+
+
+def contradiction(sim) -> str:
+    da, db = _distances(sim)
+    a, r = sim["augmented"], sim["recording"]
+    return (f"simulated as fitted, it loses the recording's motion (distance {da:.2g} against the baseline "
+            f"simulation's {db:.2g}, more than {CONTRADICTION_RATIO:g} x; cycle amplitude "
+            f"{a.get('cycle_amplitude_m', float('nan')) * 1e3:.3g} mm against the recording's "
+            f"{r.get('cycle_amplitude_m', float('nan')) * 1e3:.3g} mm)")
 
 
 def _damper_summary(out, named, aug_note):

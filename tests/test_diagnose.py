@@ -196,3 +196,18 @@ def test_the_named_effects_simulation_is_closer_to_the_recording(results, name):
     a, b = sc["augmented"], sc["baseline"]
     assert a["model"] == d["verdict"]["effect"] and a["status"] == "ok"
     assert a["distance_to_recording"] < b["distance_to_recording"], sc["summary"]
+
+
+def test_a_contradicted_effect_is_not_named_and_the_verdict_is_decided_again(tmp_path, monkeypatch):
+    # the wiring of runtime/diagnose.py: when the named effect's simulation contradicts it, the candidate is
+    # set aside with a note and the verdict decided without it (here the drag case of the catalogue)
+    from impactdamper.runtime import simulation_check
+
+    calls = []
+    monkeypatch.setattr(simulation_check, "contradicts", lambda sim: not calls.append(1) and len(calls) == 1)
+    monkeypatch.setattr(simulation_check, "contradiction", lambda sim: "simulated as fitted, it loses the motion")
+    case = next(c for c in CATALOGUE if c[0] == "guide drag mu 0.3")
+    d, _ = _run(tmp_path, case)
+    drag = next(c for c in d["candidates"] if c["effect"] == "secondary_friction")
+    assert d["verdict"]["effect"] != "secondary_friction" and not drag["accepted"]
+    assert drag["note"].startswith("not named: simulated as fitted")

@@ -202,3 +202,16 @@ def test_a_simulation_at_rest_has_no_frequency_in_the_summary():
     rec = {"amplitude_m": 1.76e-4, "cycle_amplitude_m": 5.3e-6, "frequency_Hz": 9.59}
     text = summary({"baseline": rest, "recording": rec})
     assert "frequency none (at rest) / 9.59 Hz" in text and "nan" not in text
+
+
+def test_a_simulation_that_loses_the_motion_contradicts_the_verdict():
+    def sim(da, db, status="ok"):
+        return {"augmented": {"distance_to_recording": da, "status": status, "cycle_amplitude_m": 1e-6},
+                "baseline": {"distance_to_recording": db}, "recording": {"cycle_amplitude_m": 0.02}}
+
+    assert sc.contradicts(sim(7.0, 0.05))  # bc3583-like: a fitted friction law that quenches the oscillation
+    assert not sc.contradicts(sim(1.24, 0.41))  # the tune halves' worst right name (a guide's drag): 3 x
+    assert not sc.contradicts(sim(0.3, 0.01))  # both within the statistics' scatter of the floor
+    assert not sc.contradicts(sim(7.0, 0.05, status="chatter: stopped"))  # nothing to compare
+    assert not sc.contradicts({"baseline": {"distance_to_recording": 0.1}})
+    assert "loses the recording's motion" in sc.contradiction(sim(7.0, 0.05))
