@@ -23,6 +23,9 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
    a two-fold blocked cross-validation (fitted on one half of the recording, scored on the other).
 6. Verdict: the best accepted candidate, `none` when the baseline fits to within noise, or
    `unexplained` (with a sparse regression of the residual on state features) otherwise.
+7. Closing the loop (runtime/simulation_check.py, runtime/effect_simulation.py): the baseline and the
+   named effect's model simulated and compared with the recording; a named effect whose simulation
+   loses the recording's motion is set aside and the verdict decided again.
 
 Modules: runtime/signal.py and runtime/noise.py (step 1, shared with identify), runtime/impacts.py (2),
 runtime/impulse_shape.py and runtime/baseline.py (3), runtime/verdict.py (4, 6) with runtime/rivals.py (rival effects fitted together), runtime/candidates.py (5); this one orchestrates.

@@ -382,8 +382,9 @@ DISTANCE_MEASURES = ("cycle_amplitude_m", "frequency_Hz", "impacts_per_cycle")
 # The named effect's simulation contradicts the verdict when its distance to the recording exceeds this many
 # times the baseline's (and DISTANCE_FLOOR's as many): the effect as fitted loses the motion (a fitted friction
 # law that quenches the oscillation, a drag that stops the impacts). An order of magnitude, set a priori: on
-# the blind catalogue's two tune halves the right names' ratios are 0.03-3.0 (7 of 10 below 1), and the
-# held-out half 3655-3779's two false alarms' 1.4-1.5 (not caught)
+# the blind catalogue's two tune halves the 16 right names it can simulate reach 3.0 x max(baseline's,
+# floor) at most (bc060, a guide's drag; 6.4 x the baseline's alone, bc2078: 0.035 against 0.005), 11 of
+# them closer than the baseline; the held-out half 3655-3779's two false alarms reach 1.4-1.5 (not caught)
 CONTRADICTION_RATIO = 10.0
 DISTANCE_FLOOR = 0.05  # below it, distances are within the cycle-to-cycle scatter of the statistics
 

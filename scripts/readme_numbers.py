@@ -88,6 +88,39 @@ def _named_right(clean):
     return count
 
 
+def _augmented_vs_baseline(outcome, closer):
+    """How many verdicts of this outcome (right, false_alarm) over the tune halves' two score files have the
+    named effect's simulation closer (or farther) to the recording than the baseline's; with closer None,
+    how many have both distances."""
+    def count(_):
+        n = 0
+        for f in ("catalogue/tune-scores.json", "catalogue/tune2-scores.json"):
+            for r in read_json(f)["rows"]:
+                if r["outcome"] != outcome or r["label"] == "none" or "augmented_distance" not in r:
+                    continue
+                if closer is None or (r["augmented_distance"] < r["baseline_distance"]) == closer:
+                    n += 1
+        return n
+
+    count.__name__ = f"{outcome} names with the augmented simulation {'closer' if closer else 'farther'}"
+    return count
+
+
+def _augmented_ratio_max(_):
+    """The largest augmented / baseline distance among the tune halves' right names."""
+    return max(r["augmented_distance"] / r["baseline_distance"]
+               for f in ("catalogue/tune-scores.json", "catalogue/tune2-scores.json") for r in read_json(f)["rows"]
+               if r["outcome"] == "right" and r["label"] != "none" and "augmented_distance" in r
+               and r["baseline_distance"] > 0)
+
+
+def _fa_ratios(scores):
+    """augmented / baseline distance of each false alarm of a held-out half that has both, as text."""
+    vals = [r["augmented_distance"] / r["baseline_distance"] for r in scores["rows"]
+            if r["outcome"] == "false_alarm" and "augmented_distance" in r and r.get("baseline_distance", 0) > 0]
+    return " and ".join(f"{v:.1f}" for v in sorted(vals)) or "none with both"
+
+
 def _visibility(row, key, scale):
     def get(scores):
         return scores["impact_visibility"][row][key] * scale
@@ -383,7 +416,7 @@ REGISTRY = {
                          ("undet", "misses_limit_not_determinable"), ("nocomp", "misses_no_comparable_limit"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
-       for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528) for tag, level in (("all", "all"),)
+       for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654) for tag, level in (("all", "all"),)
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},
@@ -431,6 +464,13 @@ REGISTRY = {
     "design_real_d0": Entry(DESIGN_REAL, ("recommended", "d0"), "{:.4g}"),
     "design_real_clearance_mm": Entry(DESIGN_REAL, ("recommended", "clearance_mm"), "{:.2f}"),
     "design_real_Au_mm": Entry(DESIGN_REAL, ("A_u_mm",), "{:.4f}"),
+    # the named effect's simulation against the baseline's on the tune halves' right names
+    "tune_aug_right_n": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", None), "{:d}"),
+    "tune_aug_right_closer": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", True), "{:d}"),
+    "tune_aug_right_farther": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", False),
+                                    "{:d}"),
+    "tune_aug_right_ratio_max": Entry(("file", "catalogue/tune-scores.json"), _augmented_ratio_max, "{:.1f}"),
+    "prev3654_fa_ratios": Entry(("file", "docs/heldout-3654-scores.json"), _fa_ratios, "{}"),
     # diagnose end to end: the stick-slip run, and the damper example's simulation check
     "v42_belt": Entry(DIAG_V42, candidate_param("stick_slip", "belt_speed_m_per_s"), "{:.4g}"),
     "v42_belt_se": Entry(DIAG_V42, lambda d: next(c for c in d["candidates"] if c["effect"] == "stick_slip")

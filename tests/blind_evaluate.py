@@ -123,6 +123,10 @@ def _row(folder, rid, res):
     if row["outcome"] == "miss":
         row["detection_limit"] = detection_limit(d, row["label"])
         row["limit_check"] = limit_check(truth, candidate_limits(d, row["label"]))
+    sim = (d or {}).get("simulation_check") or {}
+    for key in ("baseline", "augmented"):  # each simulation's distance to the recording (runtime/simulation_check)
+        if isinstance(sim.get(key), dict) and sim[key].get("distance_to_recording") is not None:
+            row[f"{key}_distance"] = sim[key]["distance_to_recording"]
     vis = ((d or {}).get("baseline") or {}).get("impact_visibility")
     if vis:  # how many of the model's impacts this recording's noise lets any detector see
         row["impacts_visible_fraction"] = vis.get("visible_fraction")
