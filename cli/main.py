@@ -275,20 +275,27 @@ def _write_recording(args, p):
     from ..runtime.recording_writer import rig_sheet_of, simulated_recording, write_recording
 
     rig = args.setup.rig
-    if rig is None:
+    if rig is None or not args.rig:
         raise InputError("--write-recording needs --rig RIG.json (a recording is in SI: the rig's mass, stiffness "
                          "and static offset set its scales)")
-    t, X, status = simulated_recording(p, rig, args.sampling_Hz, args.seconds, args.noise_m, args.seed,
-                                       start=args.start, transient_periods=args.periods)
+    from pathlib import Path as _P
+
+    if _P(args.write_recording).with_suffix(".json").resolve() == _P(args.rig).resolve():
+        raise InputError(f"--write-recording {args.write_recording} would overwrite the rig sheet {args.rig} with "
+                         "the simulated one (it goes beside the CSV as .json): choose another name")
+    t, X, status, noise = simulated_recording(p, rig, args.sampling_Hz, args.seconds, args.noise_m, args.seed,
+                                              start=args.start, transient_periods=args.periods)
     provenance = {"simulated_by": "impactdamper simulate", "params": p.as_dict(), "sampling_Hz": args.sampling_Hz,
-                  "noise_m": args.noise_m, "seed": args.seed, "transient_periods": args.periods}
+                  "noise_m": noise, "seed": args.seed, "transient_periods": args.periods}
     sheet = rig_sheet_of(p, rig, getattr(args, "belt_speed_m_per_s", None), provenance)
     csv_path, json_path = write_recording(args.write_recording, t, X, sheet)
     d = {"recording": str(csv_path), "rig_sheet": str(json_path), "samples": len(t), "seconds": float(t[-1]),
-         "sampling_Hz": args.sampling_Hz, "noise_m": args.noise_m, "status": status, "params": p.as_dict(),
+         "sampling_Hz": args.sampling_Hz, "noise_m": noise, "status": status, "params": p.as_dict(),
          "rig_setup": args.setup.as_dict()}
     human = (f"wrote {csv_path} ({len(t)} samples, {t[-1]:.4g} s at {args.sampling_Hz:g} Hz, displacement in m, "
-             f"white noise {args.noise_m:g} m) and its rig sheet {json_path}, after {args.periods:g} natural periods "
+             f"white noise {noise:.3g} m{' (0.1 % of the half peak-to-peak, the default)' if args.noise_m is None else ''}"
+             f"{'; noise-free: diagnose scales misfits by the noise' if noise == 0 else ''}) and its rig sheet {json_path}, "
+             f"after {args.periods:g} natural periods "
              f"from '{args.start}'; try `impactdamper diagnose {csv_path}`")
     emit(args, d, human + "\n" + args.setup.describe())
     return 0
@@ -534,6 +541,8 @@ def _baseline_line(b):
         parts.append(f"rm {p['rm']:.4g}, chi {p['chi']:.4g} ({o.get('rm, chi', '?')})")
     elif "rm, chi" in o:
         parts.append(f"rm, chi {o['rm, chi']}")
+    if b.get("clearance_m"):
+        parts.append(f"clearance {b['clearance_m'] * 1e3:.4g} mm ({o.get('clearance', '?')})")
     return "; ".join(parts)
 
 
@@ -664,8 +673,9 @@ def build_parser():
                    help="sampling rate, Hz (default 2000)")
     g.add_argument("--seconds", type=_number("seconds", 0, lo_open=True), default=20.0,
                    help="length of the recording, s (default 20)")
-    g.add_argument("--noise-m", dest="noise_m", type=_number("noise-m", 0), default=0.0,
-                   help="white sensor noise, standard deviation in m (default 0)")
+    g.add_argument("--noise-m", dest="noise_m", type=_number("noise-m", 0), default=None,
+                   help="white sensor noise, standard deviation in m (default 0.1 %% of the motion's half "
+                        "peak-to-peak; 0: none, but diagnose measures misfits in units of the noise)")
     g.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
 
     p = _subcommand(sub, "orbit", cmd_orbit, "exact periodic orbit by shooting, with Floquet multipliers",

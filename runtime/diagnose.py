@@ -100,6 +100,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         p, q = ctx.il[3]
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))
     baseline["origin"] = parameter_origins(rec, ctx)
+    if rec.rig.has_damper and ctx.half_clearance:
+        baseline["clearance_m"] = float(2 * ctx.half_clearance)  # the walls the baseline's impact law uses
     warnings = list(rec.warnings) + unphysical(baseline["params"])
     # per candidate: "nothing larger than this" when the verdict does not name it
     verdict["detection_limits"] = {c["effect"]: c["detection_limit"] for c in cands if c.get("detection_limit")}

@@ -14,15 +14,21 @@ from .files import write_atomic
 from .params import InputError, Params, Rig
 
 
-def simulated_recording(params: Params, rig: Rig, sampling_Hz=2000.0, seconds=20.0, noise_m=0.0, seed=0,
+DEFAULT_NOISE = 1e-3  # of the motion's half peak-to-peak: the blind catalogue's lowest level, a good displacement sensor
+
+
+def simulated_recording(params: Params, rig: Rig, sampling_Hz=2000.0, seconds=20.0, noise_m=None, seed=0,
                         start="limit-cycle", transient_periods=400.0):
-    """(time_s, displacement_m, status): `transient_periods` natural periods from `start` (as `simulate`),
-    then `seconds` of the motion sampled at `sampling_Hz`; X = x0 (1 + x1), plus N(0, noise_m^2) per sample."""
+    """(time_s, displacement_m, status, noise_m): `transient_periods` natural periods from `start` (as
+    `simulate`), then `seconds` of the motion sampled at `sampling_Hz`; X = x0 (1 + x1), plus N(0, noise_m^2)
+    per sample (noise_m None: DEFAULT_NOISE of the motion's half peak-to-peak; 0: none. `diagnose` measures
+    misfits in units of the noise, and a noise-free recording's only noise is the simulator's integration
+    error, which the paper's model then misfits by many times)."""
     from . import integrator as ig
     from .simulate import simulate
     from .simulation_check import integrate_model
 
-    if not (sampling_Hz > 0 and seconds > 0 and noise_m >= 0):
+    if not (sampling_Hz > 0 and seconds > 0 and (noise_m is None or noise_m >= 0)):
         raise InputError(f"need sampling_Hz > 0, seconds > 0 and noise_m >= 0; got {sampling_Hz}, {seconds}, {noise_m}")
     n = int(round(seconds * sampling_Hz)) + 1
     dtau = rig.omega / sampling_Hz
@@ -42,9 +48,11 @@ def simulated_recording(params: Params, rig: Rig, sampling_Hz=2000.0, seconds=20
         raise InputError(f"the recorded span did not complete: {status}")
     t = np.arange(n) / sampling_Hz
     X = rig.x0 * (1.0 + x1)
+    if noise_m is None:
+        noise_m = DEFAULT_NOISE * 0.5 * float(np.ptp(X))
     if noise_m > 0:
         X = X + np.random.default_rng(seed).normal(0.0, noise_m, n)
-    return t, X, status
+    return t, X, status, float(noise_m)
 
 
 def rig_sheet_of(params: Params, rig: Rig, belt_speed_m_per_s=None, provenance=None) -> dict:

@@ -70,3 +70,22 @@ def test_unphysical_baselines_are_flagged():
     assert len(unphysical({"alpha": -0.04, "gamma": -0.002})) == 1  # no limit cycle: the cubic term must saturate
     assert len(unphysical({"alpha": 0.01, "gamma": 0.01})) == 1  # not self-excited
     assert len(unphysical({"alpha": -0.04, "gamma": 0.01, "rm": 0.1, "chi": 1.3})) == 1
+
+
+def test_diagnose_calls_the_models_own_recording_clean_and_says_where_each_value_comes_from(recording, capsys):
+    # the paper's model simulated on this rig (no noise): nothing is left out, so `none`; the text names the
+    # baseline's sources, the sheet's clearance among them
+    assert main(["diagnose", str(recording / "rec.csv")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("verdict: none")
+    assert "x0 1 mm (from the rig sheet)" in out and "clearance 2.4 mm (from the rig sheet)" in out
+
+
+def test_write_recording_needs_a_rig_and_keeps_the_sheet(tmp_path, capsys):
+    assert main(["simulate", "--d0", "1", "--rm", "0.1", "--chi", "0.7", "--write-recording",
+                 str(tmp_path / "x.csv")]) == 2
+    assert "needs --rig" in capsys.readouterr().err
+    (tmp_path / "rig.json").write_text(json.dumps(RIG))
+    assert main(["simulate", "--rig", str(tmp_path / "rig.json"), "--write-recording", str(tmp_path / "rig.csv")]) == 2
+    assert "would overwrite the rig sheet" in capsys.readouterr().err
+    assert json.loads((tmp_path / "rig.json").read_text()) == RIG
