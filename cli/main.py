@@ -278,9 +278,7 @@ def _write_recording(args, p):
     if rig is None or not args.rig:
         raise InputError("--write-recording needs --rig RIG.json (a recording is in SI: the rig's mass, stiffness "
                          "and static offset set its scales)")
-    from pathlib import Path as _P
-
-    if _P(args.write_recording).with_suffix(".json").resolve() == _P(args.rig).resolve():
+    if Path(args.write_recording).with_suffix(".json").resolve() == Path(args.rig).resolve():
         raise InputError(f"--write-recording {args.write_recording} would overwrite the rig sheet {args.rig} with "
                          "the simulated one (it goes beside the CSV as .json): choose another name")
     t, X, status, noise = simulated_recording(p, rig, args.sampling_Hz, args.seconds, args.noise_m, args.seed,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..derivation.extensions import FRICTION_ORDERS, SPRING_ORDERS
@@ -160,16 +161,25 @@ def candidate_friction(ctx: Ctx):
 
 
 # --- restitution as a curve of impact speed -------------------------------------------------------
+@numba.njit(cache=True)
+def weights_at(speed, nodes):
+    """The curve's node weights at one impact speed (generated kernel), constant beyond the end nodes: the
+    one definition the fit (node_weights) and the simulation (runtime/effect_simulation.py) share."""
+    n = len(nodes)
+    s = min(max(abs(speed), nodes[0]), nodes[n - 1])
+    gap = max(nodes[n - 1] - nodes[0], 1e-12)
+    out = np.empty(n)
+    for j in range(n):
+        lo = nodes[j - 1] if j > 0 else nodes[0] - gap  # the end nodes' outer sides
+        hi = nodes[j + 1] if j < n - 1 else nodes[n - 1] + gap
+        out[j] = ext.restitution_velocity_node_weight(s, lo, nodes[j], hi)
+    return out
+
+
 def node_weights(speed, nodes):
-    """(len(speed), len(nodes)) weights of the piecewise-linear curve's nodes (generated kernel)."""
-    s = np.clip(np.abs(speed), nodes[0], nodes[-1])
-    gap = max(float(nodes[-1] - nodes[0]), 1e-12)
-    ext_nodes = np.concatenate([[nodes[0] - gap], nodes, [nodes[-1] + gap]])  # the end nodes' outer sides
-    H = np.empty((len(s), len(nodes)))
-    for j in range(len(nodes)):
-        for i in range(len(s)):
-            H[i, j] = ext.restitution_velocity_node_weight(s[i], ext_nodes[j], ext_nodes[j + 1], ext_nodes[j + 2])
-    return H
+    """(len(speed), len(nodes)) weights of the piecewise-linear curve's nodes (weights_at per speed)."""
+    nodes = np.asarray(nodes, float)
+    return np.array([weights_at(float(v), nodes) for v in np.asarray(speed, float)]).reshape(-1, len(nodes))
 
 
 def _curve_fit(ctx: Ctx, nodes):

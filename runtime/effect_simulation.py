@@ -25,6 +25,7 @@ import numpy as np
 
 from ..generated import extensions as ext
 from ..generated import oscillator as osc
+from .candidate_forms import weights_at
 
 NO_LAW, SPRING, FRICTION = 0, 1, 2
 OK, CHATTER, TOO_MANY = 0, 1, 2
@@ -84,18 +85,10 @@ def _step(y, h, fric, kind, a, proj, centre, half, vscale, rm, drag, yo):
 
 @numba.njit(cache=True)
 def _chi_at(speed, chi, nodes, chis):
-    """The restitution at this closing speed: the fitted curve (clamped to its end nodes), else chi."""
-    n = len(nodes)
-    if n == 0:
+    """The restitution at this closing speed: the fitted curve (candidate_forms.weights_at), else chi."""
+    if len(nodes) == 0:
         return chi
-    s = min(max(speed, nodes[0]), nodes[n - 1])
-    gap = max(nodes[n - 1] - nodes[0], 1e-12)
-    c = 0.0
-    for j in range(n):
-        lo = nodes[j - 1] if j > 0 else nodes[0] - gap
-        hi = nodes[j + 1] if j < n - 1 else nodes[n - 1] + gap
-        c += chis[j] * ext.restitution_velocity_node_weight(s, lo, nodes[j], hi)
-    return c
+    return float(np.dot(weights_at(speed, nodes), chis))
 
 
 @numba.njit(cache=True)
@@ -158,31 +151,33 @@ def simulate_effects(y0, n, dtau, fric, d0, rm, chi, nodes, chis, speed_scale, k
     return out, ev_t[:nev], ev_w[:nev], nev, OK
 
 
-def model_for(ctx, best) -> dict | None:
+def model_for(ctx, best, d0, rm, chi, rm_chi_from) -> dict | None:
     """The named candidate as the kernel's arguments, or {'note': why not} for effects it does not carry.
 
     best: diagnose's accepted candidate (verdict.score_candidate), with `_law` from the fitter where the
-    free flight's law and the refitted baseline are needed."""
+    free flight's law and the refitted baseline are needed; d0, rm, chi: the baseline simulation's
+    (simulation_check.damper_check), kept where the effect does not refit them (`rm_chi_from` says which)."""
     c = ctx.coef
     x0, w = c["x0"], c["omega"]
-    rm, chi = ctx.rm, ctx.rec.rig.restitution
-    if ctx.impact_law_rm_chi() is not None:
-        rm, chi = ctx.impact_law_rm_chi()
-    m = dict(omega=w, fric=np.array([c["alpha"], c["beta"], c["gamma"]]), d0=ctx.half_clearance / x0, rm=rm,
-             chi=chi, nodes=np.empty(0), chis=np.empty(0), kind=NO_LAW, a=np.zeros(1), proj=np.zeros((1, 1)),
-             centre=0.0, half=1.0, vscale=1.0, drag=np.zeros(2), effect=best["effect"])
+    m = dict(omega=w, fric=np.array([c["alpha"], c["beta"], c["gamma"]]), d0=d0, rm=rm, chi=chi,
+             rm_chi_from=f"the baseline's ({rm_chi_from})", nodes=np.empty(0), chis=np.empty(0), kind=NO_LAW,
+             a=np.zeros(1), proj=np.zeros((1, 1)), centre=0.0, half=1.0, vscale=1.0, drag=np.zeros(2),
+             effect=best["effect"])
     p = best["params"]
     e = best["effect"]
     if e == "clearance_asymmetry":
         m["d0"] = 0.5 * p["clearance_m"] / x0
         law = best.get("_law")
         if law and law["rm"] > 0 and 0 < law["chi"] <= 1:  # the impact law refitted with that clearance
-            m.update(rm=law["rm"], chi=law["chi"])
+            m.update(rm=law["rm"], chi=law["chi"], rm_chi_from="refitted at the fitted clearance")
+        elif law:
+            m["rm_chi_from"] += f"; refitted at the fitted clearance they are unphysical: rm {law['rm']:.3g}, chi {law['chi']:.3g}"
     elif e == "restitution_velocity":
         k = int(p["nodes"])
         m["nodes"] = np.array([p[f"speed_node{j + 1} (m/s)"] for j in range(k)])
         m["chis"] = np.array([p[f"chi_node{j + 1}"] for j in range(k)])
-        m["rm"] = p.get("rm", rm)
+        if "rm" in p:
+            m.update(rm=p["rm"], rm_chi_from="rm refitted with the curve")
     elif e == "secondary_friction":
         m["drag"] = np.array([p.get("c_drag", 0.0), p.get("mu_drag", 0.0)])
     elif e in ("spring_nonlinearity", "friction_higher_order") and best.get("_law") is not None:
@@ -193,7 +188,6 @@ def model_for(ctx, best) -> dict | None:
                  proj=np.asarray(law["proj"], float), centre=law["centre"], half=law["half"],
                  # the law was fitted on u' = v / (x0 omega_baseline); the simulation's is v / (x0 omega_refit)
                  vscale=refit["omega"] / w)
-        m["d0"] = ctx.half_clearance / x0
     else:
         return {"note": f"{e} is not simulated with a damper (a compliant contact's duration and stick phases "
                 "are not in the event-driven kernel)"}

@@ -347,14 +347,15 @@ def damper_check(ctx, plots_dir=None, fmt="png", named=None) -> dict:
     sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
     out = {"recording": rec_m, "baseline": sim_m,
            "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
-    model = effect_simulation.model_for(ctx, named) if named is not None else None
+    model = effect_simulation.model_for(ctx, named, d0, rm, chi, src) if named is not None else None
     aug_note = None
     if model is not None and "note" not in model:
         ua, ta, wa, st_a = effect_simulation.run(model, u0, up0 * w / model["omega"], m, ctx.dt, x0)
         xa = x0 * (1 + ua)
         aug = with_impacts(measures(ts, xa, w), ta[np.abs(wa) == 1])
         aug["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], xa, w)
-        aug.update(status=st_a, model=model["effect"])
+        aug.update(status=st_a, model=model["effect"], rm=float(model["rm"]), chi=float(model["chi"]),
+                   rm_chi_from=model["rm_chi_from"])
         out["augmented"] = aug
         out["_series"]["augmented"] = xa
         out["_augmented_label"] = f"augmented: {model['effect']}"
