@@ -62,7 +62,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     Not while the mass sticks: there X'' = 0 and the spring balances static friction, which a general law
     of u can mimic (on the stick-slip run k168Nm_v42 a 7-term spring explains more than stick_slip does);
     a law of the motion is read while the mass slides."""
-    from .candidates import MIN_STICK_FRACTION, stuck_fraction
+    from .stick_slip import MIN_STICK_FRACTION, stuck_fraction
 
     stuck = stuck_fraction(ctx)
     if stuck >= MIN_STICK_FRACTION:
@@ -201,7 +201,7 @@ MAX_RESTITUTION_SLOPE = 1.0
 
 
 def candidate_restitution(ctx: Ctx):
-    from .candidates import not_across_stick_phases
+    from .stick_slip import not_across_stick_phases
 
     if ctx.il is None:
         return None

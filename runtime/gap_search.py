@@ -93,9 +93,9 @@ def _friction_response(y, s, omega, c2, a1, b1, c1):
 
 
 def stuck_samples(ctx):
-    """Samples where the mass moves with the belt (candidates.stick_phases at the sheet's speed): no free
+    """Samples where the mass moves with the belt (stick_slip.stick_phases at the sheet's speed): no free
     flight there, a line."""
-    from .candidates import stick_phases
+    from .stick_slip import stick_phases
 
     return stick_phases(ctx)[0] if ctx.rec.rig.belt_speed_m_per_s else np.zeros(len(ctx.x), bool)
 

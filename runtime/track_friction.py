@@ -40,7 +40,7 @@ def candidate(ctx):
     if not rig.belt_speed_m_per_s:
         return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
                     note="needs belt_speed_m_per_s on the rig sheet (the track position is V t - X)")
-    from .candidates import stick_phases
+    from .stick_slip import stick_phases
 
     stuck = float(stick_phases(ctx)[0].mean())
     if stuck > MAX_STICK_FRACTION:

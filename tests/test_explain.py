@@ -34,7 +34,7 @@ def test_stick_slip_states_no_detection_limit():
     ctx = SimpleNamespace(groups={"free_flight": g0}, noise=None, rec=SimpleNamespace(displacement=np.zeros(1)))
     res = dict(group=g1, k=2, params={"belt_speed_m_per_s": 4.6e-5, "s_static": 0.0145},
                errors={"belt_speed_m_per_s": 2e-7, "s_static": 0.3}, cv_gain=0.5,
-               limit_from_errors=False)  # as candidates.candidate_stick_slip returns it
+               limit_from_errors=False)  # as stick_slip.candidate returns it
     c = score_candidate(ctx, "stick_slip", res)
     assert c["accepted"] and c["detection_limit"] == {}
     other = score_candidate(ctx, "friction_higher_order", dict(res, params={"c4": 0.1}, errors={"c4": 0.01},

@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import blind_catalogue as bc  # noqa: E402
 
 from impactdamper.runtime.baseline import build_context  # noqa: E402
-from impactdamper.runtime.candidates import candidate_stick_slip, stick_phases  # noqa: E402
+from impactdamper.runtime.stick_slip import candidate as candidate_stick_slip, stick_phases  # noqa: E402
 from impactdamper.runtime.recording import load_recording  # noqa: E402
 
 
