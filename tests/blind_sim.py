@@ -13,6 +13,7 @@ from sticking or from a wall, end of a compliant contact) are looked for at the 
 points of the dense output; for the walls, a turning point of the relative motion between two such points is
 located and its gap checked, so a crossing and re-crossing inside one step (a grazing impact) is not missed;
 each root is refined by brentq on the dense output and the solver restarts from the event.
+Bit-reproducible on any machine: the integration runs under fp_reproducible.reproducible.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import DOP853
 from scipy.optimize import brentq
+
+from fp_reproducible import reproducible
 
 G = 9.81
 N_INTERIOR = 8  # interior dense-output points checked per step for sign changes
@@ -80,31 +83,36 @@ class System:
         raise ValueError(sp["form"])
 
     def _extra_shape(self, s):
+        """The shape h at a scalar slip s (math, not numpy's vectorized exp and tanh, whose last bit
+        depends on the CPU's SIMD)."""
+        return self._shape_and_derivs(float(s))[0]
+
+    def _shape_and_derivs(self, s):
         fe = self.friction_extra
-        u = s / fe["w"]
+        w = fe["w"]
+        u = s / w
         form = fe["form"]
         if form == "stribeck_exp":
-            return np.exp(-u)
-        if form == "stribeck_gauss":
-            return np.exp(-u * u)
-        if form == "stribeck_rational":
-            return 1.0 / (1.0 + u * u)
-        if form == "tanh_coulomb":
-            return np.tanh(u)
-        raise ValueError(form)
+            e = math.exp(-u)
+            d = (e, -e, e, -e)
+        elif form == "stribeck_gauss":
+            e = math.exp(-u * u)
+            d = (e, -2 * u * e, (4 * u * u - 2) * e, (12 * u - 8 * u**3) * e)
+        elif form == "stribeck_rational":
+            q = 1.0 + u * u
+            d = (1 / q, -2 * u / q**2, (6 * u * u - 2) / q**3, 24 * u * (1 - u * u) / q**4)
+        elif form == "tanh_coulomb":
+            th = math.tanh(u)
+            d = (th, 1 - th * th, -2 * th * (1 - th * th), (1 - th * th) * (6 * th * th - 2))
+        else:
+            raise ValueError(form)
+        return tuple(v / w**n for n, v in enumerate(d))  # d^n h / ds^n = (d^n h / du^n) / w^n
 
     def _extra_taylor(self):
-        """Value and first three derivatives of the shape at s = V0 (from a degree-10 Chebyshev fit on
-        +-0.2 w, accurate to ~1e-10), so the added term is purely beyond the cubic series: the sheet's
-        alpha, beta, gamma stay the local coefficients."""
+        """Value and first three derivatives of the shape at s = V0 (closed forms), so the added term is
+        purely beyond the cubic series: the sheet's alpha, beta, gamma stay the local coefficients."""
         if "t" not in self._extra_cache:
-            w, V0 = self.friction_extra["w"], self.V0
-            h = 0.2 * w
-            xs = np.cos(np.pi * (np.arange(41) + 0.5) / 41)
-            c = np.polynomial.chebyshev.chebfit(xs, self._extra_shape(V0 + h * xs), 10)
-            ders = [np.polynomial.chebyshev.chebval(0.0, np.polynomial.chebyshev.chebder(c, n)) / h**n if n else
-                    np.polynomial.chebyshev.chebval(0.0, c) for n in range(4)]
-            self._extra_cache["t"] = tuple(float(v) for v in ders)
+            self._extra_cache["t"] = self._shape_and_derivs(self.V0)
         return self._extra_cache["t"]
 
     def friction_extra_force(self, s):
@@ -169,6 +177,7 @@ class System:
         return f
 
 
+@reproducible
 def _hertz_rebound(c):
     """Rebound speed / approach speed of an isolated collision delta'' = -delta^1.5 (1 + c delta'), delta'(0) = 1
     (K / m_eff = 1 and v_in = 1 lose no generality: the ratio depends on lam v_in = c only)."""
@@ -287,6 +296,7 @@ def _first_crossing(ev, ts, ys, dense):
     return best
 
 
+@reproducible
 def simulate(sys_: System, y0, t_end, query_t, max_step=None, W_min=None,
              raise_on_stick=False):
     """Integrate from t = 0 to t_end; return the states at the sorted times `query_t`.

@@ -11,6 +11,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from fp_reproducible import reproducible
 from synthetic import cubic_friction
 
 PAPER = dict(M=0.56, k=763.0, x0=0.010, V0=2.0, alpha=-0.04, beta=-0.0099, gamma=0.0088)
@@ -18,6 +19,7 @@ OTHER = dict(M=0.30, k=400.0, x0=0.006, V0=1.5, alpha=-0.05, beta=0.008, gamma=0
 G = 9.81
 
 
+@reproducible
 def simulate(rig, duration=8.0, fs=2000.0, damper=None, effect=None, magnitude=0.0, noise=1e-5, spikes=5, seed=0,
              start=1.5):
     """(t, X) of the primary. damper: dict(m, d, chi) or None. effect: one of the catalogue's ids."""
