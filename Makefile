@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: run test bench install derive clean wheel readme
+.PHONY: run test test-slow bench install derive clean wheel readme
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,9 +20,15 @@ install: $(STAMP)
 run: $(STAMP)
 	$(BIN)/impactdamper reproduce --out reproduction
 
+# two workers, a test file each (a file's module-level fixtures are built once)
+PYTEST_WORKERS ?= 2
 test: $(STAMP)
 	$(BIN)/impactdamper derive --check
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -m "not slow"
+
+# the tests left out of `make test` (tests/conftest.py: SLOW), a minute or more each
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -m slow
 
 # numbalsoda (the compiled peer) needs gfortran to build; without it the benchmark says the peer is missing
 bench: $(STAMP)

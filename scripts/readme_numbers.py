@@ -686,8 +686,10 @@ def read_json(path):
 
 def run_pytest():
     t0 = time.perf_counter()
-    # the project's addopts already hold -q; a second -q would drop the summary line read here
-    p = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider"], capture_output=True, text=True)
+    # the project's addopts already hold -q; a second -q would drop the summary line read here; two
+    # workers, as `make test`
+    p = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-n", "2", "--dist", "loadfile", "-m", "not slow"],
+                       capture_output=True, text=True)
     wall = time.perf_counter() - t0
     tail = p.stdout.strip().splitlines()[-1] if p.stdout.strip() else ""
     counts = {k: int(v) for v, k in re.findall(r"(\d+) (passed|failed|xfailed|skipped|errors?)", tail)}

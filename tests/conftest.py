@@ -1,0 +1,34 @@
+"""Tests left out of `make test` (CI: 15 minutes on two cores) and run by `make test-slow`: each diagnoses
+one blind-catalogue recording for a minute or more, and `make catalogue` diagnoses every such recording
+anyway. Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
+import pytest
+
+SLOW = {  # node id: seconds
+    "test_accelerometer_free_flight.py::test_impulse_width_tells_a_contact_from_a_rigid_impact": 145,
+    "test_stick_phases.py::test_accelerometer_stick_slip_with_a_damper_is_named": 98,
+    "test_stick_phases.py::test_stick_fraction_is_the_simulators[2112]": 84,
+    "test_candidates_forms.py::test_the_slowest_node_does_not_decide_whether_a_curve_is_a_restitution_law": 76,
+    "test_rival_effects.py::test_the_simulators_effect_is_the_one_that_adds_beside_its_rival[120-restitution_velocity]": 75,
+    "test_rival_effects.py::test_a_rival_taking_up_a_sliver_beside_a_strong_law_does_not_hide_it": 68,
+    "test_accelerometer_free_flight.py::test_with_the_noise_level_only_a_lower_bound_noise_is_not_taken_for_impacts": 56,
+    "test_accelerometer_free_flight.py::test_detections_without_a_jump_are_dropped_and_no_impact_with_them": 54,
+    "test_friction_prior.py::test_an_even_spring_law_is_named_with_the_sheets_friction": 50,
+    "test_impacts_all_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2028]": 47,
+    "test_rival_effects.py::test_a_guides_drag_adds_beside_a_clearance_that_also_takes_it_up": 46,
+    "test_gap_search.py::test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps": 44,
+}
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: a minute or more; run by `make test-slow`, not by `make test`")
+
+
+def pytest_collection_modifyitems(config, items):
+    found = set()
+    for item in items:
+        key = item.nodeid.split("tests/")[-1]
+        if key in SLOW:
+            item.add_marker(pytest.mark.slow)
+            found.add(key)
+    if len(items) > len(SLOW) and not config.getoption("-k") and found != set(SLOW):
+        raise pytest.UsageError(f"conftest.SLOW names tests that do not exist: {sorted(set(SLOW) - found)}")
