@@ -1,5 +1,5 @@
 """Tests left out of `make test` (CI: 15 minutes on two cores) and run by `make test-slow`: each diagnoses
-one blind-catalogue recording for a minute or more, and `make catalogue` diagnoses every such recording
+one blind-catalogue recording for half a minute or more, and `make catalogue` diagnoses every such recording
 anyway. Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
 import pytest
 
@@ -16,6 +16,17 @@ SLOW = {  # node id: seconds
     "test_impacts_all_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2028]": 47,
     "test_rival_effects.py::test_a_guides_drag_adds_beside_a_clearance_that_also_takes_it_up": 46,
     "test_gap_search.py::test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps": 44,
+    # and the blind seeds' half-minute tests, so that the rest fits CI's 15 minutes (a fresh clone's .ci/run
+    # took 18 min with the twelve above left out: pytest 15.7 min, its numba kernels compiled cold)
+    "test_impacts_all_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2076]": 43,
+    "test_rival_effects.py::test_the_simulators_effect_is_the_one_that_adds_beside_its_rival[2130-clearance_asymmetry]": 41,
+    "test_accelerometer_free_flight.py::test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights": 37,
+    "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[2028]": 33,
+    "test_accelerometer_free_flight.py::test_a_detection_without_a_jump_is_not_taken_for_a_spike": 33,
+    "test_stick_phases.py::test_stick_fraction_is_the_simulators[100]": 29,
+    "test_gap_search.py::test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else": 28,
+    "test_accelerometer_free_flight.py::test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs": 25,
+    "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[60]": 24,
 }
 
 
