@@ -1,6 +1,8 @@
 """Tests left out of `make test` (CI: 15 minutes on two cores) and run by `make test-slow`: each diagnoses
 one blind-catalogue recording for half a minute or more, and `make catalogue` diagnoses every such recording
 anyway. Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
+from pathlib import Path
+
 import pytest
 
 SLOW = {  # node id: seconds
@@ -41,5 +43,8 @@ def pytest_collection_modifyitems(config, items):
         if key in SLOW:
             item.add_marker(pytest.mark.slow)
             found.add(key)
-    if len(items) > len(SLOW) and not config.getoption("-k") and found != set(SLOW):
+    # on a whole-suite run every name in SLOW must be a test (a renamed test would silently go back to CI)
+    files = {item.nodeid.split("::")[0].split("/")[-1] for item in items}
+    whole = files == {f.name for f in Path(__file__).parent.glob("test_*.py")} and not config.getoption("-k")
+    if whole and found != set(SLOW):
         raise pytest.UsageError(f"conftest.SLOW names tests that do not exist: {sorted(set(SLOW) - found)}")
