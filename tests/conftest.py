@@ -1,6 +1,6 @@
 """Tests left out of `make test` (CI: 15 minutes on two cores) and run by `make test-slow`: each diagnoses
-one blind-catalogue recording for half a minute or more, and `make catalogue` diagnoses every such recording
-anyway. Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
+one blind-catalogue recording for half a minute or more (`make catalogue` diagnoses the tune halves most of
+them come from, without these tests' checks). Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
 from pathlib import Path
 
 import pytest
@@ -33,7 +33,7 @@ SLOW = {  # node id: seconds
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: a minute or more; run by `make test-slow`, not by `make test`")
+    config.addinivalue_line("markers", "slow: half a minute or more; run by `make test-slow`, not by `make test`")
 
 
 def pytest_collection_modifyitems(config, items):
