@@ -26,7 +26,7 @@ test: $(STAMP)
 	$(BIN)/impactdamper derive --check
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -m "not slow"
 
-# the tests left out of `make test` (tests/conftest.py: SLOW), a minute or more each
+# the tests left out of `make test` (tests/conftest.py: SLOW), half a minute or more each
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -m slow
 

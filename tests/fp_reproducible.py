@@ -8,8 +8,8 @@ impacting motion grows that bit into another recording (blind seed 108 under OPE
 and =Haswell: two different recordings; the catalogue of one machine failed ten tests on another).
 
 `reproducible` (a decorator) runs a function with scipy.integrate._ivp.rk's np.dot and the norms of rk and
-common (the initial step's) replaced by
-sums in a fixed order of elementwise IEEE products (the same bits on any machine), and restores them after.
+common (the initial step's) replaced by sums in a fixed order of elementwise IEEE products and an exactly
+rounded sum of squares (the same bits on any machine), and restores them after.
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def fixed_order_dot(a, b):
 
 
 def fixed_order_norm2(x):
-    """The Euclidean norm, summed in order."""
+    """The Euclidean norm, its squares summed exactly rounded (math.fsum: no order to depend on)."""
     return math.sqrt(math.fsum(float(v) * float(v) for v in np.ravel(x)))
 
 
