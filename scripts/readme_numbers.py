@@ -685,11 +685,10 @@ def read_json(path):
 
 
 def run_pytest():
+    """`make test` itself (the README's test command: the Makefile holds pytest's options, in one place)."""
     t0 = time.perf_counter()
-    # the project's addopts already hold -q; a second -q would drop the summary line read here; two
-    # workers, as `make test`
-    p = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-n", "2", "--dist", "loadfile", "-m", "not slow"],
-                       capture_output=True, text=True)
+    p = subprocess.run(["make", "-s", "test"], capture_output=True, text=True,
+                       cwd=Path(__file__).resolve().parent.parent)
     wall = time.perf_counter() - t0
     tail = p.stdout.strip().splitlines()[-1] if p.stdout.strip() else ""
     counts = {k: int(v) for v, k in re.findall(r"(\d+) (passed|failed|xfailed|skipped|errors?)", tail)}
