@@ -53,6 +53,10 @@ MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 # even are the second tune half.
 FRESH_FIRST_SEED = 3780
 
+# the start of the reason of each seed test that failed on its new recording, kept as a strict xfail
+RECORDING_CHANGED = ("Recording changed when the test simulators were made bit-reproducible "
+                     "(tests/fp_reproducible.py, 2026-12-23)")
+
 
 def seeds(half, first=0):
     """The half's seeds from `first` (a multiple of 2 x PER_HALF keeps every level and label balanced):

@@ -47,7 +47,7 @@ def test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs(tmp_path):
     assert abs(ctx.coef["omega"] / omega_true - 1) < 0.01
 
 
-@pytest.mark.xfail(strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 108: an impact kept lies more than 3 samples from every simulated one")
+@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; seed 108: an impact kept lies more than 3 samples from every simulated one")
 def test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights(tmp_path):
     """Blind-catalogue seed 108: clean, acceleration, 0.1 % AR(1) noise, three spikes. Every impact
     kept is within 3 samples of one the simulator made (neither the long window's model error nor a
@@ -69,7 +69,7 @@ def test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights(tmp_pat
     assert np.sqrt(np.mean(err**2)) < 0.05 * np.median(np.abs(v2_true))
 
 
-@pytest.mark.xfail(strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); the measured impulse width is 26 % off the contact's (tolerance 20 %)")
+@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; the measured impulse width is 26 % off the contact's (tolerance 20 %)")
 def test_impulse_width_tells_a_contact_from_a_rigid_impact(tmp_path):
     """A rigid impact lands in one sample of an accelerometer's signal (the acceleration averaged over
     the sample interval); a compliant contact (blind-catalogue seed 80: the simulator's Hertz contact
@@ -160,7 +160,7 @@ def test_with_the_noise_level_only_a_lower_bound_noise_is_not_taken_for_impacts(
     assert abs(q - true_q) < 0.01 * true_q, (q, true_q)
 
 
-@pytest.mark.xfail(strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 114: one detection lies 2 ms or more from every simulated impact")
+@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; seed 114: one detection lies 2 ms or more from every simulated impact")
 def test_detections_without_a_jump_are_dropped_and_no_impact_with_them(tmp_path):
     """Blind tune seed 114 (accelerometer, 0.1 %, chattering: impacts 7-13 ms apart, the true clearance
     0.824 x the sheet's). Detections too close to a neighbour for a local fit are left out of the fits;

@@ -16,7 +16,7 @@ from impactdamper.runtime.recording import load_recording  # noqa: E402
 
 
 @pytest.mark.parametrize("seed, label", [(2130, "clearance_asymmetry"), pytest.param(120, "restitution_velocity", marks=pytest.mark.xfail(
-    strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 120: clearance_asymmetry named, not the restitution curve"))])
+    strict=True, reason=bc.RECORDING_CHANGED + "; seed 120: clearance_asymmetry named, not the restitution curve"))])
 def test_the_simulators_effect_is_the_one_that_adds_beside_its_rival(tmp_path, seed, label):
     csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
     assert truth["label"] == label
@@ -70,7 +70,7 @@ def test_a_viscous_drag_is_fitted_as_one(tmp_path, seed):
     assert p.get("mu", 0.0) < 0.05  # the blind catalogue's dry drags: mu 0.03-0.25
 
 
-@pytest.mark.xfail(strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 2136: the clearance adds -1.9 Delta BIC beside the curve, no longer the sliver of > 10 this test is about")
+@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; seed 2136: the clearance adds -1.9 Delta BIC beside the curve, no longer the sliver of > 10 this test is about")
 def test_a_rival_taking_up_a_sliver_beside_a_strong_law_does_not_hide_it(tmp_path):
     """Blind seed 2136 (accelerometer, 0.1 %; an exponential restitution curve): fitted together, the curve
     adds thousands of Delta BIC beside the clearance, the clearance a few tens beside it (the curve's form

@@ -15,7 +15,7 @@ from impactdamper.runtime.recording import load_recording  # noqa: E402
 
 
 @pytest.mark.parametrize("seed", [100, pytest.param(2112, marks=pytest.mark.xfail(strict=True, reason=(
-    "Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 2112: its phases are not trimmed (the case this test was written for is gone)")))])
+    bc.RECORDING_CHANGED + "; seed 2112: its phases are not trimmed (the case this test was written for is gone)")))])
 def test_stick_fraction_is_the_simulators(tmp_path, seed):
     """Seed 100 (displacement, 1 % white noise): the smoothed velocity's window is long and a quarter of
     the samples passed for stuck where 13 % are; seed 2112 (accelerometer, 0.1 %, a damper): 7 % for 5.6 %,
@@ -33,7 +33,7 @@ def test_stick_fraction_is_the_simulators(tmp_path, seed):
     assert res["params"]["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.01)
 
 
-@pytest.mark.xfail(strict=True, reason="Recording changed when the test simulators were made bit-reproducible (tests/fp_reproducible.py, 2026-12-23); seed 2112: the belt speed fitted is 0.6 % off the simulator's (tolerance 0.2 %)")
+@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; seed 2112: the belt speed fitted is 0.6 % off the simulator's (tolerance 0.2 %)")
 def test_accelerometer_stick_slip_with_a_damper_is_named(tmp_path):
     """Seed 2112 was `unexplained` with the untrimmed phases (the stick-slip model's chi^2 2466 worse
     than the baseline's); trimmed, it is named, its belt speed fitted to the simulator's."""
