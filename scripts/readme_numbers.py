@@ -465,6 +465,9 @@ REGISTRY = {
     "design_real_clearance_mm": Entry(DESIGN_REAL, ("recommended", "clearance_mm"), "{:.2f}"),
     "design_real_Au_mm": Entry(DESIGN_REAL, ("A_u_mm",), "{:.4f}"),
     # the named effect's simulation against the baseline's on the tune halves' right names
+    # the blind friction_higher_order recordings visible against the best refitted cubic (tests/blind_friction_premise.py)
+    "friction_premise_n": Entry(("file", "docs/blind_friction_premise.json"), ("n",), "{:d}"),
+    "friction_premise_visible": Entry(("file", "docs/blind_friction_premise.json"), ("visible_against_best_cubic",), "{:d}"),
     "tune_aug_right_n": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", None), "{:d}"),
     "tune_aug_right_closer": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", True), "{:d}"),
     "tune_aug_right_farther": Entry(("file", "catalogue/tune-scores.json"), _augmented_vs_baseline("right", False),
