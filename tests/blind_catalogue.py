@@ -198,7 +198,8 @@ def _run(sys_, y0, t_pre, n, no_stick):
 
 def generate(seed, runs=None):
     """(sheet, truth, time, signal column name, signal) of one recording. `runs`, a dict, receives the
-    final draw's simulation ("on", its queries from "t_pre" s before the recording) for tests."""
+    final draw's simulation ("on", its queries from "t_pre" s before the recording), its system ("sys_on"),
+    statistics ("st_on") and initial state ("y0"), for tests and tests/blind_friction_premise.py."""
     level, label = plan(seed)
     rng = np.random.default_rng([seed, 20261212])
     n = int(round(DURATION * FS))
@@ -247,7 +248,7 @@ def generate(seed, runs=None):
     else:
         raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")
     if runs is not None:
-        runs.update(on=on, t_pre=t_pre)
+        runs.update(on=on, t_pre=t_pre, sys_on=sys_on, st_on=st_on, y0=y0)
     sensor = "acceleration" if rng.uniform() < 1 / 3 else "displacement"
     t = np.arange(n) / FS
     X, acc = clean_signals(on, n)

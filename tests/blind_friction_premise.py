@@ -54,23 +54,10 @@ def best_cubic(sys_on, on, n):
 
 
 def measure(seed):
-    cap = {}
-    vis0, run0 = bc.visibility, bc._run
-
-    def vis(*a, **k):  # the final draw's arguments (the last call is the accepted draw's)
-        cap["vis"] = a
-        return vis0(*a, **k)
-
-    def run(sys_, y0, t_pre, n, no_stick):
-        cap["y0"] = list(y0)
-        return run0(sys_, y0, t_pre, n, no_stick)
-
-    bc.visibility, bc._run = vis, run
-    try:
-        _, truth, *_ = bc.generate(seed)
-    finally:
-        bc.visibility, bc._run = vis0, run0
-    sys_on, _, on, st_on, _, t_pre, label, _, level = cap["vis"]
+    run = {}
+    _, truth, *_ = bc.generate(seed, runs=run)  # the final draw's system, motion and start
+    sys_on, on, st_on, t_pre = run["sys_on"], run["on"], run["st_on"], run["t_pre"]
+    level = bc.plan(seed)[0]
     n = int(round(bc.DURATION * bc.FS))
     cubic, beyond, added = best_cubic(sys_on, on, n)
     T = 2 * math.pi / sys_on.omega
@@ -80,7 +67,7 @@ def measure(seed):
         a = simulate(sys_on, on.y[:, 1].copy(), tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
         b = simulate(cubic, on.y[:, 1].copy(), tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
         short = float(np.sqrt(np.mean(((a - b) - np.mean(a - b)) ** 2)) / (level * amp))
-        st_c = bc._stats(bc._run(cubic, cap["y0"], t_pre, n, no_stick=False), t_pre, n)
+        st_c = bc._stats(bc._run(cubic, run["y0"], t_pre, n, no_stick=False), t_pre, n)
         d_amp = abs(st_on["amplitude_m"] - st_c["amplitude_m"]) / st_c["amplitude_m"]
         d_mean = abs(st_on["mean_m"] - st_c["mean_m"] + (cubic.x0 - sys_on.x0)) / amp
         d_rate = (abs(st_on["impacts_per_s"] - st_c["impacts_per_s"]) / st_c["impacts_per_s"]
