@@ -90,18 +90,18 @@ class System:
     def _shape_and_derivs(self, s):
         fe = self.friction_extra
         w = fe["w"]
-        u = s / w
+        u = (s - fe["centre"]) / w if "centre" in fe else s / w  # bump_* and step_tanh: centred at a slip
         form = fe["form"]
         if form == "stribeck_exp":
             e = math.exp(-u)
             d = (e, -e, e, -e)
-        elif form == "stribeck_gauss":
+        elif form in ("stribeck_gauss", "bump_gauss"):
             e = math.exp(-u * u)
             d = (e, -2 * u * e, (4 * u * u - 2) * e, (12 * u - 8 * u**3) * e)
-        elif form == "stribeck_rational":
+        elif form in ("stribeck_rational", "bump_rational"):
             q = 1.0 + u * u
             d = (1 / q, -2 * u / q**2, (6 * u * u - 2) / q**3, 24 * u * (1 - u * u) / q**4)
-        elif form == "tanh_coulomb":
+        elif form in ("tanh_coulomb", "step_tanh"):
             th = math.tanh(u)
             d = (th, 1 - th * th, -2 * th * (1 - th * th), (1 - th * th) * (6 * th * th - 2))
         else:
@@ -116,12 +116,19 @@ class System:
         return self._extra_cache["t"]
 
     def friction_extra_force(self, s):
+        """eps F0 (h(s) - cubic) / norm: the cubic taken out is the Taylor cubic of h at V0, or, where the
+        effect gives one ("cubic": [p0, p1, p2, p3], h ~ sum p_j (s - V0)^j), that cubic (the catalogue's
+        least-squares cubic of h over the slips of the motion)."""
         fe = self.friction_extra
         if fe is None:
             return 0.0
-        h0, h1, h2, h3 = self._extra_taylor()
         ds = s - self.V0
-        rem = float(self._extra_shape(s)) - (h0 + h1 * ds + h2 * ds * ds / 2 + h3 * ds**3 / 6)
+        if "cubic" in fe:
+            p0, p1, p2, p3 = fe["cubic"]
+            rem = float(self._extra_shape(s)) - (p0 + p1 * ds + p2 * ds * ds + p3 * ds**3)
+        else:
+            h0, h1, h2, h3 = self._extra_taylor()
+            rem = float(self._extra_shape(s)) - (h0 + h1 * ds + h2 * ds * ds / 2 + h3 * ds**3 / 6)
         return fe["eps"] * self.F0 * rem / fe["norm"]
 
     def kinetic(self, s):
