@@ -14,6 +14,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -121,14 +122,20 @@ def draw_effect(rng, label, base, sys_off, v_imp, amp, scale):
         return ({"spring": {"form": "quad_quartic", "q": q, "r": r, "L": A1 * x0}}, math.hypot(q, r),
                 "|(q, r)| of k (x + q x^2/L + r x^4/L^3)")
     if label == "friction_higher_order":
-        form = str(rng.choice(["stribeck_exp", "stribeck_gauss", "stribeck_rational", "tanh_coulomb"]))
-        w = _u(rng, 0.4, 1.0) * vel if form == "stribeck_exp" else _u(rng, 0.5, 1.0) * V0
-        fe = {"form": form, "w": w, "eps": _signed(rng, 0.02, 0.06) * scale, "norm": 1.0}
+        # a structure inside the slips the motion visits (V0 +- vel): a smooth step (a Stribeck-type drop
+        # or rise) or a bump (dip), centred within 0.6 vel of V0, width comparable to vel; its least-squares
+        # cubic over those slips is taken out, so what is added is all beyond the cubic (a refit of alpha,
+        # beta, gamma and the offset cannot take it up) and eps is its RMS there
+        form = str(rng.choice(["step_tanh", "bump_gauss", "bump_rational"]))
+        centre = V0 + _u(rng, -0.6, 0.6) * vel
+        w = _u(rng, 0.25, 0.7) * vel if form == "step_tanh" else _u(rng, 0.3, 0.8) * vel
+        fe = {"form": form, "centre": centre, "w": w, "eps": _signed(rng, 0.004, 0.012) * scale, "norm": 1.0}
         probe = build(base, {"friction_extra": dict(fe)})
-        s = np.linspace(V0 - 1.3 * vel, V0 + 1.3 * vel, 201)
-        rem = np.array([probe.friction_extra_force(si) for si in s]) / (fe["eps"] * probe.F0)
-        fe["norm"] = float(np.abs(rem).max())
-        return {"friction_extra": fe}, fe["eps"], "eps: largest beyond-cubic friction over the slip range, / F(V0)"
+        fe["cubic"], fe["norm"] = chebyshev_cubic(probe._extra_shape, V0, vel)
+        fe["slip_range"] = [V0 - vel, V0 + vel]
+        return ({"friction_extra": fe}, fe["eps"],
+                "eps: RMS of the friction beyond its least-squares cubic over the effect-free motion's slips "
+                "(V0 +- its velocity amplitude, time-weighted as a sinusoid's), / F(V0)")
     if label == "restitution_velocity":
         chi = base["chi"]
         if rng.uniform() < 0.5:
@@ -165,6 +172,51 @@ def draw_effect(rng, label, base, sys_off, v_imp, amp, scale):
         delta = _signed(rng, 0.08, 0.25) * min(scale, 1.6)
         return {"d_true": sys_off.d * (1 + delta)}, delta, "(d_true - d_sheet) / d_sheet"
     raise ValueError(label)
+
+
+N_CHEB = 64  # nodes of the cubic taken out of a friction_higher_order shape
+
+
+def chebyshev_cubic(h, V0, R, n=N_CHEB):
+    """The least-squares cubic of h over the slips V0 + R cos(theta), theta uniform (the time a sinusoid of
+    velocity amplitude R spends at each slip): the Chebyshev projection on n Chebyshev nodes (exact
+    discrete orthogonality; plain sums in math.fsum, so the same bits on any machine). Returns (p, rms):
+    h ~ sum p_j (s - V0)^j, and the RMS of h beyond it over the nodes."""
+    x = [math.cos(math.pi * (j + 0.5) / n) for j in range(n)]
+    hv = [float(h(V0 + R * xj)) for xj in x]
+    T = [[1.0] * n, x, [2 * xj * xj - 1 for xj in x], [4 * xj**3 - 3 * xj for xj in x]]
+    c = [(1.0 if k == 0 else 2.0) / n * math.fsum(hj * Tk for hj, Tk in zip(hv, T[k])) for k in range(4)]
+    a = [c[0] - c[2], c[1] - 3 * c[3], 2 * c[2], 4 * c[3]]  # in powers of x = (s - V0) / R
+    p = [a[j] / R**j for j in range(4)]
+    res = [hj - (c[0] + c[1] * T[1][j] + c[2] * T[2][j] + c[3] * T[3][j]) for j, hj in enumerate(hv)]
+    return p, math.sqrt(math.fsum(r * r for r in res) / n)
+
+
+def best_cubic(sys_on, on, n):
+    """(effect-free system with the least-squares cubic friction over the recording's slips, RMS of the
+    true friction beyond that cubic, RMS of the added shape): what a refit of alpha, beta, gamma and the
+    static offset reaches at best. The slips are the recording's samples (weighted by time); the normal
+    equations are summed exactly (math.fsum) and solved by plain elimination, so the refitted motion does
+    not carry a CPU's LAPACK bits."""
+    s = sys_on.V0 - on.y[1][1: 2 * n + 1: 2]
+    h = float(np.abs(s - sys_on.V0).max())
+    x = [(float(si) - sys_on.V0) / h for si in s]
+    F = [sys_on.kinetic(float(si)) for si in s]
+    G = [[math.fsum(xi ** (i + j) for xi in x) for j in range(4)] + [math.fsum(f * xi ** i for f, xi in zip(F, x))]
+         for i in range(4)]
+    for c in range(4):
+        piv = max(range(c, 4), key=lambda r: abs(G[r][c]))
+        G[c], G[piv] = G[piv], G[c]
+        for r in range(4):
+            if r != c:
+                f = G[r][c] / G[c][c]
+                G[r] = [a - f * b for a, b in zip(G[r], G[c])]
+    a = [G[i][4] / G[i][i] for i in range(4)]  # F ~ sum a_j ((s - V0) / h)^j
+    beyond = math.sqrt(math.fsum((f - sum(a[j] * xi ** j for j in range(4))) ** 2 for f, xi in zip(F, x)) / len(x))
+    added = math.sqrt(math.fsum(sys_on.friction_extra_force(float(si)) ** 2 for si in s) / len(s))
+    fitted = replace(sys_on, F0=a[0], F1=a[1] / h, F2=2 * a[2] / h ** 2, F3=6 * a[3] / h ** 3,
+                     friction_extra=None, _extra_cache={})
+    return fitted, beyond, added
 
 
 def _stats(res, t_rec0, n_rec):
@@ -236,6 +288,21 @@ def generate(seed, runs=None):
                                      or st_on["amplitude_m"] < MIN_AMPLITUDE_D0 * base["d0"] * x0):
                     raise Diverged("quenched by the effect")
             vis = visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level)
+            if label == "friction_higher_order":
+                # judged against what a refit reaches: the best cubic over the recording's slips
+                s_rec = sys_on.V0 - on.y[1][1: 2 * n + 1: 2]
+                if min(sys_on.kinetic(float(si)) for si in s_rec) <= 0:
+                    raise Diverged("kinetic friction not positive at the slips visited")
+                ref, beyond, added = best_cubic(sys_on, on, n)
+                st_ref = _stats(_run(ref, y0, t_pre, n, no_stick=False), t_pre, n)
+                vis_off = vis
+                vis = visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level,
+                                 reference=(ref, st_ref))
+                beyond_cubic = {"rms_over_F0": beyond / sys_on.F0, "added_rms_over_F0": added / sys_on.F0,
+                                "best_cubic_over_truth": {k: getattr(ref, k) / getattr(sys_on, k)
+                                                          for k in ("F0", "F1", "F2", "F3")},
+                                "min_kinetic_over_F0": min(sys_on.kinetic(float(si)) for si in s_rec) / sys_on.F0,
+                                "stats_best_cubic": st_ref}
         except (Sticks, Diverged) as exc:
             last_err = f"attempt {attempt}: {type(exc).__name__}: {exc}"
             rejected.append(last_err)
@@ -243,7 +310,8 @@ def generate(seed, runs=None):
         if label == "none" or vis["visible"]:
             break
         scale += 0.35
-        last_err = f"attempt {attempt}: not visible " + json.dumps({k: round(float(v), 4) for k, v in vis.items() if k not in ("thresholds", "visible")})
+        last_err = f"attempt {attempt}: not visible " + json.dumps({k: round(float(v), 4) for k, v in vis.items()
+                                                                   if k not in ("thresholds", "visible", "against")})
         rejected.append(last_err)
     else:
         raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")
@@ -277,17 +345,29 @@ def generate(seed, runs=None):
                       "static": sys_on.static},
              "sheet_friction_error": fr_err, "start": {"y0": y0, "pre_roll_s": t_pre},
              "noise": noise, "stats_effect_on": st_on, "stats_effect_off": st_off, "visibility": vis}
+    if label == "friction_higher_order":
+        truth["visibility_effect_off"] = vis_off  # against the sheet's model (the truth's cubic): not the criterion
+        truth["beyond_best_cubic"] = beyond_cubic
     return sheet, truth, t, ("displacement_m" if sensor == "displacement" else "acceleration_m_per_s2"), signal
 
 
-def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level):
+def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level, reference=None):
     """Effect on vs off, noise-free. short: from the SAME state at the recording's start, RMS difference of X
     over 3 periods, in units of this recording's noise sigma (level x amplitude) (a common start keeps the
     sensitivity of impacting motion out of it);
-    stats: amplitude, mean, impact rate over the recording from the same initial state."""
+    stats: amplitude, mean, impact rate over the recording from the same initial state.
+    reference = (system, its stats over the recording from the same initial state): judged against that
+    system instead of the effect-free one (sys_off, st_off unused), a REFITTED one (best_cubic for
+    friction_higher_order), whose static offset is fitted: a constant shift of X is no evidence, so the
+    short-span difference has its mean taken out and the mean's shift is reported but not counted. (Its
+    refitted F0 need not be the truth's F(V0); the offset that F0 implies is not the motion's mean, which
+    a least-squares friction already matches, so nothing is added to the mean's shift.)"""
     amp = st_on["amplitude_m"]
     if label == "none":
         return {"visible": True, "criterion": "clean"}
+    fitted_offset = reference is not None
+    if fitted_offset:
+        sys_off, st_off = reference
     T = 2 * math.pi / sys_on.omega
     y_start = on.y[:, 1].copy()
     if label == "clearance_asymmetry":  # a state inside the narrower clearance
@@ -297,21 +377,27 @@ def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level
     try:
         a = simulate(sys_on, y_start, tq[-1] + 1e-9, tq, raise_on_stick=no_stick).y[0]
         b = simulate(sys_off, y_start, tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
-        short = float(np.sqrt(np.mean((a - b) ** 2)) / (level * amp))
+        diff = a - b
+        if fitted_offset:
+            diff = diff - np.mean(diff)
+        short = float(np.sqrt(np.mean(diff ** 2)) / (level * amp))
     except (Sticks, Diverged):
         short = float("nan")
     d_amp = abs(st_on["amplitude_m"] - st_off["amplitude_m"]) / st_off["amplitude_m"]
     d_mean = abs(st_on["mean_m"] - st_off["mean_m"]) / amp
     d_rate = (abs(st_on["impacts_per_s"] - st_off["impacts_per_s"]) / st_off["impacts_per_s"]
               if st_off["impacts_per_s"] > 0 else 0.0)
-    ok = (short > VIS_SHORT) or d_amp > VIS_AMPLITUDE or d_mean > VIS_MEAN or d_rate > VIS_RATE
+    ok = (short > VIS_SHORT) or d_amp > VIS_AMPLITUDE or (d_mean > VIS_MEAN and not fitted_offset) or d_rate > VIS_RATE
     if label == "stick_slip":
         ok = ok and st_on["stick_fraction"] > VIS_STICK
-    return {"visible": bool(ok), "short_rms_over_noise_sigma": short, "amplitude_change": d_amp,
-            "mean_shift_over_amplitude": d_mean, "impact_rate_change": d_rate,
-            "stick_fraction": st_on["stick_fraction"],
-            "thresholds": {"short": VIS_SHORT, "amplitude": VIS_AMPLITUDE, "mean": VIS_MEAN, "rate": VIS_RATE,
-                           "stick": VIS_STICK}}
+    out = {"visible": bool(ok), "short_rms_over_noise_sigma": short, "amplitude_change": d_amp,
+           "mean_shift_over_amplitude": d_mean, "impact_rate_change": d_rate,
+           "stick_fraction": st_on["stick_fraction"],
+           "thresholds": {"short": VIS_SHORT, "amplitude": VIS_AMPLITUDE, "mean": VIS_MEAN, "rate": VIS_RATE,
+                          "stick": VIS_STICK}}
+    if fitted_offset:
+        out["against"] = "refitted reference (offset fitted: short-span mean taken out, mean shift not counted)"
+    return out
 
 
 def add_noise(rng, clean, amp, level, sensor):

@@ -188,3 +188,73 @@ def test_a_grazing_impact_inside_one_step_is_not_missed():
     t_cross = t[np.argmax(Z > graze.d / 2)]
     assert r.impacts[0][0] == pytest.approx(t_cross, abs=2e-6)
     assert r.impacts[0][2] < 1e-3  # a grazing approach speed
+
+
+def test_chebyshev_cubic_is_polyfit_on_its_nodes_and_returns_a_cubic_whole():
+    V0, R = 0.3, 0.1
+    p, rms = bc.chebyshev_cubic(lambda s: 1.0 + 2 * (s - V0) - 30 * (s - V0) ** 2 + 400 * (s - V0) ** 3, V0, R)
+    assert p == pytest.approx([1.0, 2.0, -30.0, 400.0], rel=1e-9) and rms < 1e-12
+
+    def h(s):
+        return math.exp(-(((s - 0.33) / 0.05) ** 2))
+    p, rms = bc.chebyshev_cubic(h, V0, R)
+    x = V0 + R * np.cos(np.pi * (np.arange(bc.N_CHEB) + 0.5) / bc.N_CHEB)
+    y = np.array([h(v) for v in x])
+    c = np.polyfit(x - V0, y, 3)  # an independent solver on the same nodes
+    assert p == pytest.approx(list(c[::-1]), rel=1e-7, abs=1e-9)
+    assert rms == pytest.approx(float(np.sqrt(np.mean((y - np.polyval(c, x - V0)) ** 2))), rel=1e-7)
+    assert rms > 0.05  # a bump of width R/2 is far from a cubic
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_friction_draw_is_all_beyond_the_cubic_over_the_slips_and_keeps_friction_positive(seed):
+    rng = np.random.default_rng(seed)
+    base = bc.draw_base(rng, "friction_higher_order")
+    sys_off = bc.build(base)
+    effect, eps, _ = bc.draw_effect(rng, "friction_higher_order", base, sys_off, 1.0, base["A1"], 1.0)
+    s = bc.build(base, effect)
+    fe, vel = s.friction_extra, base["A1"] * base["x0"] * s.omega
+    assert fe["form"] in ("step_tanh", "bump_gauss", "bump_rational")
+    assert abs(fe["centre"] - s.V0) <= 0.6 * vel and 0.25 * vel <= fe["w"] <= 0.8 * vel  # structure inside
+    assert 0.004 <= abs(eps) <= 0.012
+    # a sinusoid's slips, sampled uniformly in phase (not the generator's Chebyshev nodes): the added force
+    # has RMS |eps| F0 there and no cubic part a refit could take up
+    ds = vel * np.sin(np.linspace(0, 2 * np.pi, 4000, endpoint=False))
+    f = np.array([s.friction_extra_force(s.V0 + v) for v in ds]) / s.F0
+    assert float(np.sqrt(np.mean(f ** 2))) == pytest.approx(abs(eps), rel=1e-3)
+    c = np.polyfit(ds, f, 3)
+    assert float(np.sqrt(np.mean(np.polyval(c, ds) ** 2))) < 1e-3 * abs(eps)
+    # the Taylor cubic at V0 would leave a large cubic part: what the old draws lost to the refit
+    taylor = bc.build(base, {"friction_extra": {k: v for k, v in fe.items() if k != "cubic"}})
+    ft = np.array([taylor.friction_extra_force(s.V0 + v) for v in ds]) / s.F0
+    ct = np.polyfit(ds, ft, 3)
+    assert float(np.sqrt(np.mean(np.polyval(ct, ds) ** 2))) > 0.1 * float(np.sqrt(np.mean(ft ** 2)))
+    # positive over the slips (the generator also rejects a draw whose friction is not, where the motion goes)
+    assert min(s.kinetic(s.V0 + v) for v in ds) > 0
+
+
+def test_visibility_against_a_refitted_reference_counts_no_offset():
+    from dataclasses import replace
+    base = bc.draw_base(np.random.default_rng(5), "none")
+    for k in ("rm", "d0", "chi"):
+        base.pop(k, None)
+    s = replace(bc.build(base), F1=0.0, F2=0.0, F3=0.0)  # constant friction: a harmonic oscillator about x0
+    n, t_pre = 400, 0.05
+    on = bc._run(s, [s.x0 * 1.5, 0.0, 0.0, 0.0], t_pre, n, no_stick=False)
+    st = bc._stats(on, t_pre, n)
+    moved = dict(st, mean_m=st["mean_m"] + 0.1 * st["amplitude_m"])
+    # the default: the mean's shift counts
+    v = bc.visibility(s, s, on, st, moved, t_pre, "spring_nonlinearity", True, 0.01)
+    assert v["visible"] and v["short_rms_over_noise_sigma"] == 0.0 and "against" not in v
+    # against a refitted reference the offset is fitted: the mean's shift is reported, not counted
+    v = bc.visibility(s, None, on, st, None, t_pre, "friction_higher_order", True, 0.01, reference=(s, moved))
+    assert not v["visible"] and v["mean_shift_over_amplitude"] == pytest.approx(0.1) and "against" in v
+    # an equilibrium moved by F0 alone: X - X_ref from a common start is d (1 - cos wt) (d = dF0 / k); its
+    # RMS over 3 periods is sqrt(1.5) d, less its mean d / sqrt(2)
+    ref = replace(s, F0=s.F0 * 1.001, _extra_cache={})
+    d = s.x0 * 0.001
+    full = bc.visibility(s, ref, on, st, st, t_pre, "friction_higher_order", True, 1.0)
+    fit = bc.visibility(s, None, on, st, None, t_pre, "friction_higher_order", True, 1.0, reference=(ref, st))
+    sig = st["amplitude_m"]
+    assert full["short_rms_over_noise_sigma"] * sig == pytest.approx(math.sqrt(1.5) * d, rel=0.02)
+    assert fit["short_rms_over_noise_sigma"] * sig == pytest.approx(d / math.sqrt(2), rel=0.02)
