@@ -307,11 +307,14 @@ def generate(seed, runs=None):
             last_err = f"attempt {attempt}: {type(exc).__name__}: {exc}"
             rejected.append(last_err)
             continue
-        if label == "none" or vis["visible"]:
+        # friction_higher_order: visible against the best cubic AND against the truth's own cubic (both are
+        # cubics a refit may reach; the least-squares one in the force need not be the closest in the motion)
+        if label == "none" or (vis["visible"] and (label != "friction_higher_order" or vis_off["visible"])):
             break
         scale += 0.35
-        last_err = f"attempt {attempt}: not visible " + json.dumps({k: round(float(v), 4) for k, v in vis.items()
-                                                                   if k not in ("thresholds", "visible", "against")})
+        bad = vis if not vis["visible"] else vis_off
+        last_err = (f"attempt {attempt}: not visible" + (" against the effect-free system " if bad is not vis else " ")
+                    + json.dumps({k: round(float(v), 4) for k, v in bad.items() if k not in ("thresholds", "visible", "against")}))
         rejected.append(last_err)
     else:
         raise RuntimeError(f"seed {seed} ({label}): no valid draw in {MAX_ATTEMPTS} attempts; last: {last_err}")

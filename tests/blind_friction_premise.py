@@ -2,15 +2,22 @@
 
     python tests/blind_friction_premise.py DIR [DIR ...] --out docs/blind_friction_premise.json [--jobs 2]
 
-The catalogue (tests/blind_catalogue.py) judges an effect visible against the effect-free model, which for
-this effect is the truth's cubic Taylor friction at the belt speed. But diagnose refits alpha, beta, gamma
-(the sheet's are off by up to 10 %), and a refitted cubic absorbs whatever part of the added shape is cubic
-over the slips the motion visits. Here each friction_higher_order seed found in the folders' truth files is
-generated again (same bits: the recording depends on its seed only), its final draw captured, and the
-catalogue's own visibility metrics measured with 'off' = the least-squares cubic in the slip over the
-recording's samples (exact sums, as the simulators' are reproducible), the shift of the static offset its F0
-brings taken out of the mean. A recording not visible against it cannot be told from a clean recording of
-that cubic by any method that refits the cubic.
+diagnose refits alpha, beta, gamma and the static offset (the sheet's are off by up to 10 %), and a refitted
+cubic absorbs whatever part of an added friction shape is cubic over the slips the motion visits. The
+catalogue (tests/blind_catalogue.py) therefore judges this label visible against that cubic
+(blind_catalogue.best_cubic: the least-squares cubic of the true friction over the recording's slips, exact
+sums) with `visibility(..., reference=...)`, whose static offset counts as fitted (the short-span difference
+has its mean taken out, the mean's shift is not counted). This script checks that from outside the draw:
+each friction_higher_order seed found in the folders' truth files is generated again (same bits: a
+recording depends on its seed only; `same_draw_as_folder` says whether the folder holds that draw), its
+final draw captured through generate's runs hook, the best cubic fitted again and the visibility taken
+again against it (the generator also asks the draw to be visible against the effect-free system, the
+truth's own cubic: `visible_against_effect_off`, from the truth file). A recording not visible against it cannot be told from a clean recording of that cubic
+by any method that refits the cubic.
+
+History: until 2026-12-23 the label added a Stribeck/Gauss/rational/tanh shape less its Taylor cubic at V0
+(widths 0.5-1 V0, smooth over the slips visited) and was judged against the truth's cubic; measured here
+then, only 2 of the 12 recordings of halves 2016-2140 and 3907-4031 were visible against the best cubic.
 """
 from __future__ import annotations
 
@@ -53,6 +60,7 @@ def measure(seed, folder_truth=None):
             "against_effect_off": {"short": v0["short_rms_over_noise_sigma"], "amplitude": v0["amplitude_change"],
                                    "mean": v0["mean_shift_over_amplitude"], "rate": v0["impact_rate_change"]},
             "against_best_cubic": vb, "visible_against_best_cubic": bool(visible),
+            "visible_against_effect_off": bool(v0["visible"]),
             "generator_judged_visible_against_best_cubic": truth["visibility"].get("against") is not None
             and truth["visibility"]["visible"],
             "same_draw_as_folder": None if folder_truth is None else
@@ -82,6 +90,7 @@ def main(argv=None):
     visible = [r["id"] for r in rows if r["visible_against_best_cubic"]]
     out = {"command": "python tests/blind_friction_premise.py " + " ".join(map(str, a.folders)) + f" --out {a.out}",
            "n": len(rows), "visible_against_best_cubic": len(visible), "visible_ids": visible,
+           "visible_against_both": sum(r["visible_against_best_cubic"] and r["visible_against_effect_off"] for r in rows),
            "not_the_folders_draw": stale,
            "thresholds": {"short": bc.VIS_SHORT, "amplitude": bc.VIS_AMPLITUDE, "mean": bc.VIS_MEAN,
                           "rate": bc.VIS_RATE}, "rows": rows}
