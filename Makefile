@@ -65,4 +65,4 @@ catalogue: $(STAMP)
 	$(BIN)/python tests/blind_evaluate.py catalogue/tune --jobs 2 --out catalogue/tune-report.md --json catalogue/tune-scores.json
 	$(BIN)/python tests/blind_evaluate.py catalogue/tune-2016 --jobs 2 --out catalogue/tune2-report.md --json catalogue/tune2-scores.json
 	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-3906 --jobs 2 --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
-	$(BIN)/python tests/blind_friction_premise.py catalogue/tune-2016 catalogue/holdout-3906 --out docs/blind_friction_premise.json --jobs 2
+	$(BIN)/python tests/blind_friction_premise.py catalogue/tune catalogue/tune-2016 --out docs/blind_friction_premise.json --jobs 2
