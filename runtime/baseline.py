@@ -94,6 +94,7 @@ class Ctx:
     simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
     impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples
     pulses: Pulses | None = None  # an accelerometer's acceleration around each isolated impact
+    flight_omega: float | None = None  # rad/s, fitted on the gaps between impacts (runtime/gap_search.py)
     impacts_between_others: int = 0  # of the impacts, found by the gap search (runtime/gap_search.py)
     free_flight_across_impacts: bool = False  # no window clear of impacts: the free flight fitted across them
     friction_free_fit: dict | None = None  # alpha, beta, gamma fitted without the sheet's (coef: held to it)
@@ -408,6 +409,8 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
         # one-sample pulses in the gaps, its measurement spikes passed for impacts too)
         found = gap_search.missed_impacts(ctx) if not accel else []
         if found:
-            return build_context(rec, log, _respiked, _gap_found=found)
+            again = build_context(rec, log, _respiked, _gap_found=found)
+            again.flight_omega = ctx.flight_omega
+            return again
     return ctx
 

@@ -37,18 +37,24 @@ MIN_SHARE = 0.1
 # impacts lost in the noise (verdict.impacts_lost) or, on tests/test_diagnose.py's guide drag of mu 0.3, a
 # loose mass riding on its guide, whose gaps of 0.61-0.70 periods gave jumps no impact made
 MAX_GAP_PERIODS = 0.6
+MIN_GAPS_FOR_OMEGA = 40  # fewer gaps: the rig sheet's omega (bc2038, 1 % noise: 8 gaps fitted it 6 % off)
+OMEGA_RANGE = (0.75, 1.35)  # of the rig sheet's omega, searched for the flights' own
+OMEGA_AGREES = 0.03  # |ln(fitted / sheet's)| within which the sheet's omega is kept
+OMEGA_GAPS = 48  # gaps the frequency is fitted on, at most
+OMEGA_QUANTILE = 0.5  # of the gaps' residuals (each with its best single jump), minimised
 
 
 def _gap_background(s, omega):
-    """The gap's free flight: a harmonic motion whose amplitude and phase drift linearly."""
+    """The gap's free flight once the friction's response is taken out: a harmonic motion about a centre
+    (1, cos, sin) at the free flights' own frequency (flight_omega). Terms letting its amplitude and phase
+    drift (s cos, s sin) would cost a factor of two in the jump's standard error over half a period, and the
+    friction's work they took up is in the response already."""
     ws = omega * s
-    return np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws), s * np.cos(ws), s * np.sin(ws)])
+    return np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)])
 
 
 def _gap_statistic(y, s, omega, noise):
-    """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight: a harmonic motion
-    whose amplitude and phase drift linearly (1, cos, sin, s cos, s sin), which takes up the friction's
-    work over the gap and an error of omega to first order."""
+    """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight (_gap_background)."""
     B = _gap_background(s, omega)
     Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
     pos = np.arange(EDGE, len(s) - EDGE)
@@ -83,7 +89,7 @@ def _friction_response(y, s, omega, c2, a1, b1, c1):
     """The displacement the baseline's friction (X'' = (offset - X - a1 X' + b1 X'^2 - c1 X'^3) / c2) drives
     over a gap from rest, by variation of constants, with the velocity of the gap's own harmonic fit (the
     smoothed velocity of the whole recording spreads each found impact's jump into the gap)."""
-    coef = np.linalg.lstsq(_gap_background(s, omega)[:, :3], y, rcond=None)[0]  # 1, cos, sin
+    coef = np.linalg.lstsq(_gap_background(s, omega), y, rcond=None)[0]  # 1, cos, sin
     v = omega * (coef[2] * np.cos(omega * s) - coef[1] * np.sin(omega * s))
     g = (-a1 * v + b1 * v**2 - c1 * v**3) / c2
     dt = s[1] - s[0]
@@ -110,16 +116,74 @@ def _flights_allow(ctx, idx, walls, half):
     return bool(secondary_flights(imp, half, t=ctx.t, x=ctx.x)[2].all())
 
 
+def _gaps(ctx, bounds, longest, stuck):
+    """(lo, hi) sample ranges of the gaps between impacts at sample indices `bounds` that hold a free flight
+    long enough to test: MARGIN off each end, at most `longest` samples, no stick phase inside."""
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        lo, hi = a + MARGIN, b - MARGIN
+        if hi - lo >= 2 * EDGE + 8 and b - a <= longest and not stuck[lo:hi].any():
+            out.append((lo, hi))
+    return out
+
+
+def _one_jump_rss(y, s, omega, stride=4):
+    """The residual sum of squares of y(s) against the gap's background with the best single velocity jump
+    (on every `stride`-th sample): a gap that holds a missed impact fits as well as one that does not."""
+    B = _gap_background(s, omega)
+    Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
+    yt = y - Q @ (Q.T @ y)
+    pos = np.arange(EDGE, len(s) - EDGE, stride)
+    ds = s[None, :] - s[pos, None]
+    H = np.where(ds > 0, np.sin(omega * np.maximum(ds, 0.0)) / omega, 0.0).T
+    Ht = H - Q @ (Q.T @ H)
+    nn = np.einsum("ij,ij->j", Ht, Ht)
+    gain = np.where(nn > 0, (Ht.T @ yt) ** 2 / np.where(nn > 0, nn, 1.0), 0.0)
+    return float(yt @ yt - (gain.max() if len(gain) else 0.0))
+
+
+def flight_omega(ctx, gaps, friction) -> float | None:
+    """The free flights' natural frequency (rad/s), fitted on the gaps between the first pass's impacts: the
+    omega whose harmonic motion about a centre (after the friction's response), with each gap's best single
+    velocity jump allowed, leaves the smallest median residual over the gaps. The gaps' background has no
+    term for an error of omega (a frequency 3 % off leaves about 0.4 % of the motion's amplitude over half a
+    period, one to four noise sigma at 0.1-0.3 % noise), so the sheet's is checked against the flights (a
+    real rig's effective mass moves it by tens of per cent); the baseline's own fit runs its flights across
+    the missed impacts (bc2058's omega 4 % low)."""
+    w0, x, dt = ctx.omega_rig, ctx.x, ctx.dt
+    if len(gaps) < MIN_GAPS_FOR_OMEGA:
+        return None  # not fitted: too few gaps to fit it on
+    gaps = [gaps[i] for i in np.unique(np.linspace(0, len(gaps) - 1, OMEGA_GAPS).astype(int))]  # spread over the recording
+
+    def score(w):
+        c2 = friction[0] * (w0 / w) ** 2  # the friction's force over the mass the flights' omega implies
+        r = []
+        for lo, hi in gaps:
+            s = np.arange(hi - lo) * dt
+            y = x[lo:hi] - _friction_response(x[lo:hi], s, w, c2, *friction[1:]) if c2 > 0 else x[lo:hi]
+            r.append(_one_jump_rss(y, s, w) / len(s))
+        return float(np.quantile(r, OMEGA_QUANTILE))
+
+    from scipy.optimize import minimize_scalar
+
+    grid = np.linspace(math.log(OMEGA_RANGE[0]), math.log(OMEGA_RANGE[1]), 13)  # ln(omega / w0), 5 % apart
+    k = int(np.argmin([score(w0 * math.exp(g)) for g in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    best = minimize_scalar(lambda g: score(w0 * math.exp(g)), bounds=(lo, hi), method="bounded",
+                           options={"xatol": 1e-4})
+    return float(w0 * math.exp(best.x))
+
+
 def missed_impacts(ctx) -> list:
     """Impacts found in the gaps between the first pass's (ctx.detected): [(sample index, sign of the jump), ...].
 
-    The natural frequency is the rig sheet's: the baseline's own fit has run its free flights across the
-    missed impacts (bc2058: omega 4 % low, which misplaces a gap's jump)."""
+    The natural frequency is the rig sheet's where the free flights' own (flight_omega, kept in
+    ctx.flight_omega) agrees with it to OMEGA_AGREES, else the flights' own."""
     if getattr(ctx.noise, "lower_bound", False):
         return []  # a z in units of a noise level that is only a lower bound says nothing
-    omega, x, dt = ctx.omega_rig, ctx.x, ctx.dt
-    longest = MAX_GAP_PERIODS * 2 * math.pi / omega / dt
-    c2, a1, b1, c1 = _friction_coefficients(ctx)
+    x, dt = ctx.x, ctx.dt
+    longest = MAX_GAP_PERIODS * 2 * math.pi / ctx.omega_rig / dt
+    friction = _friction_coefficients(ctx)
     stuck = stuck_samples(ctx)
     # a clearance up to the largest the candidates consider: the sheet's may be short (clearance_asymmetry)
     half = CLEARANCE_RANGE[1] * ctx.half_clearance
@@ -127,13 +191,19 @@ def missed_impacts(ctx) -> list:
     smallest = MIN_SHARE * float(np.median(np.abs(ctx.imp.dv)))
     found = []
     bounds = sorted(wall)
+    ctx.flight_omega = flight_omega(ctx, _gaps(ctx, bounds, longest, stuck), friction)
+    # the rig sheet's where the flights agree with it: the fit scatters by up to 2 % (the loose mass riding
+    # on a wall for a while lowers a flight's frequency by sqrt(M / (M + m)))
+    fitted = ctx.flight_omega
+    omega = ctx.omega_rig if fitted is None or abs(math.log(fitted / ctx.omega_rig)) < OMEGA_AGREES else fitted
+    c2, a1, b1, c1 = friction[0] * (ctx.omega_rig / omega) ** 2, *friction[1:]
     todo = list(zip(bounds[:-1], bounds[1:]))
     for _ in range(MAX_ROUNDS):
         nxt = []
         for a, b in todo:
-            lo, hi = a + MARGIN, b - MARGIN
-            if hi - lo < 2 * EDGE + 8 or b - a > longest or stuck[lo:hi].any():
+            if not _gaps(ctx, [a, b], longest, stuck):
                 continue  # too short, too long, or the mass sticks in it (no free flight: a line)
+            lo, hi = a + MARGIN, b - MARGIN
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
             z, j, dv = _gap_statistic(y, s, omega, ctx.noise)

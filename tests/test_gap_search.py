@@ -66,3 +66,22 @@ def test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else(tmp_pat
     assert real.sum() >= 8, (real.sum(), len(added))
     assert (~real).sum() <= 1
     assert _matched(true[:, 0], ctx.imp.t).sum() > _matched(true[:, 0], first.imp.t).sum() + 7
+
+
+def test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong(tmp_path):
+    """Blind seed 2084 (0.3 % low-pass noise, a damper): the gaps' background has no term for an error of
+    omega, so the frequency is fitted on the flights between found impacts. With the true sheet it agrees
+    with sqrt(k / M) to 2 %; with the sheet's mass 25 % heavier than the simulator's it comes out
+    sqrt(1.25) = 1.118 times the sheet's (the simulator's own frequency), and the gaps use it."""
+    import json
+    import math
+
+    rec, _ = _truth_and_context(tmp_path, 2084)
+    ctx = build_context(rec)
+    assert abs(ctx.flight_omega / ctx.omega_rig - 1) < 0.02, ctx.flight_omega / ctx.omega_rig
+    sheet = json.loads((tmp_path / "bc2084.json").read_text())
+    sheet["primary_mass_kg"] *= 1.25
+    heavy = tmp_path / "heavy.json"
+    heavy.write_text(json.dumps(sheet))
+    wrong = build_context(load_recording(tmp_path / "bc2084.csv", heavy))
+    assert wrong.flight_omega / wrong.omega_rig == pytest.approx(math.sqrt(1.25), rel=0.01)
