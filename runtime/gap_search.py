@@ -24,7 +24,10 @@ from .impacts import Impacts, secondary_flights, velocity_jump_beats_step
 # recordings with a damper: where the simulator put no impact inside, gaps reach 4.4 on the clean ones (noise
 # level not a lower bound), 7.9 where a compliant contact or a strong spring bends the flight. At 6 rather
 # than 8, 169 more of the simulator's impacts are found (60 on the 21 clean recordings) for 38 more
-# detections away from any (9 on contacts, whose contacts the simulator does not list as impacts; 12 on springs)
+# detections away from any (9 on contacts, whose contacts the simulator does not list as impacts; 12 on springs).
+# Measured again once the background lost its drifting terms (a harmonic motion about a centre at the flights'
+# omega): the empty gaps of the tune half 2016-2140's clean displacement recordings reach 3.8-4.3 (bc2054, bc2070,
+# bc2072, bc2074; 2.7 at 1 % noise), gaps holding an impact pass 6 in 67 of 76 (bc2054) and 25 of 25 (bc2072)
 GAP_Z = 6.0
 MARGIN = 3  # samples left out next to each found impact (its time is known to about a sample)
 EDGE = 10  # samples: a jump this close to a gap's end is the found impact itself, timed a little off

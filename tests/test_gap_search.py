@@ -53,11 +53,12 @@ def test_what_the_gaps_add_to_a_clean_recording_are_impacts(tmp_path, seed):
     assert _matched(true[:, 0], ctx.imp.t).mean() >= _matched(true[:, 0], first.imp.t).mean()
 
 
-@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; the gaps add 6 detections beyond the simulated impacts' allowance (239 found, 233 + 7 allowed)")
 def test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else(tmp_path):
     """Blind seed 110 (clean, 0.3 % white noise, about 29 impacts a second): between the found impacts the
     flight model finds the simulator's impacts the local windows missed (a threshold the tune halves' empty
-    gaps, 4.4 at most on clean recordings, stay below), and next to nothing that is not one."""
+    gaps, 4.4 at most on clean recordings, stay below), and next to nothing that is not one. (A strict xfail
+    on the reproducible recording while the gaps' background let amplitude and phase drift: 6 detections beyond
+    the allowance; it holds again with the harmonic motion about a centre.)"""
     rec, true = _truth_and_context(tmp_path, 110)
     first = build_context(rec, _gap_found=[])
     ctx = build_context(rec)
