@@ -37,6 +37,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --out benchmarks/RESULTS.md
 	$(BIN)/python benchmarks/bench_design.py --out benchmarks/RESULTS_design.md
 	$(BIN)/python benchmarks/bench_diagnose.py --out benchmarks/RESULTS_diagnose.md
+	$(BIN)/python benchmarks/catalogue_detection.py --seeds 2054 2058 2072 2084 2132 \
+		--json benchmarks/RESULTS_catalogue_detection.json --out docs/catalogue_detection.md
 
 # the README's measured numbers (markers <!--n:KEY-->) from one run, the test suite included
 readme: $(STAMP)

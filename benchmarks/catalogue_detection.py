@@ -1,6 +1,7 @@
 """Impacts found on blind catalogue recordings against the blind simulator's own impact list, by jump size.
 
     python benchmarks/catalogue_detection.py --seeds 2054 2084 2132 [--out R.md] [--json R.json]
+    python benchmarks/catalogue_detection.py --from-json R.json --out R.md   (the table again from saved rows)
 
 Each seed's recording is generated again by tests/blind_catalogue.py (a test-only simulator written apart
 from runtime/) with its list of impacts. Every simulated impact's primary velocity jump is put in units of
@@ -53,9 +54,14 @@ def one(seed, folder):
     return out
 
 
-def table(rows):
+def table(rows, command):
     heads = [f"{lo:g}-{hi:g}" for lo, hi in zip(BINS[:-1], BINS[1:])]
-    L = ["| seed | label | noise | impacts | " + " | ".join(f"jump / sensitivity {h}: first pass, with gaps"
+    L = ["# Impacts found on blind catalogue recordings, by jump size", "",
+         f"`{command}` (benchmarks/catalogue_detection.py). Per bin of a simulated impact's primary velocity jump "
+         "over the sensitivity sigma_x sqrt(12 / N^3) / dt (N: samples to its nearer neighbour): how many the first "
+         "detection pass finds, and how many with the gap search's impacts between the others (of how many "
+         "simulated); the share of the simulated impacts' momentum found; detections near no simulated impact.", "",
+         "| seed | label | noise | impacts | " + " | ".join(f"jump / sensitivity {h}: first pass, with gaps"
                                                            for h in heads) + " | momentum found | near none |",
          "| --- " * (6 + len(heads)) + "|"]
     for r in rows:
@@ -70,13 +76,30 @@ def table(rows):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, nargs="+", required=True)
+    ap.add_argument("--seeds", type=int, nargs="+")
+    ap.add_argument("--from-json", type=Path, help="rows saved by an earlier --json: the table only")
     ap.add_argument("--out", type=Path, help="Markdown table")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
+    if a.from_json:
+        saved = json.loads(a.from_json.read_text())
+        rows, command = saved["rows"], saved["command"]
+    elif not a.seeds:
+        ap.error("give --seeds (or --from-json)")
+    else:
+        rows, command = measure(a.seeds), "python benchmarks/catalogue_detection.py --seeds " + " ".join(map(str, a.seeds))
+    text = table(rows, command)
+    print(text)
+    if a.out:
+        a.out.write_text(text + "\n")
+    if a.json and not a.from_json:
+        a.json.write_text(json.dumps({"command": command, "rows": rows}, indent=1))
+
+
+def measure(seeds):
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for s in a.seeds:
+        for s in seeds:
             r = one(s, Path(tmp))
             if r is None:
                 print(f"seed {s}: not a displacement recording with a damper, skipped", file=sys.stderr)
@@ -84,12 +107,7 @@ def main(argv=None):
             rows.append(r)
             print(f"seed {s}: {r['first_pass']['found']} -> {r['with_gaps']['found']} found of {r['impacts']}",
                   file=sys.stderr, flush=True)
-    text = table(rows)
-    print(text)
-    if a.out:
-        a.out.write_text(text + "\n")
-    if a.json:
-        a.json.write_text(json.dumps(rows, indent=1))
+    return rows
 
 
 if __name__ == "__main__":
