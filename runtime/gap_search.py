@@ -43,7 +43,7 @@ MAX_GAP_PERIODS = 0.6
 MIN_GAPS_FOR_OMEGA = 40  # fewer gaps: the rig sheet's omega (bc2038, 1 % noise: 8 gaps fitted it 6 % off)
 OMEGA_RANGE = (0.75, 1.35)  # of the rig sheet's omega, searched for the flights' own
 OMEGA_AGREES = 0.03  # |ln(fitted / sheet's)| within which the sheet's omega is kept
-OMEGA_GAPS = 48  # gaps the frequency is fitted on, at most
+OMEGA_GAPS = 24  # gaps the frequency is fitted on, at most (its cost is paid again by every null-model replicate)
 OMEGA_QUANTILE = 0.5  # of the gaps' residuals (each with its best single jump), minimised
 
 
@@ -169,11 +169,11 @@ def flight_omega(ctx, gaps, friction) -> float | None:
 
     from scipy.optimize import minimize_scalar
 
-    grid = np.linspace(math.log(OMEGA_RANGE[0]), math.log(OMEGA_RANGE[1]), 13)  # ln(omega / w0), 5 % apart
+    grid = np.linspace(math.log(OMEGA_RANGE[0]), math.log(OMEGA_RANGE[1]), 9)  # ln(omega / w0), 7.5 % apart
     k = int(np.argmin([score(w0 * math.exp(g)) for g in grid]))
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
     best = minimize_scalar(lambda g: score(w0 * math.exp(g)), bounds=(lo, hi), method="bounded",
-                           options={"xatol": 1e-4})
+                           options={"xatol": 3e-4})
     return float(w0 * math.exp(best.x))
 
 
