@@ -56,17 +56,23 @@ def _gap_background(s, omega):
     return np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)])
 
 
-def _gap_statistic(y, s, omega, noise):
-    """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight (_gap_background)."""
+def _jump_columns(s, omega, pos):
+    """(Q, Ht, nn): an orthonormal basis Q of the gap's background, the columns of a velocity jump at each
+    sample index `pos` with the background projected out (Ht), and their squared norms (nn)."""
     B = _gap_background(s, omega)
     Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
-    pos = np.arange(EDGE, len(s) - EDGE)
-    if len(pos) == 0:
-        return 0.0, None, 0.0
     ds = s[None, :] - s[pos, None]
     H = np.where(ds > 0, np.sin(omega * np.maximum(ds, 0.0)) / omega, 0.0).T  # (n, candidates)
     Ht = H - Q @ (Q.T @ H)
-    nn = np.einsum("ij,ij->j", Ht, Ht)
+    return Q, Ht, np.einsum("ij,ij->j", Ht, Ht)
+
+
+def _gap_statistic(y, s, omega, noise):
+    """(z, index, dv) of the largest velocity jump in y(s) against the gap's free flight (_gap_background)."""
+    pos = np.arange(EDGE, len(s) - EDGE)
+    if len(pos) == 0:
+        return 0.0, None, 0.0
+    _, Ht, nn = _jump_columns(s, omega, pos)
     ok = nn > 0
     W = np.where(ok, Ht / np.where(ok, nn, 1.0), 0.0)  # dv = W[:, j] . y
     dv = W.T @ y
@@ -133,14 +139,8 @@ def _gaps(ctx, bounds, longest, stuck):
 def _one_jump_rss(y, s, omega, stride=4):
     """The residual sum of squares of y(s) against the gap's background with the best single velocity jump
     (on every `stride`-th sample): a gap that holds a missed impact fits as well as one that does not."""
-    B = _gap_background(s, omega)
-    Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
+    Q, Ht, nn = _jump_columns(s, omega, np.arange(EDGE, len(s) - EDGE, stride))
     yt = y - Q @ (Q.T @ y)
-    pos = np.arange(EDGE, len(s) - EDGE, stride)
-    ds = s[None, :] - s[pos, None]
-    H = np.where(ds > 0, np.sin(omega * np.maximum(ds, 0.0)) / omega, 0.0).T
-    Ht = H - Q @ (Q.T @ H)
-    nn = np.einsum("ij,ij->j", Ht, Ht)
     gain = np.where(nn > 0, (Ht.T @ yt) ** 2 / np.where(nn > 0, nn, 1.0), 0.0)
     return float(yt @ yt - (gain.max() if len(gain) else 0.0))
 
@@ -204,9 +204,10 @@ def missed_impacts(ctx) -> list:
     for _ in range(MAX_ROUNDS):
         nxt = []
         for a, b in todo:
-            if not _gaps(ctx, [a, b], longest, stuck):
+            gap = _gaps(ctx, [a, b], longest, stuck)
+            if not gap:
                 continue  # too short, too long, or the mass sticks in it (no free flight: a line)
-            lo, hi = a + MARGIN, b - MARGIN
+            (lo, hi), = gap
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
             z, j, dv = _gap_statistic(y, s, omega, ctx.noise)

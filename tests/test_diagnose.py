@@ -74,17 +74,15 @@ def results(tmp_path_factory):
 
 # the thresholds are chosen on the blind catalogue's tune halves (runtime/verdict.py); since the impact
 # law's errors are propagated through the flights (runtime/impacts.impact_law_residuals), clean recordings
-# misfit less there and these catalogue effects are all above the limit
-BLIND_THRESHOLD_MISSES = set()
+# misfit less there and this catalogue's effects are all above the limit. Its cases diagnose misses, each a
+# strict xfail with its reason:
 GAP_SEARCH_DRAG = ("'unexplained' since the gap search's background lost its drifting terms (d38c65f): on the loose mass riding on its guide under dry drag the gaps add jumps no impact made, so the drag is no longer named")
+KNOWN_MISSES = {"guide drag mu 0.3": GAP_SEARCH_DRAG}
 
 
 def _param(case):
-    if case[0] == "guide drag mu 0.3":
-        return pytest.param(case, marks=pytest.mark.xfail(reason=GAP_SEARCH_DRAG, strict=True))
-    if case[0] in BLIND_THRESHOLD_MISSES:
-        return pytest.param(case, marks=pytest.mark.xfail(reason="below the blind-tuned impact-law threshold",
-                                                          strict=True))
+    if case[0] in KNOWN_MISSES:
+        return pytest.param(case, marks=pytest.mark.xfail(reason=KNOWN_MISSES[case[0]], strict=True))
     return case
 
 
