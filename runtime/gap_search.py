@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .baseline import CLEARANCE_RANGE
-from .impacts import Impacts, secondary_flights, velocity_jump_beats_step
+from .impacts import Impacts, secondary_flights
 
 # |dv| / its standard error for an impact found in a gap, chosen on the blind tune halves' 67 displacement
 # recordings with a damper: where the simulator put no impact inside, gaps reach 4.4 on the clean ones (noise
@@ -40,6 +40,9 @@ MIN_SHARE = 0.1
 # impacts lost in the noise (verdict.impacts_lost) or, on tests/test_diagnose.py's guide drag of mu 0.3, a
 # loose mass riding on its guide, whose gaps of 0.61-0.70 periods gave jumps no impact made
 MAX_GAP_PERIODS = 0.6
+# a velocity jump is taken unless a step of the acceleration fits the gap better by this many noise variances
+# (a likelihood ratio of e^4.5): where the two fit alike within the noise, the impact's hypothesis stands
+STEP_MARGIN = 9.0
 MIN_GAPS_FOR_OMEGA = 40  # fewer gaps: the rig sheet's omega (bc2038, 1 % noise: 8 gaps fitted it 6 % off)
 OMEGA_RANGE = (0.75, 1.35)  # of the rig sheet's omega, searched for the flights' own
 OMEGA_AGREES = 0.03  # |ln(fitted / sheet's)| within which the sheet's omega is kept
@@ -56,13 +59,14 @@ def _gap_background(s, omega):
     return np.column_stack([np.ones_like(s), np.cos(ws), np.sin(ws)])
 
 
-def _jump_columns(s, omega, pos):
-    """(Q, Ht, nn): an orthonormal basis Q of the gap's background, the columns of a velocity jump at each
-    sample index `pos` with the background projected out (Ht), and their squared norms (nn)."""
+def _jump_columns(s, omega, pos, kind="velocity"):
+    """(Q, Ht, nn): an orthonormal basis Q of the gap's background, the columns of a jump of the velocity
+    (kind "velocity") or a step of the acceleration ("acceleration") at each sample index `pos` with the
+    background projected out (Ht), and their squared norms (nn)."""
     B = _gap_background(s, omega)
     Q, _ = np.linalg.qr(B / np.linalg.norm(B, axis=0))
-    ds = s[None, :] - s[pos, None]
-    H = np.where(ds > 0, np.sin(omega * np.maximum(ds, 0.0)) / omega, 0.0).T  # (n, candidates)
+    ds = np.maximum(s[None, :] - s[pos, None], 0.0)
+    H = (np.sin(omega * ds) / omega if kind == "velocity" else (1 - np.cos(omega * ds)) / omega**2).T  # (n, candidates)
     Ht = H - Q @ (Q.T @ H)
     return Q, Ht, np.einsum("ij,ij->j", Ht, Ht)
 
@@ -136,10 +140,11 @@ def _gaps(ctx, bounds, longest, stuck):
     return out
 
 
-def _one_jump_rss(y, s, omega, stride=4):
+def _one_jump_rss(y, s, omega, stride=4, kind="velocity"):
     """The residual sum of squares of y(s) against the gap's background with the best single velocity jump
-    (on every `stride`-th sample): a gap that holds a missed impact fits as well as one that does not."""
-    Q, Ht, nn = _jump_columns(s, omega, np.arange(EDGE, len(s) - EDGE, stride))
+    (kind "velocity"; or step of the acceleration, "acceleration") on every `stride`-th sample: a gap that
+    holds a missed impact fits as well as one that does not."""
+    Q, Ht, nn = _jump_columns(s, omega, np.arange(EDGE, len(s) - EDGE, stride), kind)
     yt = y - Q @ (Q.T @ y)
     gain = np.where(nn > 0, (Ht.T @ yt) ** 2 / np.where(nn > 0, nn, 1.0), 0.0)
     return float(yt @ yt - (gain.max() if len(gain) else 0.0))
@@ -177,6 +182,22 @@ def flight_omega(ctx, gaps, friction) -> float | None:
     return float(w0 * math.exp(best.x))
 
 
+def _jump_beats_any_step(y, s, j, omega, noise):
+    """True unless a step of the acceleration at some sample of the gap explains it better than the
+    velocity jump at sample j by more than STEP_MARGIN noise variances (a dry drag reversing on the loose
+    mass's guide, the loose mass starting to ride there, a stick phase's end): each hypothesis has one
+    amplitude and one time. A step's kink is one derivative weaker than a jump's, so the best velocity
+    jump sits away from the step it imitates, and a test at the jump's own time
+    (impacts.velocity_jump_beats_step) lets it pass: tests/test_diagnose.py's guide drag of mu 0.3 had two
+    such impacts added, 0.12-0.15 of the median jump, with the best step elsewhere in the gap fitting
+    120-230 noise variances better."""
+    Q, Ht, nn = _jump_columns(s, omega, np.array([j]))
+    yt = y - Q @ (Q.T @ y)
+    jump_rss = float(yt @ yt - (Ht[:, 0] @ yt) ** 2 / nn[0]) if nn[0] > 0 else float(yt @ yt)
+    margin = STEP_MARGIN * noise.sigma**2 * noise.tau  # (smooth columns see the noise's low-frequency level)
+    return jump_rss < _one_jump_rss(y, s, omega, stride=1, kind="acceleration") + margin
+
+
 def missed_impacts(ctx) -> list:
     """Impacts found in the gaps between the first pass's (ctx.detected): [(sample index, sign of the jump), ...].
 
@@ -211,8 +232,7 @@ def missed_impacts(ctx) -> list:
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
             z, j, dv = _gap_statistic(y, s, omega, ctx.noise)
-            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not velocity_jump_beats_step(
-                    y, s, s[j], omega, _gap_background(s, omega)):
+            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not _jump_beats_any_step(y, s, j, omega, ctx.noise):
                 continue
             i, w = lo + j, int(np.sign(dv))
             if not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):

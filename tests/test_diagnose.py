@@ -75,9 +75,10 @@ def results(tmp_path_factory):
 # the thresholds are chosen on the blind catalogue's tune halves (runtime/verdict.py); since the impact
 # law's errors are propagated through the flights (runtime/impacts.impact_law_residuals), clean recordings
 # misfit less there and this catalogue's effects are all above the limit. Its cases diagnose misses, each a
-# strict xfail with its reason:
-GAP_SEARCH_DRAG = ("'unexplained' since the gap search's background lost its drifting terms (d38c65f): on the loose mass riding on its guide under dry drag the gaps add jumps no impact made, so the drag is no longer named")
-KNOWN_MISSES = {"guide drag mu 0.3": GAP_SEARCH_DRAG}
+# strict xfail with its reason (none at present: the guide drag of mu 0.3 was one while the gap search took
+# the loose mass starting to ride on its guide for impacts, until it tested a step of the acceleration
+# anywhere in the gap against the velocity jump, runtime/gap_search._jump_beats_any_step)
+KNOWN_MISSES = {}
 
 
 def _param(case):
@@ -98,7 +99,6 @@ def test_concealed_effect_is_named(results, case):
         assert cand["cv_gain"] > 0.05  # and on data it was not fitted on
 
 
-@pytest.mark.xfail(strict=True, reason=GAP_SEARCH_DRAG)
 def test_fitted_parameters_are_close_to_the_concealed_ones(results):
     d, _ = results["restitution falls 0.3 per m/s"]
     p = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")["params"]
@@ -186,7 +186,7 @@ def test_the_documented_output_keys_are_in_the_output(results):
 # the named effect's model, simulated (runtime/effect_simulation.py), against the baseline's simulation: on
 # recordings from the test-only simulator, whose force laws differ from the candidates' (a restitution law,
 # Coulomb-viscous drag, a wall-to-wall travel off the sheet, a cubic spring about the unstretched length)
-@pytest.mark.parametrize("name", [pytest.param("guide drag mu 0.3", marks=pytest.mark.xfail(strict=True, reason=GAP_SEARCH_DRAG)),
+@pytest.mark.parametrize("name", ["guide drag mu 0.3",
                                   "restitution falls 0.3 per m/s", "cubic spring 0.05, damper",
                                   pytest.param(SHEET_WRONG[0], marks=pytest.mark.xfail(strict=True, reason=(
                                       "the baseline's rm and chi, fitted with the sheet's short clearance, absorb it "
@@ -201,7 +201,6 @@ def test_the_named_effects_simulation_is_closer_to_the_recording(results, name):
     assert a["distance_to_recording"] < b["distance_to_recording"], sc["summary"]
 
 
-@pytest.mark.xfail(strict=True, reason=GAP_SEARCH_DRAG)
 def test_a_contradicted_effect_is_not_named_and_the_verdict_is_decided_again(tmp_path, monkeypatch):
     # the wiring of runtime/diagnose.py: when the named effect's simulation contradicts it, the candidate is
     # set aside with a note and the verdict decided without it (here the drag case of the catalogue)
