@@ -7,9 +7,9 @@ one impact in eight missed, each a tenth of a metre per second, the secondary's 
 up to 0.6 m/s). Between two found impacts the primary flies freely (eq. (6)): over a gap, a harmonic motion
 whose amplitude and phase the friction changes slowly. Each gap is fitted on its own samples and a velocity
 jump is tested at every sample inside it (generalized likelihood ratio, the noise's autocorrelation in its
-standard error). A gap whose largest |z| passes GAP_Z, whose jump is one of the velocity (not a step of
-the acceleration) and leaves the loose mass's flights on both sides inside the clearance gets the impact and
-is searched again on both sides.
+standard error). A gap whose largest |z| passes GAP_Z, whose jump is one of the velocity (no step of
+the acceleration anywhere in the gap fits it clearly better) and leaves the loose mass's flights on both
+sides inside the clearance gets the impact and is searched again on both sides.
 """
 from __future__ import annotations
 
