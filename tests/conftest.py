@@ -1,6 +1,6 @@
 """Tests left out of `make test` (CI: 15 minutes on two cores) and run by `make test-slow`: each diagnoses
-one blind-catalogue recording for half a minute or more (`make catalogue` diagnoses the tune halves most of
-them come from, without these tests' checks). Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
+a recording (most of them blind-catalogue ones) for twenty seconds or more (`make catalogue` diagnoses the
+tune halves most of them come from, without these tests' checks). Durations measured with --durations on the 2-core CI machine (2026-12-23)."""
 from pathlib import Path
 
 import pytest
@@ -30,6 +30,13 @@ SLOW = {  # node id: seconds
     "test_gap_search.py::test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else": 28,
     "test_accelerometer_free_flight.py::test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs": 25,
     "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[60]": 24,
+    # and six of 20-32 s (--durations, 2026-12-24): a fresh clone's .ci/run had taken 14.6 min with the rest
+    "test_simulation_check.py::test_damper_baseline_simulation_reproduces_a_clean_recording": 32,
+    "test_candidates_forms.py::test_a_cliff_in_the_restitution_is_not_taken_for_a_restitution_law": 31,
+    "test_gap_search.py::test_what_the_gaps_add_to_a_clean_recording_are_impacts[2088]": 27,
+    "test_impulse_shape.py::test_a_skewed_contact_is_measured_with_its_duration": 23,
+    "test_diagnose.py::test_a_contradicted_effect_is_not_named_and_the_verdict_is_decided_again": 22,
+    "test_accelerometer_free_flight.py::test_test_functions_shorten_to_fit_between_dense_impacts": 20,
 }
 
 
