@@ -140,11 +140,11 @@ def _gaps(ctx, bounds, longest, stuck):
     return out
 
 
-def _one_jump_rss(y, s, omega, stride=4, kind="velocity"):
+def _one_jump_rss(y, s, omega, pos, kind="velocity"):
     """The residual sum of squares of y(s) against the gap's background with the best single velocity jump
-    (kind "velocity"; or step of the acceleration, "acceleration") on every `stride`-th sample: a gap that
-    holds a missed impact fits as well as one that does not."""
-    Q, Ht, nn = _jump_columns(s, omega, np.arange(EDGE, len(s) - EDGE, stride), kind)
+    (kind "velocity"; or step of the acceleration, "acceleration") at one of the sample indices `pos`: a gap
+    that holds a missed impact fits as well as one that does not."""
+    Q, Ht, nn = _jump_columns(s, omega, pos, kind)
     yt = y - Q @ (Q.T @ y)
     gain = np.where(nn > 0, (Ht.T @ yt) ** 2 / np.where(nn > 0, nn, 1.0), 0.0)
     return float(yt @ yt - (gain.max() if len(gain) else 0.0))
@@ -169,7 +169,7 @@ def flight_omega(ctx, gaps, friction) -> float | None:
         for lo, hi in gaps:
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, w, c2, *friction[1:]) if c2 > 0 else x[lo:hi]
-            r.append(_one_jump_rss(y, s, w) / len(s))
+            r.append(_one_jump_rss(y, s, w, np.arange(EDGE, len(s) - EDGE, 4)) / len(s))
         return float(np.quantile(r, OMEGA_QUANTILE))
 
     from scipy.optimize import minimize_scalar
@@ -191,11 +191,9 @@ def _jump_beats_any_step(y, s, j, omega, noise):
     (impacts.velocity_jump_beats_step) lets it pass: tests/test_diagnose.py's guide drag of mu 0.3 had two
     such impacts added, 0.12-0.15 of the median jump, with the best step elsewhere in the gap fitting
     120-230 noise variances better."""
-    Q, Ht, nn = _jump_columns(s, omega, np.array([j]))
-    yt = y - Q @ (Q.T @ y)
-    jump_rss = float(yt @ yt - (Ht[:, 0] @ yt) ** 2 / nn[0]) if nn[0] > 0 else float(yt @ yt)
     margin = STEP_MARGIN * noise.sigma**2 * noise.tau  # (smooth columns see the noise's low-frequency level)
-    return jump_rss < _one_jump_rss(y, s, omega, stride=1, kind="acceleration") + margin
+    steps = _one_jump_rss(y, s, omega, np.arange(EDGE, len(s) - EDGE), kind="acceleration")
+    return _one_jump_rss(y, s, omega, np.array([j])) < steps + margin
 
 
 def missed_impacts(ctx) -> list:
