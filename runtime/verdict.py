@@ -60,6 +60,24 @@ ALL_FOUND = 0.95
 # misfit, on either sensor: 10 % above the largest any clean recording's impact-law candidate reaches on
 # the tune halves (0.265, bc2054's restitution, a displacement; 0.256, bc094's, an accelerometer)
 SEEN_STRONG_GAIN = 0.3
+# Where most impacts are seen (impacts_mostly_seen), a law of the free flight is named by the gain rules
+# alone, whatever the group's misfit: the misfit limit above is there for flights across impacts nobody
+# found, which a law of the motion takes up (clean tune recordings with fewer seen: a spring or friction
+# law gains up to 35 %). With at least MOSTLY_SEEN of the baseline's simulated impacts above the noise and
+# MOSTLY_SEEN of those found, the 18 clean damper recordings of the two tune halves gain 1.6 % at most
+# (fitted and held out), and every effect in the free flight named this way gained 14-90 %.
+MOSTLY_SEEN = 0.8
+
+
+def impacts_mostly_seen(ctx: Ctx) -> bool:
+    """A damper rig whose baseline's simulated impacts are mostly above this recording's noise and mostly
+    found (null_model.impact_visibility): its free flights cross few unseen impacts. Not with a noise level
+    that is only a lower bound (the visibility is then overstated)."""
+    v = ctx.visibility
+    if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
+        return False
+    return bool(v and v.get("impacts") and v.get("visible") and v["visible_fraction"] >= MOSTLY_SEEN
+                and v["detected"] >= MOSTLY_SEEN * v["visible"])
 
 
 def impacts_lost(vis) -> bool:
@@ -244,6 +262,9 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # restitution: misfit 1.00 x noise, and the effect takes 35 % of it off, 51 % held out): a gain no
     # clean recording's impact-law candidate reaches names the effect there whatever the misfit
     strong_gain = SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else STRONG_GAIN
+    # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings'
+    if main == "free_flight" and impacts_mostly_seen(ctx):
+        strong_gain = MIN_GAIN
     seen_strong = strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)

@@ -37,6 +37,9 @@ SLOW = {  # node id: seconds
     "test_impulse_shape.py::test_a_skewed_contact_is_measured_with_its_duration": 23,
     "test_diagnose.py::test_a_contradicted_effect_is_not_named_and_the_verdict_is_decided_again": 22,
     "test_accelerometer_free_flight.py::test_test_functions_shorten_to_fit_between_dense_impacts": 20,
+    # diagnosed in 38-50 s by blind_evaluate on the tune half (2026-12-24)
+    "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2100]": 50,
+    "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2102]": 38,
 }
 
 

@@ -51,3 +51,45 @@ def test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen(tmp_path,
     drag = next(c for c in d["candidates"] if c["effect"] == "secondary_friction")
     assert min(drag["gain"], drag["cv_gain"]) > verdict.SEEN_STRONG_GAIN > verdict.MIN_GAIN
     assert d["verdict"]["effect"] == "secondary_friction", d["verdict"]["explanation"]
+
+
+def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
+    """verdict.impacts_mostly_seen: at least MOSTLY_SEEN of the simulated impacts visible and that share of
+    those found; a damper rig only (without impacts the flights cross none, but no law is kept from its
+    misfit limit either: the track's friction profile gains on clean recordings), never with a noise
+    level that is only a lower bound."""
+    m = verdict.MOSTLY_SEEN
+    ok = {"impacts": 300, "visible": int(0.85 * 300), "visible_fraction": 0.85, "detected": int(0.85 * 0.85 * 300) + 1}
+    assert verdict.impacts_mostly_seen(_ctx(vis=ok))
+    assert verdict.impacts_mostly_seen(_ctx(displacement=False, vis=ok))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=dict(ok, visible_fraction=m - 0.01)))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=dict(ok, detected=int(m * ok["visible"]) - 1)))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=ok, lower_bound=True))
+    assert not verdict.impacts_mostly_seen(_ctx(damper=False))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=None))
+    # every impact seen is mostly seen
+    full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
+    assert verdict.impacts_all_seen(_ctx(vis=full)) and verdict.impacts_mostly_seen(_ctx(vis=full))
+
+
+@pytest.mark.parametrize("seed", [2100, 2102])
+def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen(tmp_path, seed):
+    """Blind tune seeds 2100 (displacement, 0.1 % noise) and 2102 (accelerometer, 0.3 %), each a spring law
+    of another form than the candidate's: nearly every impact seen and found, the free flights misfit less
+    than the clean recordings' limit,
+    yet the spring candidate takes more off them, fitted and held out, than MIN_GAIN (no clean tune
+    recording with its impacts mostly seen gains 2 %): named."""
+    from impactdamper.cli.main import main
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    assert truth["label"] == "spring_nonlinearity"
+    out = tmp_path / "d.json"
+    assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
+    d = json.loads(out.read_text())
+    ff = d["baseline"]["groups"]["free_flight"]["misfit"]
+    assert ff < verdict.MISFIT_BY_SENSOR[truth["sensor"]]["free_flight"]
+    v = d["baseline"]["impact_visibility"]
+    assert v["visible_fraction"] >= verdict.MOSTLY_SEEN and v["detected"] >= verdict.MOSTLY_SEEN * v["visible"]
+    spring = next(c for c in d["candidates"] if c["effect"] == "spring_nonlinearity")
+    assert min(spring["gain"], spring["cv_gain"]) > verdict.MIN_GAIN
+    assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
