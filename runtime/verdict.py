@@ -67,6 +67,10 @@ SEEN_STRONG_GAIN = 0.3
 # MOSTLY_SEEN of those found, the 18 clean damper recordings of the two tune halves gain 1.6 % at most
 # (fitted and held out), and every effect in the free flight named this way gained 14-90 %.
 MOSTLY_SEEN = 0.8
+# ... and whose held-out gain is at least this share of its fitted one: the tune halves' effects named so
+# kept 0.7-1.3 of it; a clean recording of the held-out half 3529-3653 (bc3583, every impact seen, the
+# free flights misfitting 1.90 x noise) gains 56 % with a friction law fitted but 18 % held out
+SEEN_FLIGHT_CV_SHARE = 0.5
 
 
 def impacts_mostly_seen(ctx: Ctx) -> bool:
@@ -262,10 +266,13 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # restitution: misfit 1.00 x noise, and the effect takes 35 % of it off, 51 % held out): a gain no
     # clean recording's impact-law candidate reaches names the effect there whatever the misfit
     strong_gain = SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else STRONG_GAIN
-    # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings'
-    if main == "free_flight" and impacts_mostly_seen(ctx):
+    # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings',
+    # if it holds on held-out data about as well as where it was fitted (SEEN_FLIGHT_CV_SHARE)
+    flight_seen = main == "free_flight" and impacts_mostly_seen(ctx)
+    if flight_seen:
         strong_gain = MIN_GAIN
-    seen_strong = strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
+    seen_strong = (strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
+                   and (not flight_seen or res["cv_gain"] >= SEEN_FLIGHT_CV_SHARE * gain))
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
     # the smallest value of each parameter this recording would have revealed: a parameter of

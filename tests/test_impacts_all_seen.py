@@ -1,5 +1,7 @@
 """Where every impact is seen, an impact-law effect is named by its gain (verdict.impacts_all_seen, SEEN_STRONG_GAIN)."""
 import json
+
+import numpy as np
 import sys
 from pathlib import Path
 from types import SimpleNamespace
@@ -93,3 +95,34 @@ def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_s
     spring = next(c for c in d["candidates"] if c["effect"] == "spring_nonlinearity")
     assert min(spring["gain"], spring["cv_gain"]) > verdict.MIN_GAIN
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
+
+
+def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400):
+    """score_candidate on a free-flight group misfitting `misfit` x noise (below the clean recordings'
+    limit), a candidate taking `gain` of its RMS off (fitted) and `cv_gain` held out."""
+    from impactdamper.runtime.baseline import Group
+
+    rng = np.random.default_rng(5)
+    z = rng.standard_normal(n)
+    z *= misfit / np.sqrt(np.mean(z**2))
+    sig = np.full(n, 1e-4)
+    g0 = Group("free_flight", z * sig, sig, n / 4, np.arange(n) % 2)
+    g1 = Group("free_flight", (1 - gain) * z * sig, sig, n / 4, np.arange(n) % 2)
+    ctx = _ctx(vis=vis)
+    ctx.groups = {"free_flight": g0}
+    res = dict(group=g1, k=3, cv_gain=cv_gain, params={"c": 0.1}, errors={"c": 0.01})
+    return verdict.score_candidate(ctx, "spring_nonlinearity", res)
+
+
+def test_below_the_misfit_limit_a_flight_law_is_named_only_where_impacts_are_mostly_seen_and_it_holds_out():
+    """A misfit of 1.5 x noise (below the displacement limit) and 30 % of it taken off: accepted where the
+    impacts are mostly seen and the held-out gain keeps at least SEEN_FLIGHT_CV_SHARE of the fitted one;
+    not where many impacts hide, nor when it holds out far worse than it fits (an ill-posed refit)."""
+    assert 1.5 < verdict.MISFIT_BY_SENSOR["displacement"]["free_flight"]
+    seen = {"impacts": 300, "visible": 270, "visible_fraction": 0.9, "detected": 260}
+    hidden = dict(seen, visible_fraction=0.6, visible=180, detected=170)
+    assert _flight_candidate(seen, cv_gain=0.28)["accepted"]
+    assert not _flight_candidate(hidden, cv_gain=0.28)["accepted"]
+    assert not _flight_candidate(seen, cv_gain=0.12)["accepted"]  # 0.12 < 0.5 x 0.3
+    # above the limit the misfit rule names it as before, where impacts hide too
+    assert _flight_candidate(hidden, cv_gain=0.2, misfit=3.0, gain=0.5)["accepted"]
