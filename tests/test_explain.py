@@ -31,7 +31,8 @@ def test_stick_slip_states_no_detection_limit():
     block = np.arange(n) % 2
     g0 = Group("free_flight", 3.0 * rng.standard_normal(n), np.ones(n), float(n), block)
     g1 = Group("free_flight", rng.standard_normal(n), np.ones(n), float(n), block)
-    ctx = SimpleNamespace(groups={"free_flight": g0}, noise=None, rec=SimpleNamespace(displacement=np.zeros(1)))
+    ctx = SimpleNamespace(groups={"free_flight": g0}, noise=None, visibility=None,
+                          rec=SimpleNamespace(displacement=np.zeros(1), rig=SimpleNamespace(has_damper=False)))
     res = dict(group=g1, k=2, params={"belt_speed_m_per_s": 4.6e-5, "s_static": 0.0145},
                errors={"belt_speed_m_per_s": 2e-7, "s_static": 0.3}, cv_gain=0.5,
                limit_from_errors=False)  # as stick_slip.candidate returns it
