@@ -97,8 +97,9 @@ def classify(label, verdict):
     return "miss"
 
 
-def evaluate(folder: Path, timeout, subset=None, log=print, jobs=1):
-    """Rows in id order; `jobs` recordings diagnosed at once (each in its own process, one BLAS thread)."""
+def evaluate(folder: Path, timeout, subset=None, log=print, jobs=1, keep=None):
+    """Rows in id order; `jobs` recordings diagnosed at once (each in its own process, one BLAS thread);
+    with `keep` (a folder), each recording's full diagnose output is written there as <id>.json."""
     from concurrent.futures import ThreadPoolExecutor
 
     rows = []
@@ -107,6 +108,9 @@ def evaluate(folder: Path, timeout, subset=None, log=print, jobs=1):
         runs = pool.map(lambda rid: run_one(folder / f"{rid}.csv", folder / f"{rid}.json", timeout), ids)
         for i, (rid, res) in enumerate(zip(ids, runs)):
             rows.append(_row(folder, rid, res))
+            if keep is not None and res[1] is not None:
+                Path(keep).mkdir(parents=True, exist_ok=True)
+                (Path(keep) / f"{rid}.json").write_text(json.dumps(res[1], default=str))
             r = rows[-1]
             log(f"[{i + 1}/{len(ids)}] {rid}: {r['label']} -> {r['verdict']} ({r['outcome']}, {r['seconds']:.1f} s)")
     return rows
@@ -271,6 +275,7 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per recording")
     ap.add_argument("--subset", type=int, help="only the first N recordings")
     ap.add_argument("--jobs", type=int, default=1, help="recordings diagnosed at once")
+    ap.add_argument("--keep", help="a folder to keep each recording's full diagnose output in (<id>.json)")
     ap.add_argument("--detail", action="store_true",
                     help="name the recordings and their true strengths in the report (not for a held-out half)")
     a = ap.parse_args(argv)
@@ -278,7 +283,8 @@ def main(argv=None):
     if not (folder / "truth").is_dir():
         print(f"error: {folder}: no truth/ folder (make one with tests/blind_catalogue.py)", file=sys.stderr)
         return 2
-    rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True), jobs=a.jobs)
+    rows = evaluate(folder, a.timeout, a.subset, log=lambda m: print(m, file=sys.stderr, flush=True), jobs=a.jobs,
+                    keep=a.keep)
     cmd = "python tests/blind_evaluate.py " + " ".join(argv if argv is not None else sys.argv[1:])
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(report_md(rows, folder, cmd, a.detail))
