@@ -68,4 +68,5 @@ catalogue: $(STAMP)
 	$(BIN)/python tests/blind_evaluate.py catalogue/tune-2016 --jobs 2 --keep catalogue/tune2-diagnoses --out catalogue/tune2-report.md --json catalogue/tune2-scores.json
 	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-4284 --jobs 2 --keep catalogue/holdout-diagnoses --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
 	$(BIN)/python tests/blind_flight_gains.py catalogue/tune:catalogue/tune-diagnoses catalogue/tune-2016:catalogue/tune2-diagnoses --json catalogue/tune-flight-gains.json
+	$(BIN)/python tests/blind_flight_gains.py catalogue/holdout-4284:catalogue/holdout-diagnoses --json catalogue/holdout-flight-gains.json
 	$(BIN)/python tests/blind_friction_premise.py catalogue/tune catalogue/tune-2016 --out docs/blind_friction_premise.json --jobs 2

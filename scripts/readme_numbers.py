@@ -129,6 +129,14 @@ def _visibility(row, key, scale):
     return get
 
 
+def _flight_gain(cls, key, scale):
+    def get(table):
+        return table["summary"][cls][key] * scale
+
+    get.__name__ = f"summary[{cls}].{key}"
+    return get
+
+
 def _bench_method(key, field):
     def get(rep):
         return next(m for m in rep["cases"]["methods"] if m["key"] == key)[field]
@@ -420,6 +428,11 @@ REGISTRY = {
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},
+    # what free-flight laws gain on the held-out half's clean recordings whose impacts are mostly seen
+    # (tests/blind_flight_gains.py on the diagnose outputs `make catalogue` keeps)
+    "holdout_flight_clean_n": Entry(("file", "catalogue/holdout-flight-gains.json"), _flight_gain("clean", "recordings", 1), "{:d}"),
+    "holdout_flight_clean_gain": Entry(("file", "catalogue/holdout-flight-gains.json"),
+                                       _flight_gain("clean", "largest_min_gain", 100), "{:.1f}"),
     # how many of the model's impacts each noise level lets any detector see (tests/blind_evaluate.visibility_table)
     **{f"holdout_vis_{tag}_{field}": Entry(("file", "catalogue/holdout-scores.json"),
                                            _visibility(f"{level} displacement", key, scale), fmt)
