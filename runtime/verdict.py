@@ -65,10 +65,12 @@ SEEN_STRONG_GAIN = 0.3
 # found, which a law of the motion takes up (clean tune recordings with fewer seen: a spring or friction
 # law gains up to 35 %). With at least MOSTLY_SEEN of the baseline's simulated impacts above the noise and
 # MOSTLY_SEEN of those found, the 18 clean damper recordings of the two tune halves gain 1.6 % at most
-# (fitted and held out), and every effect in the free flight named this way gained 14-90 %.
+# (the smaller of fitted and held out), where the true effects' laws gain 13-96 % (three of them, bc008,
+# bc2100 and bc2102, named by this rule only). Measured on every candidate refitted, methods of 37325bf;
+# `make catalogue` writes the same statistic (tests/blind_flight_gains.py) to catalogue/tune-flight-gains.json.
 MOSTLY_SEEN = 0.8
-# ... and whose held-out gain is at least this share of its fitted one: the tune halves' effects named so
-# kept 0.7-1.3 of it; a clean recording of the held-out half 3529-3653 (bc3583, every impact seen, the
+# ... and whose held-out gain is at least this share of its fitted one: the three tune effects named so
+# kept 1.04-1.33 of it; a clean recording of the spent held-out half 3529-3653 (bc3583, every impact seen, the
 # free flights misfitting 1.90 x noise) gains 56 % with a friction law fitted but 18 % held out
 SEEN_FLIGHT_CV_SHARE = 0.5
 

@@ -20,6 +20,16 @@ def _ctx(displacement=True, damper=True, vis=None, lower_bound=False):
     return SimpleNamespace(rec=rec, noise=SimpleNamespace(lower_bound=lower_bound), visibility=vis)
 
 
+def _diagnose_seed(tmp_path, seed):
+    """diagnose's JSON output on blind seed `seed`'s recording, and its truth."""
+    from impactdamper.cli.main import main
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    out = tmp_path / "d.json"
+    assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
+    return json.loads(out.read_text()), truth
+
+
 def test_every_impact_is_seen_only_where_none_can_hide():
     full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
     assert verdict.impacts_all_seen(_ctx(vis=full))
@@ -41,13 +51,8 @@ def test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen(tmp_path,
     limit (1.33 and 0.77 x noise), but the drag takes off more of it, fitted and held out, than any clean
     recording's impact-law candidate does (SEEN_STRONG_GAIN); named beside its rivals (a clearance, a
     restitution law) fitted with it."""
-    from impactdamper.cli.main import main
-
-    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    d, truth = _diagnose_seed(tmp_path, seed)
     assert truth["label"] == "secondary_friction"
-    out = tmp_path / "d.json"
-    assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
-    d = json.loads(out.read_text())
     il = d["baseline"]["groups"]["impact_law"]["misfit"]
     assert il < verdict.MISFIT_BY_SENSOR[truth["sensor"]]["impact_law"]
     drag = next(c for c in d["candidates"] if c["effect"] == "secondary_friction")
@@ -81,13 +86,8 @@ def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_s
     than the clean recordings' limit,
     yet the spring candidate takes more off them, fitted and held out, than MIN_GAIN (no clean tune
     recording with its impacts mostly seen gains 2 %): named."""
-    from impactdamper.cli.main import main
-
-    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    d, truth = _diagnose_seed(tmp_path, seed)
     assert truth["label"] == "spring_nonlinearity"
-    out = tmp_path / "d.json"
-    assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
-    d = json.loads(out.read_text())
     ff = d["baseline"]["groups"]["free_flight"]["misfit"]
     assert ff < verdict.MISFIT_BY_SENSOR[truth["sensor"]]["free_flight"]
     v = d["baseline"]["impact_visibility"]
