@@ -75,15 +75,19 @@ MOSTLY_SEEN = 0.8
 SEEN_FLIGHT_CV_SHARE = 0.5
 
 
+def _seen(v, visible, found) -> bool:
+    """At least `visible` of the baseline's simulated impacts above the noise and `found` of those
+    detected (v: null_model.impact_visibility's dict, None without a simulation)."""
+    return bool(v and v.get("impacts") and v["visible_fraction"] >= visible and v["detected"] >= found * v["visible"])
+
+
 def impacts_mostly_seen(ctx: Ctx) -> bool:
     """A damper rig whose baseline's simulated impacts are mostly above this recording's noise and mostly
     found (null_model.impact_visibility): its free flights cross few unseen impacts. Not with a noise level
     that is only a lower bound (the visibility is then overstated)."""
-    v = ctx.visibility
     if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
         return False
-    return bool(v and v.get("impacts") and v.get("visible") and v["visible_fraction"] >= MOSTLY_SEEN
-                and v["detected"] >= MOSTLY_SEEN * v["visible"])
+    return _seen(ctx.visibility, MOSTLY_SEEN, MOSTLY_SEEN)
 
 
 def impacts_lost(vis) -> bool:
@@ -118,9 +122,7 @@ def impacts_all_seen(ctx: Ctx) -> bool:
         return False
     if not ctx.rec.rig.has_damper:
         return True
-    v = ctx.visibility
-    return bool(v and v.get("impacts") and v["visible_fraction"] >= ALL_SEEN
-                and v["detected"] >= ALL_FOUND * v["visible"])
+    return _seen(ctx.visibility, ALL_SEEN, ALL_FOUND)
 
 
 # --- localization --------------------------------------------------------------------------------
@@ -267,12 +269,11 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # where every impact is seen, the impact law's modelled noise may exceed its residual's (bc2058, a
     # restitution: misfit 1.00 x noise, and the effect takes 35 % of it off, 51 % held out): a gain no
     # clean recording's impact-law candidate reaches names the effect there whatever the misfit
-    strong_gain = SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else STRONG_GAIN
     # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings',
     # if it holds on held-out data about as well as where it was fitted (SEEN_FLIGHT_CV_SHARE)
     flight_seen = main == "free_flight" and impacts_mostly_seen(ctx)
-    if flight_seen:
-        strong_gain = MIN_GAIN
+    strong_gain = (SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else
+                   MIN_GAIN if flight_seen else STRONG_GAIN)
     seen_strong = (strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
                    and (not flight_seen or res["cv_gain"] >= SEEN_FLIGHT_CV_SHARE * gain))
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN

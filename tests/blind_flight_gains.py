@@ -15,15 +15,18 @@ import json
 import sys
 from pathlib import Path
 
-from impactdamper.runtime.verdict import MOSTLY_SEEN
+from types import SimpleNamespace
+
+from impactdamper.runtime.verdict import impacts_mostly_seen
 
 
 def mostly_seen(d) -> bool:
+    """verdict.impacts_mostly_seen on a diagnose output (its visibility is there only for a damper rig)."""
     b = d.get("baseline", {})
     v = b.get("impact_visibility")
-    if (b.get("noise") or {}).get("sigma_is_lower_bound") or not v or not v.get("visible"):
-        return False
-    return v["visible_fraction"] >= MOSTLY_SEEN and v["detected"] >= MOSTLY_SEEN * v["visible"]
+    ctx = SimpleNamespace(visibility=v, noise=SimpleNamespace(lower_bound=bool((b.get("noise") or {}).get("sigma_is_lower_bound"))),
+                          rec=SimpleNamespace(rig=SimpleNamespace(has_damper=v is not None)))
+    return impacts_mostly_seen(ctx)
 
 
 def table(pairs):
@@ -57,9 +60,8 @@ def main(argv=None):
         summary[cls] = {"recordings": len({r["id"] for r in sel}),
                         "largest_min_gain": None if best is None else min(best["gain"], best["cv_gain"]),
                         "where": None if best is None else f"{best['id']} {best['effect']}"}
-        print(f"{cls:12s} {summary[cls]['recordings']:3d} recordings; largest min(gain, held-out gain) "
-              f"{summary[cls]['largest_min_gain'] if best is None else round(summary[cls]['largest_min_gain'], 4)}"
-              f" ({summary[cls]['where']})")
+        largest = "none" if best is None else f"{summary[cls]['largest_min_gain']:.4f} ({summary[cls]['where']})"
+        print(f"{cls:12s} {summary[cls]['recordings']:3d} recordings; largest min(gain, held-out gain) {largest}")
     if a.json:
         Path(a.json).write_text(json.dumps({"summary": summary, "rows": rows}, indent=1) + "\n")
     return 0

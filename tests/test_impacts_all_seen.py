@@ -1,11 +1,10 @@
 """Where every impact is seen, an impact-law effect is named by its gain (verdict.impacts_all_seen, SEEN_STRONG_GAIN)."""
 import json
-
-import numpy as np
 import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from impactdamper.runtime import verdict
@@ -83,9 +82,8 @@ def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
 def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen(tmp_path, seed):
     """Blind tune seeds 2100 (displacement, 0.1 % noise) and 2102 (accelerometer, 0.3 %), each a spring law
     of another form than the candidate's: nearly every impact seen and found, the free flights misfit less
-    than the clean recordings' limit,
-    yet the spring candidate takes more off them, fitted and held out, than MIN_GAIN (no clean tune
-    recording with its impacts mostly seen gains 2 %): named."""
+    than the clean recordings' limit, yet the spring candidate takes more off them, fitted and held out,
+    than MIN_GAIN (no clean tune recording with its impacts mostly seen gains 2 %): named."""
     d, truth = _diagnose_seed(tmp_path, seed)
     assert truth["label"] == "spring_nonlinearity"
     ff = d["baseline"]["groups"]["free_flight"]["misfit"]
