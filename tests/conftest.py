@@ -40,11 +40,20 @@ SLOW = {  # node id: seconds
     # diagnosed in 38-50 s by blind_evaluate on the tune half (2026-12-24)
     "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2100]": 50,
     "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2102]": 38,
+    # and eight of 10-35 s (--durations of a fresh clone's .ci/run, 2026-12-24): that run took 14.9 min in all
+    "test_bad_input.py::test_drop_bad_rows_skips_and_warns": 35,
+    "test_design.py::test_optimiser_finds_the_brute_force_optimum": 29,
+    "test_candidates_forms.py::test_power_law_restitution_is_recovered": 18,
+    "test_rig_sheet.py::test_attractors_and_continuation_in_si": 16,
+    "test_bad_input.py::test_failed_run_keeps_the_good_earlier_result": 14,
+    "test_cli_forgiving.py::test_progress_has_no_carriage_return_off_a_terminal": 13,
+    "test_recording_writer.py::test_diagnose_calls_the_models_own_recording_clean_and_says_where_each_value_comes_from": 10,
+    "test_blind_catalogue.py::test_generator_is_deterministic_and_keeps_the_truth_off_the_sheet": 10,
 }
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: half a minute or more; run by `make test-slow`, not by `make test`")
+    config.addinivalue_line("markers", "slow: ten seconds or more; run by `make test-slow`, not by `make test`")
 
 
 def pytest_collection_modifyitems(config, items):
