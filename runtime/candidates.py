@@ -12,7 +12,7 @@ import numpy as np
 from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
 from .baseline import CLEARANCE_RANGE, Ctx, Group, impulse_group
-from .impacts import fit_impacts, impact_law_residuals
+from .impacts import contact_departure, fit_impacts, impact_law_residuals
 from . import candidate_forms
 from . import guide_drag
 from . import impulse_shape
@@ -172,31 +172,34 @@ def candidate_compliance(ctx: Ctx):
         return _compliance_pulses(ctx)
     peaks, walls, W = ctx.detected
 
-    def shape(Tc):
-        im = fit_impacts(ctx.t, ctx.x, peaks, walls, W, Tc=Tc, noise=ctx.noise)
+    def shape(Tc, x=ctx.x):
+        im = fit_impacts(ctx.t, x, peaks, walls, W, Tc=Tc, noise=ctx.noise, whiten=True)
         im.law_scale = ctx.imp.law_scale
         return im
 
-    # residual sums per cross-validation block on a grid of contact durations, then a finer grid
-    # around the best: each fit of all impacts is the costly part, so each Tc is fitted once
-    def block_rss(Tc):
+    # per cross-validation block, the local fits' chi^2 with the noise's covariance (the likelihood)
+    # and their residual sums, on a grid of contact durations, then a finer grid around the best: each
+    # fit of all impacts is the costly part, so each Tc is fitted once
+    def block_sums(Tc):
         im = shape(Tc)
-        return np.array([np.sum(im.shape_r[im.shape_block == b] ** 2) for b in (0, 1)]), im
+        return (np.array([np.sum(im.shape_chi2[im.impact_block == b]) for b in (0, 1)]),
+                np.array([np.sum(im.shape_r[im.shape_block == b] ** 2) for b in (0, 1)]), im)
 
     grid = list(np.linspace(0, 2.5 * W * ctx.dt, 11))
-    table = {T: block_rss(T)[0] for T in grid}
-    j = int(np.argmin([table[T].sum() for T in grid]))
+    table = {T: block_sums(T)[:2] for T in grid}
+    j = int(np.argmin([table[T][0].sum() for T in grid]))
     step = grid[1] - grid[0]
     for T in np.linspace(max(0.0, grid[j] - step), grid[j] + step, 7):
         if T not in table:
-            table[T] = block_rss(T)[0]
+            table[T] = block_sums(T)[:2]
     Ts = sorted(table)
-    Tc = min(Ts, key=lambda T: table[T].sum())
-    gains = []
+    Tc = min(Ts, key=lambda T: table[T][0].sum())
+    gains, lr_cv = [], []
     for b in (0, 1):
-        T_b = min(Ts, key=lambda T: table[T][1 - b])  # fitted on the other block
-        gains.append(1 - math.sqrt(table[T_b][b] / max(table[0.0][b], 1e-300)))
-    _, im = block_rss(Tc)
+        T_b = min(Ts, key=lambda T: table[T][0][1 - b])  # fitted on the other block
+        gains.append(1 - math.sqrt(table[T_b][1][b] / max(table[0.0][1][b], 1e-300)))
+        lr_cv.append(float(table[0.0][0][b] - table[T_b][0][b]))
+    _, _, im = block_sums(Tc)
     g0 = ctx.groups["impact_shape"]
     groups = {"impact_shape": Group("impact_shape", im.shape_r, np.full(len(im.shape_r), ctx.sigma_x), g0.n_eff,
                                     im.shape_block)}
@@ -211,8 +214,33 @@ def candidate_compliance(ctx: Ctx):
             params["contact_clearance_over_sheet"] = q
     # a compliant contact shows in the shape of each impact; the walls it moves in the impact law are what
     # a different clearance also moves (on the blind tune halves it took up a speed-dependent restitution)
+    # the likelihood ratio of the contact against rigid impacts, with the noise's spectrum (a chi^2 drop),
+    # and the same for each block with Tc fitted on the other: what verdict.score_candidate names it by
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
-                signature="impact_shape", cv_gain=float(np.mean(gains)))
+                signature="impact_shape", cv_gain=float(np.mean(gains)),
+                shape_lr=float(table[0.0][0].sum() - table[Tc][0].sum()), shape_lr_cv=lr_cv,
+                shape_limit=lambda level: _shortest_contact(ctx, shape, level, grid[-1]))
+
+
+def _shortest_contact(ctx: Ctx, shape, level, longest, seed=0, steps=6):
+    """The shortest contact this recording would have shown by its shape, on a grid of `steps` durations
+    up to `longest`: a contact of duration T added at every fitted impact (impacts.contact_departure, the
+    rigid fits' jumps) to the rigid fits themselves, with a realization of the recording's noise, then
+    both halves' likelihood ratio at T at least `level`; None if no duration of the grid is. (Not
+    injected into the recording itself: its rigid fits have put each kink where the recording's own
+    noise fits best, which a contact centred there does not undo; with noise drawn anew, a rigid fit
+    takes up more of a contact by its kink's time than the ratio's noise-free value says.)"""
+    rigid = shape(0.0)
+    smooth = ctx.x.copy()
+    smooth[rigid.shape_at] -= rigid.shape_r  # each window's rigid fit
+    noise = ctx.noise.sample(len(ctx.x), np.random.default_rng(seed))
+    for T in np.linspace(longest / steps, longest, steps):
+        x = smooth + contact_departure(ctx.t, rigid.t, rigid.dv, T) + noise
+        a, b = shape(0.0, x), shape(T, x)
+        if min(np.sum(a.shape_chi2[a.impact_block == k]) - np.sum(b.shape_chi2[b.impact_block == k])
+               for k in (0, 1)) >= level:
+            return float(T)
+    return None
 
 
 def _compliance_pulses(ctx: Ctx):

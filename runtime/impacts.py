@@ -32,6 +32,9 @@ class Impacts:
     x_sigma: np.ndarray | None = None  # standard error of each impact's displacement, m
     law_scale: float = 1.0  # the impact law's noise, calibrated by simulation (baseline._impact_law_scale)
     detection: np.ndarray | None = None  # each impact's index among the detections fit_impacts was given
+    shape_chi2: np.ndarray | None = None  # each local fit's chi^2 (fit_impacts(whiten=True) only)
+    impact_block: np.ndarray | None = None  # each impact's cross-validation block (as shape_block's)
+    shape_at: np.ndarray | None = None  # the sample index of each of shape_r
 
 
 def jump_filter(N, omega, dt):
@@ -204,6 +207,19 @@ def _contact_ramp(s, Tc, out):
             out[i] = ext.contact_compliance_contact_ramp_after(s[i], Tc)
 
 
+def contact_departure(t, times, dv, Tc):
+    """What a contact of duration Tc adds to a displacement whose velocity jumps by dv at each of `times`
+    (s, the kinks' centres): each jump spread over [t_k - Tc/2, t_k + Tc/2] (the candidate's pulse), zero
+    outside it. For injecting a contact into a recording (candidates' detection limit)."""
+    out = np.zeros_like(t)
+    dt = float(t[1] - t[0])
+    for tk, d in zip(times, dv):
+        lo, hi = np.searchsorted(t, [tk - Tc / 2 - dt, tk + Tc / 2 + dt])
+        s = t[lo:hi] - tk
+        out[lo:hi] += d * (_ramp(s + Tc / 2, Tc) - _ramp(s, 0.0))
+    return out
+
+
 def _ramp(s, Tc):
     """Displacement response to a unit velocity change at s = 0 spread over a contact of duration Tc.
 
@@ -215,13 +231,26 @@ def _ramp(s, Tc):
     return out
 
 
-def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, refine=True):
+def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, refine=True, whiten=False):
     """Local fit around each impact: quartic background + dv * ramp(t - t_k; Tc) + an acceleration jump.
     A detection too close to its neighbours for a local fit (2 W samples between the midpoints) is left
-    out; `detection` says which of `peaks` each fitted impact is."""
+    out; `detection` says which of `peaks` each fitted impact is.
+
+    whiten: each window fitted by generalized least squares with the noise's covariance
+    (NoiseModel.covariance), and each impact's chi^2 kept in `shape_chi2`: a likelihood that holds for
+    band-limited noise too, whose slow wander a smooth pulse would otherwise take up as a contact."""
+    from scipy.linalg import cholesky, solve_triangular
     dt = float(t[1] - t[0])
     noise = noise or NoiseModel(1.0, np.ones(1))
     sigma_x = noise.sigma
+    factors = {}
+
+    def whitener(n):
+        if n not in factors:  # the inverse of the covariance's Cholesky factor: whitened = it @ samples
+            L = cholesky(noise.covariance(n), lower=True)
+            factors[n] = solve_triangular(L, np.eye(n), lower=True)
+        return factors[n]
+    chi2, shape_at = [], []
     n_side = 2 * W
     res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
     res_xsig, res_k = [], []
@@ -232,11 +261,19 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
         if hi - lo < 2 * W:
             continue
         ts, xs = t[lo:hi] - t[i], x[lo:hi]
+        if whiten:
+            Lw = whitener(len(ts))
+            xw = Lw @ xs
+
         def local(sh):
             tau = sh - (Tc / 2 if Tc > 0 else 0.0)  # a symmetric pulse is centred on the kink
             s = ts - tau
             # the velocity jumps at the impact, and with it the friction force: the acceleration jumps too
             V = np.column_stack([np.ones_like(s), s, s**2, s**3, s**4, _ramp(s, Tc), np.where(s > 0, s**2, 0.0)])
+            if whiten:
+                Vw = Lw @ V
+                coef, *_ = np.linalg.lstsq(Vw, xw, rcond=None)
+                return float(np.sum((xw - Vw @ coef) ** 2)), tau, coef, V
             coef, *_ = np.linalg.lstsq(V, xs, rcond=None)
             return float(np.sum((xs - V @ coef) ** 2)), tau, coef, V
 
@@ -265,6 +302,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
             best = local(0.0)
             sig_tau = dt
         rss, tau, coef, V = best
+        chi2.append(rss)  # (whitened: a chi^2; else a residual sum of squares, m^2)
         res_t.append(t[i] + tau)
         res_k.append(k)
         res_w.append(wall)
@@ -277,11 +315,14 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
         res_stau.append(sig_tau)
         r = xs - V @ coef
         shape.append(r)
+        shape_at.append(np.arange(lo, hi))
         shape_blk.append(np.full(len(r), int((t[i] - t[0]) / span * 8) % 2))
     cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
     return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
                    np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
-                   sigma_x, dt, np.array(res_stau), np.array(res_xsig), detection=np.array(res_k, dtype=int))
+                   sigma_x, dt, np.array(res_stau), np.array(res_xsig), detection=np.array(res_k, dtype=int),
+                   shape_chi2=np.array(chi2) if whiten else None, shape_at=cat(shape_at).astype(int),
+                   impact_block=np.array([int((t[peaks[k]] - t[0]) / span * 8) % 2 for k in res_k], dtype=int))
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,

@@ -31,6 +31,12 @@ def noise_level(x, window=7):
     return 1.4826 * float(np.median(np.abs(r - np.median(r)))) / math.sqrt(max(1e-12, 1 - h0))
 
 
+# A white share of every sensor's noise, below what a spectrum estimate resolves: without it a
+# steep low-pass spectrum makes the whitening of a local fit (impacts.fit_impacts) amplify any
+# error at a kink's sample as if no noise could hide it there
+WHITE_FLOOR = 1e-2
+
+
 @dataclass
 class NoiseModel:
     """Measurement noise as a stationary process: its standard deviation (m) and autocorrelation rho[l]
@@ -68,16 +74,28 @@ class NoiseModel:
             v += 2 * self.rho[lag] * np.einsum("ij,ij->j", W[:-lag], W[lag:])
         return np.maximum(v, 1e-300) * self.sigma**2
 
-    def sample(self, n, rng):
-        """A realization of the noise, n samples (circulant embedding of the autocorrelation)."""
-        m = 1 << int(math.ceil(math.log2(2 * n)))
+    def _spectrum(self, m):
+        """The autocorrelation's spectrum on a circle of m samples, clipped at zero (an estimated rho,
+        cut at its last lag, need not be positive definite)."""
         c = np.zeros(m)
         L = min(len(self.rho), m // 2)
         c[:L] = self.rho[:L]
         c[m - L + 1:] = self.rho[1:L][::-1]
-        S = np.maximum(np.fft.rfft(c).real, 0.0)
-        e = np.fft.irfft(np.sqrt(S) * np.fft.rfft(rng.standard_normal(m)), m)[:n]
+        return np.maximum(np.fft.rfft(c).real, 0.0)
+
+    def sample(self, n, rng):
+        """A realization of the noise, n samples (circulant embedding of the autocorrelation)."""
+        m = 1 << int(math.ceil(math.log2(2 * n)))
+        e = np.fft.irfft(np.sqrt(self._spectrum(m)) * np.fft.rfft(rng.standard_normal(m)), m)[:n]
         return e * self.sigma
+
+    def covariance(self, n, white_floor=WHITE_FLOOR):
+        """Covariance (m^2) of n consecutive samples: the autocorrelation made positive definite (its
+        spectrum clipped at zero, as `sample` does) plus a white floor of white_floor x sigma^2."""
+        from scipy.linalg import toeplitz
+        m = 1 << int(math.ceil(math.log2(4 * max(n, len(self.rho)))))
+        r = np.fft.irfft(self._spectrum(m), m)[:n]
+        return (toeplitz(r) + white_floor * np.eye(n)) * self.sigma**2
 
     def as_dict(self):
         return {"sigma_m": self.sigma, "kind": self.kind, "correlation_samples": self.tau,

@@ -73,6 +73,18 @@ MOSTLY_SEEN = 0.8
 # kept 1.04-1.33 of it; a clean recording of the spent held-out half 3529-3653 (bc3583, every impact seen, the
 # free flights misfitting 1.90 x noise) gains 56 % with a friction law fitted but 18 % held out
 SEEN_FLIGHT_CV_SHARE = 0.5
+# A contact named by the shape of a displacement recording's impacts (candidates.candidate_compliance):
+# the local fits' chi^2 drop from rigid impacts to a contact of the fitted duration, with the noise's
+# covariance (a likelihood ratio), on each cross-validation block with the duration fitted on the other.
+# Its RMS gain cannot name it: the shape group is mostly noise away from the kinks, so a contact 2-5 x
+# the noise at the kink gains about 1 % there (tune half's bc032: 0.8 %, likelihood ratio 110). The
+# level: a chi^2 of one parameter exceeds 10.8 once in a thousand. Only where impacts are mostly seen
+# (impacts_mostly_seen): windows holding impacts nobody found look like smoothed kinks (clean tune
+# recordings at 1 % noise with 17-51 % of impacts above it: 21-26 held out). On the tune halves' 69
+# displacement recordings with a damper (methods of 2b534ae), where impacts are mostly seen, no clean or
+# other-effect recording's held-out ratio exceeds 0; the contacts' reach 37 (bc032, 6.3 ms at 0.3 %
+# noise) and 0 (bc030, 3.3 ms at 0.1 %).
+CONTACT_LR = 10.8
 
 
 def _seen(v, visible, found) -> bool:
@@ -278,6 +290,11 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
                    and (not flight_seen or res["cv_gain"] >= SEEN_FLIGHT_CV_SHARE * gain))
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
+    lr = res.get("shape_lr_cv")
+    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and impacts_mostly_seen(ctx))
+    if by_shape:
+        accepted = True
+        dbic = max(dbic, res["shape_lr"] - res["k"] * math.log(max(n_tot, 2)))
     # the smallest value of each parameter this recording would have revealed: a parameter of
     # standard error s takes (p / s)^2 off the chi^2 of the group (Fisher information of the parameter,
     # as the fitter's standard error gives it); named it is once that passes every rule above
@@ -287,12 +304,21 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
               if res.get("limit_from_errors", True) else {})
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
+    if lr is not None and impacts_mostly_seen(ctx):
+        # a contact is named by its shape too: the shortest that, injected into this recording, reaches
+        # CONTACT_LR on both halves of the impacts, if shorter than the limit by the rules above
+        shortest = res["shape_limit"](CONTACT_LR)
+        if shortest is not None:
+            limits["Tc_s"] = min(limits.get("Tc_s", math.inf), shortest)
+            limits["Tc_nondim"] = limits["Tc_s"] * ctx.coef["omega"]
     return {"effect": eid, "applicable": True, "group": main, "groups": sorted(groups), "detection_limit": limits,
             "delta_bic": float(dbic), "rms_before": g0.rms, "rms_after": g.rms, "gain": float(gain),
             "cv_gain": res["cv_gain"], "explained": float(explained), "misfit_after": g.misfit,
             "params": {k: float(v) for k, v in res["params"].items()},
             "errors": {k: float(v) for k, v in res["errors"].items()}, "accepted": accepted,
             "strong": bool(accepted and strong),
+            **({"shape_likelihood_ratio": {"fitted": res["shape_lr"], "held_out": lr, "named_by_it": by_shape}}
+               if lr is not None else {}),
             "_mask": res.get("mask"), "_group": g, "_design": res.get("design"), "_law": res.get("law")}
 
 
