@@ -182,11 +182,11 @@ def candidate_compliance(ctx: Ctx):
     # fit of all impacts is the costly part, so each Tc is fitted once
     def block_sums(Tc):
         im = shape(Tc)
-        return (np.array([np.sum(im.shape_chi2[im.impact_block == b]) for b in (0, 1)]),
-                np.array([np.sum(im.shape_r[im.shape_block == b] ** 2) for b in (0, 1)]), im)
+        return _halves_chi2(im), np.array([np.sum(im.shape_r[im.shape_block == b] ** 2) for b in (0, 1)]), im
 
     grid = list(np.linspace(0, 2.5 * W * ctx.dt, 11))
-    table = {T: block_sums(T)[:2] for T in grid}
+    *table0, rigid = block_sums(0.0)  # the rigid fits, kept for the detection limit
+    table = {0.0: tuple(table0), **{T: block_sums(T)[:2] for T in grid[1:]}}
     j = int(np.argmin([table[T][0].sum() for T in grid]))
     step = grid[1] - grid[0]
     for T in np.linspace(max(0.0, grid[j] - step), grid[j] + step, 7):
@@ -219,26 +219,29 @@ def candidate_compliance(ctx: Ctx):
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
                 signature="impact_shape", cv_gain=float(np.mean(gains)),
                 shape_lr=float(table[0.0][0].sum() - table[Tc][0].sum()), shape_lr_cv=lr_cv,
-                shape_limit=lambda level: _shortest_contact(ctx, shape, level, grid[-1]))
+                shape_limit=lambda level: _shortest_contact(ctx, shape, rigid, level, grid[-1]))
 
 
-def _shortest_contact(ctx: Ctx, shape, level, longest, seed=0, steps=6):
+def _halves_chi2(im):
+    """The local fits' whitened chi^2 summed over each cross-validation half of the impacts."""
+    return np.array([np.sum(im.shape_chi2[im.impact_block == b]) for b in (0, 1)])
+
+
+def _shortest_contact(ctx: Ctx, shape, rigid, level, longest, seed=0, steps=6):
     """The shortest contact this recording would have shown by its shape, on a grid of `steps` durations
     up to `longest`: a contact of duration T added at every fitted impact (impacts.contact_departure, the
     rigid fits' jumps) to the rigid fits themselves, with a realization of the recording's noise, then
     both halves' likelihood ratio at T at least `level`; None if no duration of the grid is. (Not
     injected into the recording itself: its rigid fits have put each kink where the recording's own
     noise fits best, which a contact centred there does not undo; with noise drawn anew, a rigid fit
-    takes up more of a contact by its kink's time than the ratio's noise-free value says.)"""
-    rigid = shape(0.0)
+    takes up more of a contact by its kink's time than the ratio's noise-free value says.) rigid: the
+    recording's rigid fits, shape(Tc, x): the whitened fits of x with contacts of duration Tc."""
     smooth = ctx.x.copy()
     smooth[rigid.shape_at] -= rigid.shape_r  # each window's rigid fit
     noise = ctx.noise.sample(len(ctx.x), np.random.default_rng(seed))
     for T in np.linspace(longest / steps, longest, steps):
         x = smooth + contact_departure(ctx.t, rigid.t, rigid.dv, T) + noise
-        a, b = shape(0.0, x), shape(T, x)
-        if min(np.sum(a.shape_chi2[a.impact_block == k]) - np.sum(b.shape_chi2[b.impact_block == k])
-               for k in (0, 1)) >= level:
+        if np.min(_halves_chi2(shape(0.0, x)) - _halves_chi2(shape(T, x))) >= level:
             return float(T)
     return None
 

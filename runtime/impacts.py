@@ -210,7 +210,7 @@ def _contact_ramp(s, Tc, out):
 def contact_departure(t, times, dv, Tc):
     """What a contact of duration Tc adds to a displacement whose velocity jumps by dv at each of `times`
     (s, the kinks' centres): each jump spread over [t_k - Tc/2, t_k + Tc/2] (the candidate's pulse), zero
-    outside it. For injecting a contact into a recording (candidates' detection limit)."""
+    outside it. For simulating a contact on the rigid fits (candidates' detection limit)."""
     out = np.zeros_like(t)
     dt = float(t[1] - t[0])
     for tk, d in zip(times, dv):
@@ -250,7 +250,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
             L = cholesky(noise.covariance(n), lower=True)
             factors[n] = solve_triangular(L, np.eye(n), lower=True)
         return factors[n]
-    chi2, shape_at = [], []
+    chi2, shape_at, impact_blk = [], [], []
     n_side = 2 * W
     res_t, res_w, res_x, res_vb, res_dv, res_sig, shape, shape_blk, res_stau = [], [], [], [], [], [], [], [], []
     res_xsig, res_k = [], []
@@ -316,13 +316,14 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
         r = xs - V @ coef
         shape.append(r)
         shape_at.append(np.arange(lo, hi))
-        shape_blk.append(np.full(len(r), int((t[i] - t[0]) / span * 8) % 2))
+        impact_blk.append(int((t[i] - t[0]) / span * 8) % 2)
+        shape_blk.append(np.full(len(r), impact_blk[-1]))
     cat = (lambda a: np.concatenate(a)) if shape else (lambda a: np.zeros(0))
     return Impacts(np.array(res_t), np.array(res_w), np.array(res_x), np.array(res_vb), np.array(res_dv),
                    np.array(res_sig), cat(shape), cat(shape_blk).astype(int) if shape else np.zeros(0, int), Tc,
                    sigma_x, dt, np.array(res_stau), np.array(res_xsig), detection=np.array(res_k, dtype=int),
                    shape_chi2=np.array(chi2) if whiten else None, shape_at=cat(shape_at).astype(int),
-                   impact_block=np.array([int((t[peaks[k]] - t[0]) / span * 8) % 2 for k in res_k], dtype=int))
+                   impact_block=np.array(impact_blk, dtype=int))
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,

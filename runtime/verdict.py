@@ -283,7 +283,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # clean recording's impact-law candidate reaches names the effect there whatever the misfit
     # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings',
     # if it holds on held-out data about as well as where it was fitted (SEEN_FLIGHT_CV_SHARE)
-    flight_seen = main == "free_flight" and impacts_mostly_seen(ctx)
+    mostly_seen = impacts_mostly_seen(ctx)
+    flight_seen = main == "free_flight" and mostly_seen
     strong_gain = (SEEN_STRONG_GAIN if main == "impact_law" and impacts_all_seen(ctx) else
                    MIN_GAIN if flight_seen else STRONG_GAIN)
     seen_strong = (strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain
@@ -291,7 +292,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
     lr = res.get("shape_lr_cv")
-    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and impacts_mostly_seen(ctx))
+    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and mostly_seen)
     if by_shape:
         accepted = True
         dbic = max(dbic, res["shape_lr"] - res["k"] * math.log(max(n_tot, 2)))
@@ -304,9 +305,9 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
               if res.get("limit_from_errors", True) else {})
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
-    if lr is not None and impacts_mostly_seen(ctx):
-        # a contact is named by its shape too: the shortest that, injected into this recording, reaches
-        # CONTACT_LR on both halves of the impacts, if shorter than the limit by the rules above
+    if lr is not None and mostly_seen:
+        # a contact is named by its shape too: the shortest that, simulated on this recording's rigid fits
+        # with its noise, reaches CONTACT_LR on both halves of the impacts, if shorter than the limit above
         shortest = res["shape_limit"](CONTACT_LR)
         if shortest is not None:
             limits["Tc_s"] = min(limits.get("Tc_s", math.inf), shortest)

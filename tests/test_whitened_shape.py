@@ -119,10 +119,10 @@ def halves_ratio(t, x, peaks, walls, noise, T):
     return min(np.sum(a.shape_chi2[a.impact_block == k]) - np.sum(b.shape_chi2[b.impact_block == k]) for k in (0, 1))
 
 
-def test_the_shortest_contact_by_injection_is_the_one_a_real_contact_shows_above():
-    """candidates._shortest_contact adds a contact to the rigid fits with the noise simulated; on recordings with a real contact
-    (half-sine, other noise), one 1.6 x that long shows a ratio above the level on both halves, one 0.6 x
-    that long does not."""
+def test_the_shortest_contact_by_simulation_is_the_one_a_real_contact_shows_above():
+    """candidates._shortest_contact adds a contact to the rigid fits with the noise simulated; on recordings
+    with a real contact (half-sine, other noise), one 1.6 x that long shows a ratio above the level on both
+    halves, one 0.6 x that long does not."""
     from types import SimpleNamespace
     from impactdamper.runtime.candidates import _shortest_contact
     level = 10.8
@@ -131,7 +131,7 @@ def test_the_shortest_contact_by_injection_is_the_one_a_real_contact_shows_above
 
     def shape(Tc, xs=x):
         return fit_impacts(t, xs, peaks, walls, W, Tc=Tc, noise=noise, whiten=True)
-    T = _shortest_contact(SimpleNamespace(t=t, x=x, noise=noise), shape, level, 2.5 * W / FS)
+    T = _shortest_contact(SimpleNamespace(t=t, x=x, noise=noise), shape, shape(0.0), level, 2.5 * W / FS)
     assert T is not None
     for factor, above in ((1.6, True), (0.6, False)):
         t, x, peaks, walls, noise = recording(factor * T, 12, level=0.001, pulse="half-sine")
