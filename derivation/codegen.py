@@ -8,6 +8,7 @@ in `generated/`, from the template named in its header.
 from __future__ import annotations
 
 import hashlib
+import pprint
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -106,7 +107,8 @@ def derivation_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def render_module(template: str, title: str, source: str, kernels: list, digest: str) -> str:
+def render_module(template: str, title: str, source: str, kernels: list, digest: str, constants=()) -> str:
+    """constants: [(name, value, why)], plain Python data the run time reads without SymPy."""
     rendered = []
     for kern in kernels:
         body, outs = kern.lines()
@@ -130,5 +132,6 @@ def render_module(template: str, title: str, source: str, kernels: list, digest:
             }
         )
     tpl = _template_env().get_template(template)
-    text = tpl.render(template=template, title=title, source=source, digest=digest, kernels=rendered)
+    text = tpl.render(template=template, title=title, source=source, digest=digest, kernels=rendered,
+                      constants=[(n, pprint.pformat(v, width=110, sort_dicts=False), why) for n, v, why in constants])
     return text.rstrip() + "\n"

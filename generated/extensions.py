@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 9b614e41cfa312db. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 3a6d14bfca14acbe. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -8,6 +8,48 @@ All quantities are non-dimensional (time omega*t, displacement / x0, velocity / 
 import math
 
 import numba
+
+# the candidate effects, in the order diagnose tests them
+EFFECT_IDS = ('secondary_friction',
+ 'contact_compliance',
+ 'restitution_velocity',
+ 'stick_slip',
+ 'spring_nonlinearity',
+ 'clearance_asymmetry',
+ 'friction_higher_order',
+ 'track_friction')
+# each effect's residual group and what the paper's model leaves out
+EFFECTS = {'secondary_friction': {'group': 'free_flight',
+                        'physics': "drag on the loose mass's guide (viscous c w and dry mu sign(w), w = y2 - "
+                                   'y1): the primary feels the reaction between impacts'},
+ 'contact_compliance': {'group': 'impact_shape',
+                        'physics': 'compliant impacts of finite duration Tc instead of instantaneous ones'},
+ 'restitution_velocity': {'group': 'impact_law',
+                          'physics': 'a coefficient of restitution that depends on impact speed: chi(s), a '
+                                     'piecewise-linear curve through a few nodes at quantiles of the impact '
+                                     'speeds'},
+ 'stick_slip': {'group': 'regime',
+                'physics': "the mass reaches belt speed and sticks (slip velocity v_belt - u' = 0) until the "
+                           'spring force exceeds static friction: the pure-slip assumption fails'},
+ 'spring_nonlinearity': {'group': 'free_flight',
+                         'physics': 'a non-linear spring: restoring force u + f(u), f a smooth law of the '
+                                    "displacement with f(0) = f'(0) = 0 (Chebyshev orders 2 and up on the "
+                                    "recording's range)"},
+ 'clearance_asymmetry': {'group': 'walls',
+                         'physics': 'walls not centred about the loose mass: the right wall at d0 + e, the '
+                                    'left at d0 - e'},
+ 'friction_higher_order': {'group': 'free_flight',
+                           'physics': 'friction beyond the cubic Taylor series of eq. (4): a smooth law of '
+                                      "the velocity u' with nothing up to the cubic at u' = 0 (Chebyshev "
+                                      "orders 4 and up on the recording's velocity range)"},
+ 'track_friction': {'group': 'free_flight',
+                    'physics': 'a friction level that varies along the track: the slider at track position s '
+                               '= V t - X feels an extra friction delta(s), a non-stationary offset (and, '
+                               'through its gradient, stiffness)'}}
+# Chebyshev orders of the spring's correction
+SPRING_ORDERS = (2, 3, 4, 5, 6, 7, 8)
+# Chebyshev orders of the friction's correction
+FRICTION_ORDERS = (4, 5, 6, 7, 8, 9, 10)
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -24,7 +24,7 @@ import math
 import numba
 import numpy as np
 
-from ..derivation.extensions import FRICTION_ORDERS, SPRING_ORDERS
+from ..generated.extensions import FRICTION_ORDERS, SPRING_ORDERS
 from ..generated import extensions as ext
 from .baseline import Z_CAP, Ctx, Group
 from .impacts import impact_law_residuals

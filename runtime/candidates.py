@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ..derivation.extensions import EFFECT_IDS
 from ..generated import extensions as ext
+from ..generated.extensions import EFFECT_IDS, EFFECTS
 from .baseline import CLEARANCE_RANGE, Ctx, Group, impulse_group
 from .impacts import contact_departure, fit_impacts, impact_law_residuals
 from . import candidate_forms
@@ -289,9 +289,6 @@ assert set(FITTERS) == set(EFFECT_IDS), "every effect of derivation/extensions.p
 
 
 def explain(effect, params, errors):
-    from ..derivation.extensions import EFFECTS
-
-    eff = next(e for e in EFFECTS if e.id == effect)
 
     def fmt(items):
         return ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
@@ -304,5 +301,5 @@ def explain(effect, params, errors):
     sheet = fmt((k, v) for k, v in params.items() if read(k))
     if sheet:
         ps += f"; from the rig sheet: {sheet}"
-    return f"left out: {eff.physics}. Fitted: {ps}."
+    return f"left out: {EFFECTS[effect]['physics']}. Fitted: {ps}."
 

@@ -32,7 +32,7 @@ runtime/impulse_shape.py and runtime/baseline.py (3), runtime/verdict.py (4, 6) 
 """
 from __future__ import annotations
 
-from ..derivation.extensions import EFFECT_IDS
+from ..generated.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording

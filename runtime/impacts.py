@@ -12,7 +12,10 @@ import numba
 import numpy as np
 
 from ..generated import extensions as ext
+from .kink_search import background_projection, ramp, refine_shift
 from .noise import NoiseModel
+
+_NO_WHITENER = np.zeros((1, 1))
 
 
 @dataclass
@@ -199,12 +202,7 @@ def detect_impacts(t, x, period, noise, p_false=0.01, scale=1.0):
 @numba.njit(cache=True)
 def _contact_ramp(s, Tc, out):
     for i in range(len(s)):
-        if s[i] <= 0.0:
-            out[i] = 0.0
-        elif s[i] <= Tc:
-            out[i] = ext.contact_compliance_contact_ramp_during(s[i], Tc)
-        else:
-            out[i] = ext.contact_compliance_contact_ramp_after(s[i], Tc)
+        out[i] = ramp(s[i], Tc)
 
 
 def contact_departure(t, times, dv, Tc):
@@ -278,25 +276,10 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
             return float(np.sum((xs - V @ coef) ** 2)), tau, coef, V
 
         if refine:
-            # the kink's time to a small fraction of a sample: a grid, then golden-section search
-            grid = np.linspace(-1.5, 1.5, 13) * dt
-            j = int(np.argmin([local(sh)[0] for sh in grid]))
-            a, b = grid[max(0, j - 1)], grid[min(len(grid) - 1, j + 1)]
-            gr = (math.sqrt(5) - 1) / 2
-            c1, c2 = b - gr * (b - a), a + gr * (b - a)
-            f1, f2 = local(c1)[0], local(c2)[0]
-            for _ in range(12):
-                if f1 < f2:
-                    b, c2, f2 = c2, c1, f1
-                    c1 = b - gr * (b - a)
-                    f1 = local(c1)[0]
-                else:
-                    a, c1, f1 = c1, c2, f2
-                    c2 = a + gr * (b - a)
-                    f2 = local(c2)[0]
-            best = local(0.5 * (a + b))
-            h = 0.05 * dt
-            curv = (local(0.5 * (a + b) + h)[0] - 2 * best[0] + local(0.5 * (a + b) - h)[0]) / h**2
+            # the kink's time to a small fraction of a sample (compiled: only the columns that move with it)
+            r0, Q, QT = background_projection(ts, xw if whiten else xs, Lw if whiten else None)
+            sh, curv = refine_shift(ts, r0, Q, QT, Lw if whiten else _NO_WHITENER, whiten, Tc, dt)
+            best = local(sh)
             sig_tau = math.sqrt(2 * sigma_x**2 * noise.tau / curv) if curv > 0 else dt  # tau: correlated noise
         else:
             best = local(0.0)
