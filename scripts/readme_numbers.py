@@ -145,6 +145,10 @@ def _bench_method(key, field):
     return get
 
 
+def _diagnose_target_met(rep):
+    return "met" if rep["slowest_s"] < rep["target_s"] else "not met"
+
+
 def _bench_solves_per_s(kind):
     def get(rep):
         a = rep["analytic"]
@@ -452,6 +456,7 @@ REGISTRY = {
     **{f"bench_lane_{w}": Entry(BENCH, _bench_lane_speedup(w), "{:.1f}") for w in (4, 8, 16)},
     "bench_diagnose_damper_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 0, "wall_min_s"), "{:.1f}"),
     "bench_diagnose_free_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 1, "wall_min_s"), "{:.1f}"),
+    "bench_diagnose_target": Entry(("file", "benchmarks/RESULTS_diagnose.json"), _diagnose_target_met),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
     "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
     "design_rec_material": Entry(DESIGN_PAPER, ("recommended", "material")),
