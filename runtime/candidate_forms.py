@@ -223,8 +223,25 @@ def candidate_restitution(ctx: Ctx):
             fits[n] = (nodes, res)
     if not fits:
         return None
-    n = min(fits, key=lambda m: _restitution_bic(fits[m][1], m))
-    nodes, res = fits[n]
+    # the curve the BIC prefers among those that are restitution laws (the checks in _restitution_law): with
+    # nodes at close quantiles of the impact speeds, a curve of more nodes can turn a cliff between two of them
+    # while a curve of fewer is a law that takes up the same misfit (the blind tune half's bc120, a power law:
+    # its 4-node curve fell 0.70 -> 0.64 between 1.14 and 1.18 m/s, and the clearance was named alone)
+    first = None
+    for n in sorted(fits, key=lambda m: _restitution_bic(fits[m][1], m)):
+        out = _restitution_law(ctx, *fits[n], n)
+        if out["group"] is not None:
+            if first is not None:  # say which curve was set aside, and why
+                out["note"] = (f"the {first['params']['nodes']}-node curve the BIC prefers "
+                               f"{first['note'].removeprefix('the curve that fits ')}; the {n}-node curve is one")
+            return out
+        first = first or out
+    return first
+
+
+def _restitution_law(ctx: Ctx, nodes, res, n):
+    """The candidate's result for the n-node curve fitted through `nodes` (res: its impact-law fit), or,
+    with group None and a note, why that curve is not a restitution law."""
     r, sig, blk, (p, q), wv, k = res
     # the model: velocities after each impact from the generated impact map, chi from the curve
     v_start, v_end, _ = ctx.flights()

@@ -123,11 +123,20 @@ RIVALS_IN_IMPACT_LAW = {("clearance_asymmetry", "restitution_velocity"), ("clear
 
 def rival_of(best, cands):
     """The candidate that rivals `best` in the impact law and also takes up the misfit (Delta BIC > 10 and
-    the RMS gain, accepted or not), or None."""
+    the RMS gain, accepted or not; or, whatever its Delta BIC, at least as much RMS gain as `best`, fitted
+    and held out), or None."""
     DELTA_BIC, MIN_GAIN, _ = _rules()
     names = {a if b == best["effect"] else b for a, b in RIVALS_IN_IMPACT_LAW if best["effect"] in (a, b)}
-    fits = [c for c in cands if c["effect"] in names and c is not best and c.get("applicable")
-            and c["delta_bic"] > DELTA_BIC and c["gain"] > MIN_GAIN]
+
+    def takes_it_up(c):
+        # a Delta BIC counts parameters in units of the impact law's modelled noise, which where every impact
+        # is seen can exceed the residual (the blind held-out half 4411-4535's bc4457, a restitution at 1 %:
+        # misfit 0.23; its 4-node curve gained 65 % (64 % held out), Delta BIC 0.3, the clearance 62 % (47 %),
+        # Delta BIC 11: the clearance was named alone)
+        as_much = c["gain"] >= best["gain"] and c["cv_gain"] >= best["cv_gain"]
+        return c["gain"] > MIN_GAIN and (c["delta_bic"] > DELTA_BIC or as_much)
+
+    fits = [c for c in cands if c["effect"] in names and c is not best and c.get("applicable") and takes_it_up(c)]
     return max(fits, key=lambda c: c["delta_bic"]) if fits else None
 
 

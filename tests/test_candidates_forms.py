@@ -243,7 +243,9 @@ def test_power_law_restitution_is_recovered(tmp_path):
 def test_a_cliff_in_the_restitution_is_not_taken_for_a_restitution_law(tmp_path):
     """e dropping from 0.95 to 0.5 within 4 % of impact speed (|de / d ln v| ~ 11, where contact laws stay
     under 0.3): the curve that fits it is set aside as no restitution law (the blind catalogue's false alarms
-    had such cliffs), with the reason; the power law above (|de / d ln v| = 0.3 e) is kept."""
+    had such cliffs), with the reason; the power law above (|de / d ln v| = 0.3 e) is kept. A curve of fewer
+    nodes that is a law may stand in (a true power law's curve of many nodes can turn a cliff between close
+    nodes: blind seed 120, tests/test_rival_effects.py), but it does not explain the cliff's misfit."""
     speeds = []
     simulate_damper(speeds=speeds)
     v_step = float(np.median(speeds))
@@ -254,8 +256,8 @@ def test_a_cliff_in_the_restitution_is_not_taken_for_a_restitution_law(tmp_path)
     t, X = simulate_damper(law=cliff)
     d = diagnose(load_recording(write(tmp_path, "cliff", t, X, PAPER, DAMPER)))
     c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
-    assert not c["applicable"] and "faster than any contact law" in c["note"], c
-    assert d["verdict"]["effect"] != "restitution_velocity"
+    assert "faster than any contact law" in c["note"], c
+    assert not c["accepted"] and d["verdict"]["effect"] != "restitution_velocity"
 
 
 def test_each_law_is_told_from_the_other_fitted_beside_it(runs):

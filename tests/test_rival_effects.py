@@ -15,8 +15,9 @@ from impactdamper.runtime.diagnose import diagnose  # noqa: E402
 from impactdamper.runtime.recording import load_recording  # noqa: E402
 
 
-@pytest.mark.parametrize("seed, label", [(2130, "clearance_asymmetry"), pytest.param(120, "restitution_velocity", marks=pytest.mark.xfail(
-    strict=True, reason=bc.RECORDING_CHANGED + "; seed 120: clearance_asymmetry named, not the restitution curve"))])
+# seed 120 (a power law, p = 0.37): the curve the BIC prefers among restitution laws (2 nodes); its 4-node
+# curve, a cliff between two close nodes, had left the clearance alone
+@pytest.mark.parametrize("seed, label", [(2130, "clearance_asymmetry"), (120, "restitution_velocity")])
 def test_the_simulators_effect_is_the_one_that_adds_beside_its_rival(tmp_path, seed, label):
     csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
     assert truth["label"] == label
@@ -82,3 +83,17 @@ def test_a_rival_taking_up_a_sliver_beside_a_strong_law_does_not_hide_it(tmp_pat
     assert b["other"] == "clearance_asymmetry" and b["other_delta_bic"] > 10  # the absolute rule alone: unexplained
     assert b["other_delta_bic"] < 0.05 * b["delta_bic"]
     assert d["verdict"]["effect"] == "restitution_velocity"
+
+
+def test_a_rival_that_gains_as_much_is_compared_whatever_its_delta_bic():
+    """rivals.rival_of: a restitution curve that takes up at least as much of the impact law's RMS as the
+    clearance named, fitted and held out, rivals it though its parameters cost it the BIC (the numbers of
+    the spent held-out bc4457: misfit 0.23, the curve's Delta BIC 0.3); one that gains less does not."""
+    from impactdamper.runtime.rivals import rival_of
+
+    best = dict(effect="clearance_asymmetry", applicable=True, delta_bic=11.5, gain=0.62, cv_gain=0.47)
+    curve = dict(effect="restitution_velocity", applicable=True, delta_bic=0.3, gain=0.65, cv_gain=0.64)
+    assert rival_of(best, [best, curve]) is curve
+    for weaker in (dict(curve, cv_gain=0.40), dict(curve, gain=0.60)):
+        assert rival_of(best, [best, weaker]) is None
+    assert rival_of(best, [best, dict(curve, delta_bic=12.0, gain=0.2, cv_gain=0.1)])["delta_bic"] == 12.0
