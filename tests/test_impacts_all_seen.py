@@ -95,21 +95,38 @@ def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_s
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
 
 
-def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400):
-    """score_candidate on a free-flight group misfitting `misfit` x noise (below the clean recordings'
-    limit), a candidate taking `gain` of its RMS off (fitted) and `cv_gain` held out."""
+def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400, group="free_flight", effect="spring_nonlinearity"):
+    """score_candidate on a group (the free flights unless told) misfitting `misfit` x noise (below the
+    clean recordings' limit), a candidate taking `gain` of its RMS off (fitted) and `cv_gain` held out."""
     from impactdamper.runtime.baseline import Group
 
     rng = np.random.default_rng(5)
     z = rng.standard_normal(n)
     z *= misfit / np.sqrt(np.mean(z**2))
     sig = np.full(n, 1e-4)
-    g0 = Group("free_flight", z * sig, sig, n / 4, np.arange(n) % 2)
-    g1 = Group("free_flight", (1 - gain) * z * sig, sig, n / 4, np.arange(n) % 2)
+    g0 = Group(group, z * sig, sig, n / 4, np.arange(n) % 2)
+    g1 = Group(group, (1 - gain) * z * sig, sig, n / 4, np.arange(n) % 2)
     ctx = _ctx(vis=vis)
-    ctx.groups = {"free_flight": g0}
+    ctx.groups = {group: g0}
     res = dict(group=g1, k=3, cv_gain=cv_gain, params={"c": 0.1}, errors={"c": 0.01})
-    return verdict.score_candidate(ctx, "spring_nonlinearity", res)
+    return verdict.score_candidate(ctx, effect, res)
+
+
+def test_below_the_misfit_limit_an_impact_law_is_named_by_its_gain_where_impacts_are_mostly_seen():
+    """An impact law misfitting 1.5 x noise (below the displacement limit), a curve taking 40 % of it off
+    and 45 % held out: named where most impacts are seen, though not all (SEEN_STRONG_GAIN); not where many
+    hide, nor when either gain stays under SEEN_STRONG_GAIN."""
+    assert 1.5 < verdict.MISFIT_BY_SENSOR["displacement"]["impact_law"]
+    mostly = {"impacts": 300, "visible": 270, "visible_fraction": 0.9, "detected": 260}
+    assert verdict.MOSTLY_SEEN <= 0.9 < verdict.ALL_SEEN
+    hidden = dict(mostly, visible_fraction=0.6, visible=180, detected=170)
+
+    def law(vis, gain=0.4, cv_gain=0.45):
+        return _flight_candidate(vis, cv_gain, gain=gain, group="impact_law", effect="restitution_velocity")
+
+    assert law(mostly)["accepted"]
+    assert not law(hidden)["accepted"]
+    assert not law(mostly, cv_gain=0.25)["accepted"] and not law(mostly, gain=0.25)["accepted"]
 
 
 def test_below_the_misfit_limit_a_flight_law_is_named_only_where_impacts_are_mostly_seen_and_it_holds_out():
