@@ -232,8 +232,8 @@ def candidate_restitution(ctx: Ctx):
         out = _restitution_law(ctx, *fits[n], n)
         if out["group"] is not None:
             if first is not None:  # say which curve was set aside, and why
-                out["note"] = (f"the {first['params']['nodes']}-node curve the BIC prefers "
-                               f"{first['note'].removeprefix('the curve that fits ')}; the {n}-node curve is one")
+                out["note"] = (f"the {first['params']['nodes']}-node curve the BIC prefers {first['why']}: it is "
+                               f"not a restitution law; the {n}-node curve is one")
             return out
         first = first or out
     return first
@@ -263,7 +263,7 @@ def _restitution_law(ctx: Ctx, nodes, res, n):
     # beyond its stated error (on the tune halves' clean recordings to 1.3-3.5 where the truth is 0.75; on
     # a true power law capped at 1, to 1.34 +- 0.07).
     def not_a_law(why):
-        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0,
+        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0, why=why,
                     note=f"the curve that fits {why}: it is not a restitution law")
 
     # a coefficient of restitution above 1 would have each such impact give energy: a curve that needs one

@@ -289,7 +289,6 @@ assert set(FITTERS) == set(EFFECT_IDS), "every effect of derivation/extensions.p
 
 
 def explain(effect, params, errors):
-
     def fmt(items):
         return ", ".join(f"{k} = {v:.4g}" + (f" +- {errors[k]:.2g}" if k in errors and np.isfinite(errors[k]) else "")
                          for k, v in items if isinstance(v, (int, float)))

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from ..generated import extensions as ext
-from .kink_search import background_projection, ramp, refine_shift
+from .kink_search import background_projection, kink_start, ramp, refine_shift
 from .noise import NoiseModel
 
 _NO_WHITENER = np.zeros((1, 1))
@@ -264,7 +264,7 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
             xw = Lw @ xs
 
         def local(sh):
-            tau = sh - (Tc / 2 if Tc > 0 else 0.0)  # a symmetric pulse is centred on the kink
+            tau = kink_start(sh, Tc)
             s = ts - tau
             # the velocity jumps at the impact, and with it the friction force: the acceleration jumps too
             V = np.column_stack([np.ones_like(s), s, s**2, s**3, s**4, _ramp(s, Tc), np.where(s > 0, s**2, 0.0)])

@@ -31,12 +31,18 @@ def ramp(s, Tc):
 
 
 @numba.njit(cache=True)
+def kink_start(sh, Tc):
+    """Where the ramp starts for a kink at sh: a contact's pulse is centred on the kink."""
+    return sh - Tc / 2 if Tc > 0.0 else sh
+
+
+@numba.njit(cache=True)
 def shift_rss(ts, r0, Q, QT, Lw, whiten, Tc, sh):
     """Residual sum of squares of the local model with its kink at sh (s, from the window's origin; a
     contact's pulse is centred on it). r0: the samples (whitened when `whiten`) with the background
     projected out; Q, QT: the background's orthonormal basis and its transpose; Lw: the whitener (lower
     triangular: the inverse of the covariance's Cholesky factor)."""
-    tau = sh - Tc / 2 if Tc > 0.0 else sh
+    tau = kink_start(sh, Tc)
     n = ts.size
     C = np.zeros((n, 2))
     j0 = n  # both columns vanish before the kink (ts ascending)
