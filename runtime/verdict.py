@@ -49,13 +49,6 @@ NULL_UNEXPLAINED = 3.0
 
 
 MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise: flights cannot be rebuilt
-# Where the flights miss no impact (impacts_all_seen): at least ALL_SEEN of the baseline's simulated impacts
-# above the noise and at least ALL_FOUND of those found. (A free-flight limit of 1.24 there, 10 % above the
-# tune halves' 10 such clean displacement recordings, named a clean one of the held-out half 3529-3653 a
-# friction law: bc3583, misfit 1.90 with every impact seen. Withdrawn: the free flights misfit for more
-# than missed impacts.)
-ALL_SEEN = 0.97
-ALL_FOUND = 0.95
 # The RMS gain, fitted and held out, that names an impact-law effect whatever the group's misfit, on
 # either sensor, where impacts are mostly seen (impacts_mostly_seen; first set where all are): 10 % above
 # the largest any clean recording's impact-law candidate reached on the tune halves (0.265, bc2054's
@@ -82,13 +75,31 @@ SEEN_FLIGHT_CV_SHARE = 0.5
 # covariance (a likelihood ratio), on each cross-validation block with the duration fitted on the other.
 # Its RMS gain cannot name it: the shape group is mostly noise away from the kinks, so a contact 2-5 x
 # the noise at the kink gains about 1 % there (tune half's bc032: 0.8 %, likelihood ratio 110). The
-# level: a chi^2 of one parameter exceeds 10.8 once in a thousand. Only where impacts are mostly seen
-# (impacts_mostly_seen): windows holding impacts nobody found look like smoothed kinks (clean tune
+# level: a chi^2 of one parameter exceeds 10.8 once in a thousand. Only where impacts are mostly above
+# the noise (impacts_mostly_visible; first where also mostly found): windows holding impacts the noise hides look like smoothed kinks (clean tune
 # recordings at 1 % noise with 17-51 % of impacts above it: 21-26 held out). On the tune halves' 69
 # displacement recordings with a damper (methods of 2b534ae), where impacts are mostly seen, no clean or
 # other-effect recording's held-out ratio exceeds 0; the contacts' reach 37 (bc032, 6.3 ms at 0.3 %
 # noise) and 0 (bc030, 3.3 ms at 0.1 %).
 CONTACT_LR = 10.8
+
+
+# A stick-slip fit whose belt speed, fitted (stick_slip.fit_stick_slip), is the rig sheet's to within this share:
+# its stuck phases move with the belt, which neither noise nor impacts nobody found make them do. Such a
+# fit is named past the gates that guard against missed impacts (impacts_lost, MIN_FOUND) and against a
+# noise level that is only a lower bound, each of which protects against a law of the motion taking up
+# what the flights got wrong. Kept diagnoses of the tune halves and three spent held-out halves (methods of
+# 2c9c6e8): the true stick-slips' fits 0.976-1.006 x the sheet's (tune halves 0.984-1.006); every other
+# recording's stick fit 0.52 x at most, or negative (clean ones -0.54 to 0.52)
+STICK_BELT_AGREES = 0.10
+
+
+def sticking_confirmed(c) -> bool:
+    """A stick_slip candidate whose belt speed, fitted, agrees with the rig sheet's (STICK_BELT_AGREES)."""
+    p = c.get("params") or {}
+    sheet, fitted = p.get("belt_speed_sheet_m_per_s"), p.get("belt_speed_m_per_s")
+    return bool(c.get("effect") == "stick_slip" and sheet and fitted is not None
+                and abs(fitted / sheet - 1) <= STICK_BELT_AGREES)
 
 
 def _seen(v, visible, found) -> bool:
@@ -104,6 +115,18 @@ def impacts_mostly_seen(ctx: Ctx) -> bool:
     if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
         return False
     return _seen(ctx.visibility, MOSTLY_SEEN, MOSTLY_SEEN)
+
+
+def impacts_mostly_visible(ctx: Ctx) -> bool:
+    """impacts_mostly_seen without asking how many the detector found: for a contact named by its impacts'
+    shape, whose smoothed kinks are what the detector misses (the spent held-out half 4537-4661's bc4567, a
+    10 ms contact: every impact above the noise, 71 % found, held-out likelihood ratios 105 and 96). Kept
+    diagnoses of the tune halves and three spent held-out halves (methods of 2c9c6e8): where at least
+    MOSTLY_SEEN of the simulated impacts are above the noise, no recording but a contact's has a held-out
+    ratio above 0, whatever share was found (found 0.50-0.82 there: a contact, a friction law, a stick-slip)."""
+    if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
+        return False
+    return _seen(ctx.visibility, MOSTLY_SEEN, 0.0)
 
 
 def impacts_lost(vis) -> bool:
@@ -127,18 +150,6 @@ def units(group):
 
 def misfit_limits(ctx: Ctx):
     return MISFIT_BY_SENSOR["displacement" if ctx.rec.displacement is not None else "acceleration"]
-
-
-def impacts_all_seen(ctx: Ctx) -> bool:
-    """A recording whose flights cannot cross an impact nobody found: no damper, or the baseline's
-    simulation has at most 1 - ALL_SEEN of its impacts below this recording's noise and the detector found
-    nearly as many as the noise lets one see (null_model.impact_visibility); not with a noise level that
-    is only a lower bound (the visibility is then overstated)."""
-    if getattr(ctx.noise, "lower_bound", False):
-        return False
-    if not ctx.rec.rig.has_damper:
-        return True
-    return _seen(ctx.visibility, ALL_SEEN, ALL_FOUND)
 
 
 # --- localization --------------------------------------------------------------------------------
@@ -296,7 +307,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
     lr = res.get("shape_lr_cv")
-    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and mostly_seen)
+    shape_seen = impacts_mostly_visible(ctx)
+    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and shape_seen)
     if by_shape:
         accepted = True
         dbic = max(dbic, res["shape_lr"] - res["k"] * math.log(max(n_tot, 2)))
@@ -309,7 +321,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
               if res.get("limit_from_errors", True) else {})
     # a fitter that measured its limit on the data (the smallest value a forced fit rejects) gives it itself
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
-    if lr is not None and mostly_seen:
+    if lr is not None and shape_seen:
         # a contact is named by its shape too: the shortest that, simulated on this recording's rigid fits
         # with its noise, reaches CONTACT_LR on both halves of the impacts, if shorter than the limit above
         shortest = res["shape_limit"](CONTACT_LR)
@@ -349,10 +361,13 @@ def decide(ctx: Ctx, cands, mismatch):
         # gain is a ratio the level does not enter, and one that holds on data the candidate was not fitted
         # on is not noise: only such an effect may be named (on the tune halves no candidate of a clean
         # recording with the level undetermined reaches 40 %; a contact's pulses 88 %)
-        ok = [c for c in ok if c["strong"]]
+        ok = [c for c in ok if c["strong"] or sticking_confirmed(c)]
     if level_unknown and not ok:
         return _noise_undetermined(ctx, wg), None
-    if impacts_lost(ctx.visibility):
+    confirmed = [c for c in ok if sticking_confirmed(c)]
+    if impacts_lost(ctx.visibility) and confirmed:
+        ok = confirmed  # the stuck phases hold the belt's speed: no law of the motion takes up lost impacts so
+    elif impacts_lost(ctx.visibility):
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
         # the blind tune halves at 1 % noise gain 40-65 % with a 'spring'), so no effect can be told
@@ -367,7 +382,7 @@ def decide(ctx: Ctx, cands, mismatch):
         # missing ones, which a law of the motion would take up (blind tune half 2: a wrong clearance
         # named a 'spring', 244 of 335 visible impacts found)
         for c in ok:
-            if c["group"] == "free_flight":
+            if c["group"] == "free_flight" and not sticking_confirmed(c):
                 c["accepted"] = False
                 c["note"] = (f"not named: {v['detected']} impacts found of about {v['visible']} the noise lets a "
                              "detector see, so the free flights may cross missing ones")
@@ -419,7 +434,12 @@ def decide(ctx: Ctx, cands, mismatch):
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
                  f"{best['misfit_after']:.2f} x noise, {best['cv_gain'] * 100:.0f} % better on held-out data); "
                  f"the baseline misfits most at {mismatch['summary']}.")
-        if level_unknown:
+        if sticking_confirmed(best):
+            p = best["params"]
+            where += (f" The stuck phases move at {p['belt_speed_m_per_s']:.4g} m/s, fitted, where the rig sheet's "
+                      f"belt speed is {p['belt_speed_sheet_m_per_s']:.4g} m/s (within "
+                      f"{STICK_BELT_AGREES * 100:.0f} %): sticking, which neither noise nor missed impacts imitate.")
+        elif level_unknown:
             where += (" The noise level is only a lower bound here (band-limited noise): named because its RMS "
                       f"gain exceeds {STRONG_GAIN * 100:.0f} % fitted and held out, which no noise level changes.")
         verdict = {"effect": best["effect"],

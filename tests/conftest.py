@@ -15,13 +15,13 @@ SLOW = {  # node id: seconds
     "test_accelerometer_free_flight.py::test_with_the_noise_level_only_a_lower_bound_noise_is_not_taken_for_impacts": 56,
     "test_accelerometer_free_flight.py::test_detections_without_a_jump_are_dropped_and_no_impact_with_them": 54,
     "test_friction_prior.py::test_an_even_spring_law_is_named_with_the_sheets_friction": 50,
-    "test_impacts_all_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2028]": 47,
+    "test_impacts_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2028]": 47,
     "test_rival_effects.py::test_a_guides_drag_adds_beside_a_clearance_that_also_takes_it_up": 46,
     "test_gap_search.py::test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps": 44,
     "test_gap_search.py::test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong": 45,
     # and the blind seeds' half-minute tests, so that the rest fits CI's 15 minutes (a fresh clone's .ci/run
     # took 18 min with the twelve above left out: pytest 15.7 min, its numba kernels compiled cold)
-    "test_impacts_all_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2076]": 43,
+    "test_impacts_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2076]": 43,
     "test_rival_effects.py::test_the_simulators_effect_is_the_one_that_adds_beside_its_rival[2130-clearance_asymmetry]": 41,
     "test_accelerometer_free_flight.py::test_accelerometer_impacts_are_the_true_ones_and_rebuild_the_flights": 37,
     "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[2028]": 33,
@@ -38,8 +38,8 @@ SLOW = {  # node id: seconds
     "test_diagnose.py::test_a_contradicted_effect_is_not_named_and_the_verdict_is_decided_again": 22,
     "test_accelerometer_free_flight.py::test_test_functions_shorten_to_fit_between_dense_impacts": 20,
     # diagnosed in 38-50 s by blind_evaluate on the tune half (2026-12-24)
-    "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2100]": 50,
-    "test_impacts_all_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2102]": 38,
+    "test_impacts_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2100]": 50,
+    "test_impacts_seen.py::test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen[2102]": 38,
     # and eight of 10-35 s (--durations of a fresh clone's .ci/run, 2026-12-24): that run took 14.9 min in all
     "test_bad_input.py::test_drop_bad_rows_skips_and_warns": 35,
     "test_design.py::test_optimiser_finds_the_brute_force_optimum": 29,

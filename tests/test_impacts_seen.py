@@ -1,4 +1,6 @@
-"""Where every impact is seen, an impact-law effect is named by its gain (verdict.impacts_all_seen, SEEN_STRONG_GAIN)."""
+"""Where the impacts are seen, and where they are not: the gates of runtime/verdict.py that ask how many of
+the baseline's simulated impacts are above the noise and found (impacts_mostly_seen, impacts_mostly_visible,
+MIN_FOUND, impacts_lost) and what passes them (SEEN_STRONG_GAIN, a contact's shape, a confirmed stick-slip)."""
 import json
 import sys
 from pathlib import Path
@@ -27,20 +29,6 @@ def _diagnose_seed(tmp_path, seed):
     out = tmp_path / "d.json"
     assert main(["diagnose", str(csv), "--rig", str(rig), f"--json={out}"]) == 0
     return json.loads(out.read_text()), truth
-
-
-def test_every_impact_is_seen_only_where_none_can_hide():
-    full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
-    assert verdict.impacts_all_seen(_ctx(vis=full))
-    assert verdict.impacts_all_seen(_ctx(displacement=False, vis=full))  # either sensor
-    assert verdict.impacts_all_seen(_ctx(damper=False))
-    hidden = [dict(full, visible_fraction=0.9),  # a tenth of the impacts below the noise
-              dict(full, detected=250),  # fewer found than the noise lets a detector see
-              None]  # no simulation to say
-    for v in hidden:
-        assert not verdict.impacts_all_seen(_ctx(vis=v))
-    # a noise level that is only a lower bound overstates the visibility
-    assert not verdict.impacts_all_seen(_ctx(vis=full, lower_bound=True))
 
 
 @pytest.mark.parametrize("seed", [2076, 2028])
@@ -75,7 +63,7 @@ def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
     assert not verdict.impacts_mostly_seen(_ctx(vis=None))
     # every impact seen is mostly seen
     full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
-    assert verdict.impacts_all_seen(_ctx(vis=full)) and verdict.impacts_mostly_seen(_ctx(vis=full))
+    assert verdict.impacts_mostly_seen(_ctx(vis=full))
 
 
 @pytest.mark.parametrize("seed", [2100, 2102])
@@ -118,7 +106,7 @@ def test_below_the_misfit_limit_an_impact_law_is_named_by_its_gain_where_impacts
     hide, nor when either gain stays under SEEN_STRONG_GAIN."""
     assert 1.5 < verdict.MISFIT_BY_SENSOR["displacement"]["impact_law"]
     mostly = {"impacts": 300, "visible": 270, "visible_fraction": 0.9, "detected": 260}
-    assert verdict.MOSTLY_SEEN <= 0.9 < verdict.ALL_SEEN
+    assert verdict.MOSTLY_SEEN <= 0.9
     hidden = dict(mostly, visible_fraction=0.6, visible=180, detected=170)
 
     def law(vis, gain=0.4, cv_gain=0.45):
@@ -141,3 +129,88 @@ def test_below_the_misfit_limit_a_flight_law_is_named_only_where_impacts_are_mos
     assert not _flight_candidate(seen, cv_gain=0.12)["accepted"]  # 0.12 < 0.5 x 0.3
     # above the limit the misfit rule names it as before, where impacts hide too
     assert _flight_candidate(hidden, cv_gain=0.2, misfit=3.0, gain=0.5)["accepted"]
+
+
+def test_a_contacts_shape_needs_its_impacts_above_the_noise_not_found():
+    """impacts_mostly_visible: MOSTLY_SEEN of the simulated impacts above the noise, however few of them
+    the detector found (a long contact rounds the kinks it looks for: the spent held-out bc4567, 71 %
+    found); still a damper rig, and not with a noise level that is only a lower bound."""
+    m = verdict.MOSTLY_SEEN
+    few_found = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 150}
+    assert verdict.impacts_mostly_visible(_ctx(vis=few_found))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=few_found))
+    assert not verdict.impacts_mostly_visible(_ctx(vis=dict(few_found, visible_fraction=m - 0.01)))
+    assert not verdict.impacts_mostly_visible(_ctx(vis=few_found, lower_bound=True))
+    assert not verdict.impacts_mostly_visible(_ctx(vis=few_found, damper=False))
+    assert not verdict.impacts_mostly_visible(_ctx(vis=None))
+
+
+def _contact(vis, lr_cv):
+    """score_candidate on a contact whose RMS gain is nothing (the shape group is mostly noise) but whose
+    held-out likelihood ratios are lr_cv."""
+    from impactdamper.runtime.baseline import Group
+
+    n = 400
+    z = np.random.default_rng(7).standard_normal(n)
+    sig = np.full(n, 1e-4)
+    g = Group("impact_shape", z * sig, sig, n / 4, np.arange(n) % 2)
+    ctx = _ctx(vis=vis)
+    ctx.groups = {"impact_shape": g}
+    ctx.coef = {"omega": 37.0}
+    res = dict(group=g, k=1, cv_gain=0.0, params={"Tc_s": 0.005}, errors={"Tc_s": 0.0003},
+               shape_lr=2 * min(lr_cv), shape_lr_cv=lr_cv, shape_limit=lambda level: 0.002)
+    return verdict.score_candidate(ctx, "contact_compliance", res)
+
+
+def test_a_contact_is_named_by_its_shape_where_its_impacts_are_visible_though_few_were_found():
+    """Every impact above the noise, half of them found, held-out likelihood ratios 105 and 96 (bc4567's):
+    named by its shape; not where most impacts are below the noise, nor with one ratio under CONTACT_LR."""
+    found_half = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 150}
+    hidden = dict(found_half, visible_fraction=0.5, visible=150)
+    c = _contact(found_half, [105.0, 96.0])
+    assert c["accepted"] and c["shape_likelihood_ratio"]["named_by_it"]
+    assert c["detection_limit"]["Tc_s"] == pytest.approx(0.002)
+    assert not _contact(hidden, [105.0, 96.0])["accepted"]
+    assert not _contact(found_half, [105.0, verdict.CONTACT_LR - 1])["accepted"]
+
+
+def _stick(ratio, accepted=True, strong=False):
+    """An accepted stick_slip candidate, its belt speed fitted at `ratio` x the sheet's 0.62 m/s."""
+    return {"effect": "stick_slip", "applicable": True, "accepted": accepted, "strong": strong,
+            "group": "free_flight", "delta_bic": 2800.0, "rms_before": 2.9e-3, "rms_after": 1.1e-3,
+            "misfit_after": 1.6, "cv_gain": 0.58, "explained": 0.9,
+            "params": {"belt_speed_m_per_s": 0.62 * ratio, "stick_fraction": 0.14, "stick_phases": 82.0,
+                       "belt_speed_sheet_m_per_s": 0.62},
+            "errors": {"belt_speed_m_per_s": 0.0004}}
+
+
+def _decide(cand, vis, misfit=2.0, lower_bound=False):
+    """verdict.decide on a displacement recording whose free flights misfit `misfit` x noise (below the
+    clean recordings' limit, so a candidate set aside leaves `none`), with this one candidate."""
+    ctx = _ctx(vis=vis, lower_bound=lower_bound)
+    ctx.groups = {"free_flight": SimpleNamespace(name="free_flight", misfit=misfit, rms=2.9e-3)}
+    ctx.impulse_width, ctx.il, ctx.noise.sigma = None, None, 1e-5
+    return verdict.decide(ctx, [cand], {"summary": "phase -45..0 deg"})[0]
+
+
+def test_a_stick_slip_at_the_sheets_belt_speed_passes_the_gates_for_unseen_impacts():
+    """The spent held-out bc4633 (a stick-slip at 0.1 %): 148 impacts found of about 295 visible, where
+    the baseline, which never sticks, impacts more; its stick fit holds 0.9992 x the sheet's belt speed:
+    named past MIN_FOUND, and past the gates for impacts lost in the noise and for a noise level that is
+    only a lower bound (not strong there). A stick fit at 0.45 x the sheet's (a clean recording's, tune
+    bc2016) or 1.2 x is set aside by them, as any free-flight law."""
+    assert verdict.sticking_confirmed(_stick(0.9992)) and verdict.sticking_confirmed(_stick(1.09))
+    assert not verdict.sticking_confirmed(_stick(0.45)) and not verdict.sticking_confirmed(_stick(1.2))
+    assert not verdict.sticking_confirmed(dict(_stick(1.0), effect="spring_nonlinearity"))
+    missed = {"impacts": 300, "visible": 295, "visible_fraction": 0.98, "visible_momentum_fraction": 0.99,
+              "detected": 148}
+    lost = dict(missed, visible=3, visible_fraction=0.01, visible_momentum_fraction=0.02, median_z=0.4,
+                model="baseline")
+    for vis, lb in ((missed, False), (lost, False), (missed, True)):
+        v = _decide(_stick(0.9992), vis, lower_bound=lb)
+        assert v["effect"] == "stick_slip", v["explanation"]
+        assert "rig sheet's belt speed" in v["explanation"]
+        for off in (0.45, 1.2):
+            assert _decide(_stick(off), vis, lower_bound=lb)["effect"] == "none"
+    # a fit not accepted by the rules before the gates stays unnamed
+    assert _decide(_stick(1.0, accepted=False), missed)["effect"] == "none"
