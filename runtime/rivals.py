@@ -148,6 +148,18 @@ def cannot_tell(wg, effects, why):
             "units": units(wg.name), "ambiguous": list(effects)}
 
 
+def comparable_nodes(params):
+    """The restitution curve's nodes (m/s) to fit beside a clearance: all but a slowest node whose fitted
+    restitution exceeds 1. No passive impact returns energy, and clean displacement recordings of the tune
+    halves read 1.4-2.9 there (bc2018, bc2074, bc2090, bc092: their slowest impacts' jumps are the least
+    certain), so what that node takes up is no speed dependence; with it, a clearance 20 % short (tune
+    bc2082) had the curve add Delta BIC 129 beside it and was named a restitution, without it 41 against
+    the clearance's 20 beside the curve. (The law checks leave that node out alike: candidate_forms.)"""
+    n = int(params["nodes"])
+    nodes = np.array([params[f"speed_node{j + 1} (m/s)"] for j in range(n)])
+    return nodes[1:] if n > 1 and params["chi_node1"] > 1 else nodes
+
+
 def one_or_other(ctx: Ctx, pair, wg):
     """Both of a rival pair take up the misfit: fitted together (clearance_and_restitution or
     clearance_and_drag), one is named if told_apart (each gets `beside_other`, the loser `named` False);
@@ -158,10 +170,9 @@ def one_or_other(ctx: Ctx, pair, wg):
     k = {"clearance_asymmetry": 1, "secondary_friction": 1}
     if "restitution_velocity" in names:
         rest = next(c for c in pair if c["effect"] == "restitution_velocity")
-        n = int(rest["params"]["nodes"])
-        nodes = np.array([rest["params"][f"speed_node{j + 1} (m/s)"] for j in range(n)])
+        nodes = comparable_nodes(rest["params"])
         x = clearance_and_restitution(ctx, nodes)
-        k["restitution_velocity"] = n - 1
+        k["restitution_velocity"] = len(nodes) - 1
     else:
         drag = next(c for c in pair if c["effect"] == "secondary_friction")
         x = clearance_and_drag(ctx, drag["params"])

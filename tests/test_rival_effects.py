@@ -97,3 +97,35 @@ def test_a_rival_that_gains_as_much_is_compared_whatever_its_delta_bic():
     for weaker in (dict(curve, cv_gain=0.40), dict(curve, gain=0.60)):
         assert rival_of(best, [best, weaker]) is None
     assert rival_of(best, [best, dict(curve, delta_bic=12.0, gain=0.2, cv_gain=0.1)])["delta_bic"] == 12.0
+
+
+def test_a_slowest_node_above_one_is_left_out_beside_a_clearance():
+    """rivals.comparable_nodes: a curve whose slowest node needs a restitution above 1 (no passive impact
+    returns energy) is fitted beside the clearance without that node; a physical one keeps every node."""
+    from impactdamper.runtime.rivals import comparable_nodes
+
+    def curve(*pairs):
+        p = {"nodes": len(pairs)}
+        for j, (s, chi) in enumerate(pairs):
+            p[f"speed_node{j + 1} (m/s)"], p[f"chi_node{j + 1}"] = s, chi
+        return p
+
+    assert list(comparable_nodes(curve((0.168, 1.277), (0.414, 0.758), (0.761, 0.573)))) == [0.414, 0.761]
+    assert list(comparable_nodes(curve((0.168, 0.98), (0.414, 0.758)))) == [0.168, 0.414]
+    assert list(comparable_nodes(curve((0.5, 0.9), (0.9, 1.02)))) == [0.5, 0.9]  # only the slowest node
+    assert list(comparable_nodes(curve((0.3, 1.2)))) == [0.3]
+
+
+def test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node(tmp_path):
+    """Blind tune seed 2082: the clearance 20 % short of the sheet's (0.1 % noise, displacement). Alone, a
+    3-node restitution curve (slowest node 1.28) and the clearance each take up the misfit; fitted together
+    with the slowest node, the curve added Delta BIC 129 beside the clearance, which added 1 beside it, and
+    the restitution was named (a false alarm). Without that node the two cannot be told apart: the verdict
+    names no restitution."""
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2082)
+    assert truth["label"] == "clearance_asymmetry"
+    d = diagnose(load_recording(csv, rig))
+    rest = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
+    assert rest["params"]["chi_node1"] > 1
+    assert d["verdict"]["effect"] != "restitution_velocity", d["verdict"]["explanation"]
+    assert d["verdict"]["effect"] in ("clearance_asymmetry", "unexplained")
