@@ -306,6 +306,13 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
                    and (not flight_seen or res["cv_gain"] >= SEEN_FLIGHT_CV_SHARE * gain))
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
+    # a stick fit whose stuck phases hold the sheet's belt speed is named by the gain rules alone: the belt
+    # speed, fitted, is the evidence, which no clean recording's fit gives (STICK_BELT_AGREES), while the
+    # stick model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained,
+    # 7 % held out, 29 % of the excess misfit explained; bc100: 33 %, 32 %, 64 %)
+    if (eid == "stick_slip" and sticking_confirmed({"effect": eid, "params": res["params"]})
+            and dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN):
+        accepted = True
     lr = res.get("shape_lr_cv")
     shape_seen = impacts_mostly_visible(ctx)
     by_shape = bool(lr is not None and min(lr) > CONTACT_LR and shape_seen)

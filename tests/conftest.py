@@ -49,8 +49,8 @@ SLOW = {  # node id: seconds
     "test_cli_forgiving.py::test_progress_has_no_carriage_return_off_a_terminal": 13,
     "test_recording_writer.py::test_diagnose_calls_the_models_own_recording_clean_and_says_where_each_value_comes_from": 10,
     "test_blind_catalogue.py::test_generator_is_deterministic_and_keeps_the_truth_off_the_sheet": 10,
-    # diagnosed in about a minute by blind_evaluate on the tune half
-    "test_rival_effects.py::test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node": 60,
+    # diagnosed in 19 s by blind_evaluate (2026-12-24)
+    "test_rival_effects.py::test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node": 19,
 }
 
 

@@ -214,3 +214,33 @@ def test_a_stick_slip_at_the_sheets_belt_speed_passes_the_gates_for_unseen_impac
             assert _decide(_stick(off), vis, lower_bound=lb)["effect"] == "none"
     # a fit not accepted by the rules before the gates stays unnamed
     assert _decide(_stick(1.0, accepted=False), missed)["effect"] == "none"
+
+
+def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56):
+    """score_candidate on a stick fit taking `gain` of a free-flight misfit of `misfit` x noise off (far less
+    than MIN_EXPLAINED of its excess), its belt speed fitted at `ratio` x the sheet's."""
+    from impactdamper.runtime.baseline import Group
+
+    n = 400
+    z = np.random.default_rng(3).standard_normal(n)
+    z *= misfit / np.sqrt(np.mean(z**2))
+    sig = np.full(n, 1e-4)
+    g0 = Group("free_flight", z * sig, sig, n, np.arange(n) % 2)
+    g1 = Group("free_flight", (1 - gain) * z * sig, sig, n, np.arange(n) % 2)
+    ctx = _ctx(vis=None, damper=False)
+    ctx.groups = {"free_flight": g0}
+    res = dict(group=g1, k=3, cv_gain=cv_gain, limit_from_errors=False,
+               params={"belt_speed_m_per_s": 0.46 * ratio, "belt_speed_sheet_m_per_s": 0.46, "stick_fraction": 0.1},
+               errors={"belt_speed_m_per_s": 0.001})
+    return verdict.score_candidate(ctx, "stick_slip", res)
+
+
+def test_a_stick_fit_at_the_sheets_belt_speed_is_named_by_the_gain_rules_alone():
+    """Tune bc2066's stick fit (11 % gained, 7 % held out, its belt speed 0.994 x the sheet's) explains less
+    than MIN_EXPLAINED of the excess misfit: accepted all the same, the belt speed being the evidence; not
+    at 0.45 x the sheet's (a clean recording's fit), nor below MIN_GAIN or MIN_CV_GAIN."""
+    c = _stick_scored(0.994)
+    assert c["explained"] < verdict.MIN_EXPLAINED and c["accepted"]
+    assert not _stick_scored(0.45)["accepted"]
+    assert not _stick_scored(0.994, gain=0.08)["accepted"]
+    assert not _stick_scored(0.994, cv_gain=0.04)["accepted"]
