@@ -90,8 +90,11 @@ CONTACT_LR = 10.8
 # noise level that is only a lower bound, each of which protects against a law of the motion taking up
 # what the flights got wrong. Kept diagnoses of the tune halves and three spent held-out halves (methods of
 # 2c9c6e8): the true stick-slips' fits 0.976-1.006 x the sheet's (tune halves 0.984-1.006); every other
-# recording's stick fit 0.52 x at most, or negative (clean ones -0.54 to 0.52)
-STICK_BELT_AGREES = 0.10
+# recording's stick fit 0.52 x at most, or negative (clean ones -0.54 to 0.52). The measured sliding runs
+# (data/stickslip, no sticking: tests/test_diagnose.py) come closer, their velocity passing slowly through
+# the belt's: 1.063 (k168Nm_v4300), 0.907 (k1002Nm_v4300), 1.136 (k168Nm_v1100) x the file name's speed,
+# hence 4 %, between those and the blind stick-slips' 2.4 %
+STICK_BELT_AGREES = 0.04
 
 
 def sticking_confirmed(c) -> bool:
@@ -309,8 +312,9 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # a stick fit whose stuck phases hold the sheet's belt speed is named by the gain rules alone: the belt
     # speed, fitted, is the evidence, which no clean recording's fit gives (STICK_BELT_AGREES), while the
     # stick model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained,
-    # 7 % held out, 29 % of the excess misfit explained; bc100: 33 %, 32 %, 64 %)
-    if (eid == "stick_slip" and sticking_confirmed({"effect": eid, "params": res["params"]})
+    # 7 % held out, 29 % of the excess misfit explained). On a damper rig only, where it was chosen: without
+    # one the misfit and explained rules still hold (the sliding runs' stick fits gain 22-31 %)
+    if (eid == "stick_slip" and ctx.rec.rig.has_damper and sticking_confirmed({"effect": eid, "params": res["params"]})
             and dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN):
         accepted = True
     lr = res.get("shape_lr_cv")

@@ -198,9 +198,10 @@ def test_a_stick_slip_at_the_sheets_belt_speed_passes_the_gates_for_unseen_impac
     the baseline, which never sticks, impacts more; its stick fit holds 0.9992 x the sheet's belt speed:
     named past MIN_FOUND, and past the gates for impacts lost in the noise and for a noise level that is
     only a lower bound (not strong there). A stick fit at 0.45 x the sheet's (a clean recording's, tune
-    bc2016) or 1.2 x is set aside by them, as any free-flight law."""
-    assert verdict.sticking_confirmed(_stick(0.9992)) and verdict.sticking_confirmed(_stick(1.09))
-    assert not verdict.sticking_confirmed(_stick(0.45)) and not verdict.sticking_confirmed(_stick(1.2))
+    bc2016) or at 1.063 x (the measured sliding run k168Nm_v4300's) is set aside by them, as any free-flight
+    law."""
+    assert verdict.sticking_confirmed(_stick(0.9992)) and verdict.sticking_confirmed(_stick(1.03))
+    assert not verdict.sticking_confirmed(_stick(0.45)) and not verdict.sticking_confirmed(_stick(1.063))
     assert not verdict.sticking_confirmed(dict(_stick(1.0), effect="spring_nonlinearity"))
     missed = {"impacts": 300, "visible": 295, "visible_fraction": 0.98, "visible_momentum_fraction": 0.99,
               "detected": 148}
@@ -210,13 +211,13 @@ def test_a_stick_slip_at_the_sheets_belt_speed_passes_the_gates_for_unseen_impac
         v = _decide(_stick(0.9992), vis, lower_bound=lb)
         assert v["effect"] == "stick_slip", v["explanation"]
         assert "rig sheet's belt speed" in v["explanation"]
-        for off in (0.45, 1.2):
+        for off in (0.45, 1.063):  # a clean recording's, a sliding run's (k168Nm_v4300)
             assert _decide(_stick(off), vis, lower_bound=lb)["effect"] == "none"
     # a fit not accepted by the rules before the gates stays unnamed
     assert _decide(_stick(1.0, accepted=False), missed)["effect"] == "none"
 
 
-def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56):
+def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56, damper=True):
     """score_candidate on a stick fit taking `gain` of a free-flight misfit of `misfit` x noise off (far less
     than MIN_EXPLAINED of its excess), its belt speed fitted at `ratio` x the sheet's."""
     from impactdamper.runtime.baseline import Group
@@ -227,7 +228,7 @@ def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56):
     sig = np.full(n, 1e-4)
     g0 = Group("free_flight", z * sig, sig, n, np.arange(n) % 2)
     g1 = Group("free_flight", (1 - gain) * z * sig, sig, n, np.arange(n) % 2)
-    ctx = _ctx(vis=None, damper=False)
+    ctx = _ctx(vis=None, damper=damper)
     ctx.groups = {"free_flight": g0}
     res = dict(group=g1, k=3, cv_gain=cv_gain, limit_from_errors=False,
                params={"belt_speed_m_per_s": 0.46 * ratio, "belt_speed_sheet_m_per_s": 0.46, "stick_fraction": 0.1},
@@ -238,9 +239,11 @@ def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56):
 def test_a_stick_fit_at_the_sheets_belt_speed_is_named_by_the_gain_rules_alone():
     """Tune bc2066's stick fit (11 % gained, 7 % held out, its belt speed 0.994 x the sheet's) explains less
     than MIN_EXPLAINED of the excess misfit: accepted all the same, the belt speed being the evidence; not
-    at 0.45 x the sheet's (a clean recording's fit), nor below MIN_GAIN or MIN_CV_GAIN."""
+    at 0.45 x the sheet's (a clean recording's fit), nor below MIN_GAIN or MIN_CV_GAIN, nor without a damper
+    (the measured sliding runs' stick fits gain 22-31 % within 14 % of the belt's speed)."""
     c = _stick_scored(0.994)
     assert c["explained"] < verdict.MIN_EXPLAINED and c["accepted"]
+    assert not _stick_scored(0.994, damper=False)["accepted"]
     assert not _stick_scored(0.45)["accepted"]
     assert not _stick_scored(0.994, gain=0.08)["accepted"]
     assert not _stick_scored(0.994, cv_gain=0.04)["accepted"]
