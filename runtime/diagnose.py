@@ -36,7 +36,8 @@ from ..generated.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
-from .verdict import decide, impacts_lost, localize, lost_phrase, score_candidate
+from .misfit_location import localize
+from .verdict import decide, impacts_lost, lost_phrase, score_candidate
 
 
 def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="png") -> dict:

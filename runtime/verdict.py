@@ -1,16 +1,15 @@
-"""Scoring the candidates against the baseline, the verdict, and where the baseline misfits."""
+"""Scoring the candidates against the baseline, and the verdict (where the baseline misfits: runtime/misfit_location.py)."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from .baseline import Ctx, _phase
+from .baseline import Ctx
 from .candidates import explain
 from .rivals import cannot_tell, one_or_other, rival_of, spring_or_friction
 from . import null_model
-from .noise import velocity_noise
-from .signal import odd
+from .misfit_location import sparse_residual
 
 DELTA_BIC = 10.0  # strong evidence, with the noise known
 MIN_GAIN = 0.10  # relative RMS reduction of the group the effect acts on
@@ -84,7 +83,7 @@ SEEN_FLIGHT_CV_SHARE = 0.5
 CONTACT_LR = 10.8
 
 
-# A stick-slip fit whose belt speed, fitted (stick_slip.fit_stick_slip), is the rig sheet's to within this share:
+# A stick-slip fit whose belt speed, fitted (stick_slip.candidate), is the rig sheet's to within this share:
 # its stuck phases move with the belt, which neither noise nor impacts nobody found make them do. Such a
 # fit is named past the gates that guard against missed impacts (impacts_lost, MIN_FOUND) and against a
 # noise level that is only a lower bound, each of which protects against a law of the motion taking up
@@ -153,95 +152,6 @@ def units(group):
 
 def misfit_limits(ctx: Ctx):
     return MISFIT_BY_SENSOR["displacement" if ctx.rec.displacement is not None else "acceleration"]
-
-
-# --- localization --------------------------------------------------------------------------------
-def localize(ctx: Ctx) -> dict:
-    g = ctx.groups["free_flight"]
-    wf = ctx.wf
-    c = wf.centres
-    z = g.r / g.sigma
-    x0, w = ctx.coef["x0"], ctx.coef["omega"]
-    u = (ctx.x[c] - ctx.offset[c]) / x0
-    up = ctx.v[c] / (x0 * w)
-    ph = _phase(ctx.t, ctx.x, ctx.omega_rig)[c]
-
-    def binned(values, edges, labels):
-        out = []
-        for lo, hi, lab in zip(edges[:-1], edges[1:], labels):
-            sel = (values >= lo) & (values < hi)
-            if sel.sum() >= 3:
-                out.append({"bin": lab, "misfit": float(np.sqrt(np.mean(z[sel] ** 2))), "windows": int(sel.sum())})
-        return out
-
-    T = ctx.t[c]
-    tb = np.linspace(T[0], T[-1] + 1e-9, 9)
-    au, aup = np.abs(u), np.abs(up)
-    out = {
-        "free_flight_misfit": g.misfit,
-        "time": binned(T, tb, [f"{a:.2f}-{b:.2f} s" for a, b in zip(tb[:-1], tb[1:])]),
-        "phase": binned(ph, np.linspace(-math.pi, math.pi, 9), [f"{k * 45 - 180}..{k * 45 - 135} deg" for k in range(8)]),
-        "speed": binned(aup, np.append(np.quantile(aup, [0, 0.25, 0.5, 0.75]), np.inf), ["slow", "", "", "fast"]),
-        "displacement": binned(au, np.append(np.quantile(au, [0, 0.25, 0.5, 0.75]), np.inf), ["near centre", "", "", "large"]),
-    }
-    vb = ctx.rec.rig.belt_speed_m_per_s
-    if vb:
-        n_sg = odd(2 * math.pi / ctx.omega_rig / 8 / ctx.dt)
-        sigma_v = velocity_noise(ctx.sigma_x, n_sg, ctx.dt)
-        near = np.abs(ctx.v[c] - vb) < max(0.1 * abs(vb), 3 * sigma_v)
-        out["near_belt_speed"] = {"misfit_near": float(np.sqrt(np.mean(z[near] ** 2))) if near.sum() > 2 else None,
-                                  "misfit_elsewhere": float(np.sqrt(np.mean(z[~near] ** 2))) if (~near).sum() > 2 else None}
-    for name in ("impact_shape", "impulse_shape", "impact_law"):
-        if name in ctx.groups:
-            out[f"{name}_misfit"] = ctx.groups[name].misfit
-    # spectrum of the residual: its dominant frequency against the motion's
-    if len(z) > 32:
-        dtc = float(np.median(np.diff(T)))
-        f = np.fft.rfftfreq(len(z), dtc)
-        P = np.abs(np.fft.rfft((g.r - g.r.mean()) * np.hanning(len(z)))) ** 2
-        fpk = float(f[1 + np.argmax(P[1:])])
-        out["residual_peak_Hz"] = fpk
-        out["residual_peak_over_motion"] = fpk / (w / (2 * math.pi))
-    worst = []
-    for key in ("time", "phase", "speed", "displacement"):
-        if out[key]:
-            b = max(out[key], key=lambda d: d["misfit"])
-            worst.append(f"{key} {b['bin'] or 'middle'} (misfit {b['misfit']:.2f})")
-    out["summary"] = "; ".join(worst)
-    return out
-
-
-def _sparse_residual(ctx: Ctx):
-    """STLSQ of the free-flight residual on polynomial features of (u, u'): the residual's structure."""
-    x0, w = ctx.coef["x0"], ctx.coef["omega"]
-    u = (ctx.x - ctx.offset) / x0
-    up = ctx.v / (x0 * w)
-    names, cols = [], []
-    for i in range(4):
-        for j in range(6 - i):
-            if i + j == 0:
-                continue
-            names.append(f"u^{i} u'^{j}".replace("u^0 ", "").replace(" u'^0", "").replace("^1", ""))
-            cols.append(ctx.wf.conv(u**i * up**j) / ctx.wf.norm)
-    names.append("sign(u')")
-    cols.append(ctx.wf.conv(np.tanh(up / 0.01)) / ctx.wf.norm)
-    Phi = np.column_stack(cols)
-    y = ctx.groups["free_flight"].r / x0
-    scale = np.linalg.norm(Phi, axis=0) + 1e-300
-    Z = Phi / scale
-    coef = np.linalg.lstsq(Z, y, rcond=None)[0]
-    for _ in range(10):
-        small = np.abs(coef) < 0.1 * np.max(np.abs(coef))
-        coef[small] = 0
-        big = ~small
-        if big.sum() == 0:
-            break
-        coef[big] = np.linalg.lstsq(Z[:, big], y, rcond=None)[0]
-    c = coef / scale
-    share = 1 - np.sum((y - Phi @ c) ** 2) / max(np.sum(y**2), 1e-300)
-    terms = sorted(((names[i], float(c[i])) for i in np.flatnonzero(c)), key=lambda kv: -abs(kv[1]))
-    return {"terms": [{"feature": n, "coefficient": v} for n, v in terms[:6]], "explained_fraction": float(share)}
-
 
 
 def worst_group(ctx: Ctx):
@@ -480,7 +390,7 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"({floors[nm]:.2f} x noise over {ctx.null['replicates']} replicates; "
                 f"ratio {ratios[nm]:.2f} <= {NULL_UNEXPLAINED}); no candidate is needed",
                 "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": units(nm)}, None
-    structure = _sparse_residual(ctx)
+    structure = sparse_residual(ctx)
     terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"
     partial = [c for c in cands if c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["cv_gain"] > MIN_CV_GAIN]
     part = ""
