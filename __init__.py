@@ -2,7 +2,7 @@
 
 Importable API (non-dimensional units inside, SI at the rig boundary):
 
-    from impactdamper import Params, solve, limit_cycle, continue_in_d0
+    from impactdamper import Params, Rig, solve, limit_cycle, continue_in_d0, sweep
 
 Attributes load lazily so that `impactdamper derive` works before generated/ exists.
 """
@@ -18,6 +18,7 @@ _API = {
     "steady_motion": "impactdamper.runtime.lyapunov",
     "continue_analytic": "impactdamper.runtime.continuation",
     "continue_orbit_palc": "impactdamper.runtime.continuation",
+    "sweep": "impactdamper.runtime.sweep",
 }
 
 

@@ -26,6 +26,18 @@ def _clean(obj):
     return obj
 
 
+def _source_words(src) -> str:
+    """A recording's `source` on its rig sheet, in words: the dataset, or who simulated it, else as given."""
+    if not isinstance(src, dict):
+        return str(src)
+    if "dataset" in src:
+        return str(src["dataset"])
+    if "simulated_by" in src:
+        return f"simulated by `{src['simulated_by']}`" + (" (its parameters are in the rig sheet's source)"
+                                                          if src.get("params") else "")
+    return json.dumps(src)
+
+
 def emit(args, data: dict, human: str):
     if args.json is None:
         print(human)
@@ -574,7 +586,7 @@ def cmd_identify(args):
                  f"omega = {fit['omega_rad_per_s']:.4g} rad/s; {fit['spikes_removed']} spike(s) removed")
     lines.append(_effective_mass_line(rec, fit))
     if "source" in fit:
-        lines.append(f"data: {fit['source'].get('dataset', fit['source']) if isinstance(fit['source'], dict) else fit['source']}")
+        lines.append(f"data: {_source_words(fit['source'])}")
     lines += _identified_vs_measured(args, rec, fit)
     emit(args, fit, "\n".join(lines))
     return 0
@@ -794,6 +806,14 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if _PROGRAM and not getattr(args, "short_lived", False):
         gc.enable()  # run() loads with the collector off; only the short analytic commands finish without it
+    if getattr(args, "func", None) is not None:
+        from .. import runtime
+
+        if runtime.first_run():
+            runtime.prune_caches()
+            if sys.stderr.isatty():
+                print("compiling the numerical kernels for this version (each command's first run: up to a minute)",
+                      file=sys.stderr, flush=True)
     try:
         check_outputs(args)
         apply_rig(args)

@@ -41,6 +41,7 @@ def apply_rig(args):
 
         sheet, warnings = load_rig(args.rig)
         warn(warnings)
+        args.sheet_warnings = warnings  # and in --json (with_si)
     names = FRICTION + (DAMPER if kind != "friction" else ())
     given = {k: getattr(args, k) for k in names}
     if kind == "ranges":  # the sweep's ranges are text: the sheet fills only those not given
@@ -63,6 +64,8 @@ def with_si(args, data, human, si):
     """The SI values (si: dict with unit-suffixed keys) beside the non-dimensional ones, and which rig."""
     st = args.setup
     data["rig_setup"] = st.as_dict()
+    if getattr(args, "sheet_warnings", None):
+        data.setdefault("warnings", []).extend(args.sheet_warnings)
     if st.rig is None:
         return data, human + "\n" + st.describe()
     data["si"] = si
@@ -72,7 +75,7 @@ def with_si(args, data, human, si):
         data.setdefault("warnings", []).append(sticks)
     shown = [_si_text(k, v) for k, v in si.items() if isinstance(v, float) and math.isfinite(v)]
     lines = ["; ".join(shown[i:i + 4]) for i in range(0, len(shown), 4)]
-    return data, human + "\n" + st.describe() + "\nin SI: " + "\n       ".join(lines)
+    return data, human + "\n" + st.describe() + ("\nin SI: " + "\n       ".join(lines) if lines else "")
 
 
 def beyond_belt_speed(si, belt):

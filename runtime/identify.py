@@ -189,6 +189,12 @@ def identify(rec: Recording, fit_omega=True) -> dict:
            "omega_rad_per_s": best.omega, "omega_rig_rad_per_s": omega,
            "effective_mass_kg": rec.rig.spring_stiffness_N_per_m / best.omega**2, "measured_half_peak_to_peak_m": 0.5 * float(np.ptp(x_clean[len(x) // 2:])),
            "recording": rec.path, "warnings": list(rec.warnings)}
+    for name, f in fits.items():
+        if not math.isfinite(f.fit_error):  # say why the table shows inf
+            why = ("its static offset came out non-positive" if f.x0 <= 0 else
+                   "its model's one-period predictions diverge" + (f" (gamma = {f.gamma:.3g} < 0: at large speeds "
+                                                                   "the friction law feeds energy in)" if f.gamma < 0 else ""))
+            out["warnings"].append(f"the {name} method's fit error is infinite: {why}")
     if rec.rig.has_damper:
         # identify's model has no impacts: the weak form runs across them and the despiker may take them for spikes
         out["warnings"].append("the rig sheet has an impact damper, but identify fits the primary as a free "

@@ -31,6 +31,11 @@ class ReturnMapError(RuntimeError):
     pass
 
 
+def _walls_words(walls):
+    """The walls a shot met, in order, in words."""
+    return f"the walls in the order {walls}" if walls else "no wall"
+
+
 def section_to_state(u, params: Params):
     """(x1, x1', x2') just after a right-wall impact -> the full state (x1, x1', x2, x2')."""
     return np.array([u[0], u[1], u[0] + params.d0, u[2]])
@@ -45,7 +50,8 @@ def return_map(u, params: Params, pattern: str, rtol=1e-12, atol=1e-14, t_max=20
     ev_t, ev_w, y = out[1], out[2], out[5]
     walls = ig.impact_letters(ev_w)
     if walls != pattern:
-        raise ReturnMapError(f"impacts {walls or 'none'} do not follow the pattern {pattern}")
+        raise ReturnMapError(f"from the section the flight meets {_walls_words(walls)}, where the pattern asks "
+                             f"{pattern} (R: the right wall, L: the left)")
     return np.array([y[0], y[1], y[3]]), float(ev_t[-1])
 
 
@@ -87,7 +93,8 @@ def return_map_jacobian(u, params: Params, pattern: str):
                        len(pattern) + 2, 10**7, 1e-6, len(pattern))
     times = out[1]
     if ig.impact_letters(out[2]) != pattern:
-        raise ReturnMapError(f"impacts {ig.impact_letters(out[2]) or 'none'} do not follow the pattern {pattern}")
+        raise ReturnMapError(f"from the section the flight meets {_walls_words(ig.impact_letters(out[2]))}, where "
+                             f"the pattern asks {pattern} (R: the right wall, L: the left)")
     y = section_to_state(u, params)
     D = np.eye(4)
     S = np.empty((4, 4))

@@ -116,8 +116,28 @@ def _nearest_key(key):
     return near[0] if near else None
 
 
+# a rig sheet length above this (m) is a bench-top rig's in millimetres more likely than in metres
+SHEET_LENGTH_LIMIT_M = 0.5
+
+
+def _length_warnings(path, vals) -> list:
+    """Warnings for the sheet's lengths that look like millimetres labelled as metres: above
+    SHEET_LENGTH_LIMIT_M, or a clearance of more than a hundred static offsets (the loose mass would then
+    never reach a wall at the paper's amplitudes of a few x0)."""
+    out = []
+    for key in ("clearance_m", "static_offset_m"):
+        v = vals.get(key)
+        if v is not None and v > SHEET_LENGTH_LIMIT_M:
+            out.append(f"{path}: {key} = {v:g} m: are these millimetres labelled as metres?")
+    d, x0 = vals.get("clearance_m"), vals.get("static_offset_m")
+    if d is not None and x0 and d > 100 * x0 and d <= SHEET_LENGTH_LIMIT_M:
+        out.append(f"{path}: clearance_m = {d:g} m is {d / x0:.0f} x the static offset ({x0:g} m): the loose "
+                   "mass would hardly reach a wall; millimetres labelled as metres?")
+    return out
+
+
 def load_rig(path) -> tuple[RigSheet, list]:
-    """The rig sheet and warnings (unknown keys)."""
+    """The rig sheet and warnings (unknown keys, lengths that look like millimetres)."""
     path = Path(path)
     text = _read_text(path, "rig sheet (JSON)")
     try:
@@ -166,6 +186,7 @@ def load_rig(path) -> tuple[RigSheet, list]:
         vals["friction_tolerance"] = _positive(path, "friction_tolerance", data["friction_tolerance"])
         if fr is None:
             warnings.append(f"{path}: friction_tolerance ignored: the sheet gives no friction for it to qualify")
+    warnings += _length_warnings(path, vals)
     vals["source"] = data.get("source")
     fitted = data.get("fitted")
     if fitted is not None:

@@ -101,6 +101,15 @@ def setup(given: dict, sheet=None, sheet_path=None, damper=True) -> Setup:
             for k, v in (("d0", UNREACHED_D0), ("chi", UNUSED_CHI)):
                 if k not in values:
                     values[k], origin[k] = v, NO_DAMPER
+    if damper:
+        # a damper parameter the command line gave replaces the sheet's: say so in SI, the sheet's value beside it
+        as_si = {"rm": ("secondary_mass_kg", lambda v: v * sheet.primary_mass_kg),
+                 "d0": ("clearance_m", lambda v: 2 * v * sheet.static_offset_m), "chi": ("restitution", lambda v: v)}
+        for k, (key, to_si) in as_si.items():
+            if origin.get(k) == COMMAND_LINE and isinstance(values[k], (int, float)):
+                old = getattr(sheet, key, None) if sheet.has_damper else None
+                si[key] = (to_si(values[k]), f"{COMMAND_LINE} (--{k})"
+                           + (f"; the rig sheet's {old:.6g}" if old is not None else ""))
     return Setup(values, origin, rig, f"the rig sheet {sheet_path}", si)
 
 

@@ -107,3 +107,16 @@ def test_acceleration_only_recording(tmp_path):
     (tmp_path / "acc.json").write_text(json.dumps(_sheet(PAPER, False)))
     with pytest.raises(InputError, match="static_offset_m"):
         identify(load_recording(csv))
+
+
+def test_an_infinite_fit_error_says_why(tmp_path):
+    """The paper's method on k168Nm_v4300 fits gamma < 0, whose one-period predictions diverge: the table's
+    `inf` comes with a warning saying so (a newcomer's trial found it unexplained)."""
+    from impactdamper.runtime.convert import colas2019
+
+    csv, js = colas2019(DATA / "k168Nm_v4300.mat", tmp_path)
+    fit = identify(load_recording(csv, js))
+    paper = fit["methods"]["paper"]
+    assert paper["gamma"] < 0 and not math.isfinite(paper["fit_error"])
+    assert any("paper method's fit error is infinite" in w and "gamma" in w for w in fit["warnings"])
+    assert not any("weak_form method's fit error" in w for w in fit["warnings"])

@@ -206,3 +206,35 @@ def test_friction_tolerance_must_be_a_positive_number(tmp_path, bad):
     assert load_rig(_sheet(tmp_path, friction=None))[0].friction_tolerance == 0.1  # the default
     _, warnings = load_rig(_sheet(tmp_path, friction=None, friction_tolerance=0.05))
     assert any("friction_tolerance ignored" in w for w in warnings)
+
+
+def test_the_sheets_si_lines_show_what_the_command_line_replaced(tmp_path, capsys):
+    """--rm and --d0 replace the sheet's secondary mass and clearance: the SI lines give the values used
+    (rm M, 2 d0 x0) and the sheet's beside them, in the text and in --json's rig_setup.sheet."""
+    code, out, _ = run(["solve", "--rig", _sheet(tmp_path), "--rm", "0.2", "--d0", "0.8", "--json"], capsys)
+    assert code == 0
+    sheet = json.loads(out)["rig_setup"]["sheet"]
+    assert sheet["secondary_mass_kg"]["value"] == pytest.approx(0.2 * 0.56, rel=1e-12)
+    assert sheet["clearance_m"]["value"] == pytest.approx(2 * 0.8 * 0.010, rel=1e-12)
+    assert sheet["secondary_mass_kg"]["origin"] == "from the command line (--rm); the rig sheet's 0.0448"
+    assert sheet["restitution"]["origin"] == "from the rig sheet"
+    code, out, _ = run(["solve", "--rig", _sheet(tmp_path), "--rm", "0.2"], capsys)
+    assert "secondary_mass_kg = 0.112 (from the command line (--rm); the rig sheet's 0.0448)" in out
+
+
+@pytest.mark.parametrize("changes, warned", [({"clearance_m": 32.0}, "clearance_m = 32 m"),
+                                             ({"static_offset_m": 10.0}, "static_offset_m = 10 m"),
+                                             ({"clearance_m": 0.3, "static_offset_m": 0.001}, "300 x the static offset"),
+                                             ({}, None)])
+def test_sheet_lengths_that_look_like_millimetres_are_warned_about(tmp_path, capsys, changes, warned):
+    """A clearance of 32 'm' (32 mm meant) ran with no word, d0 = 1600 and no impact: lengths above
+    0.5 m, or a clearance of more than 100 static offsets, are warned about, on stderr and in --json."""
+    from impactdamper.runtime.recording import load_rig
+
+    _, warnings = load_rig(_sheet(tmp_path, **changes))
+    words = [w for w in warnings if "millimetres labelled as metres" in w]
+    assert (warned is None and not words) or (len(words) == 1 and warned in words[0]), warnings
+    if warned is not None and "clearance" in changes and "static_offset_m" not in changes:
+        code, out, err = run(["solve", "--rig", _sheet(tmp_path, **changes), "--json"], capsys)
+        assert "millimetres labelled as metres" in err
+        assert any("millimetres" in w for w in json.loads(out)["warnings"])
