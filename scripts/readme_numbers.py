@@ -426,6 +426,10 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key in (("above", "misses_limit_above_truth"), ("below", "misses_limit_below_truth"),
                          ("undet", "misses_limit_not_determinable"), ("nocomp", "misses_no_comparable_limit"))},
+    # a second fresh half scored once with the held-out half's methods (a replicate: docs/heldout-4788-scores.json)
+    **{f"rep4788_{tag}_{what}": Entry(("file", "docs/heldout-4788-scores.json"), ("summary", level, key), "{:d}")
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
        for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654, 3780, 3906, 4032, 4158, 4284, 4410, 4536) for tag, level in (("all", "all"),)
