@@ -44,7 +44,7 @@ def add_parser(sub, number, count, add_json):
                     "(event-driven simulations on common random samples; a coarse grid, then refinement where the "
                     "objective is low), verify the winner and the paper's analytic pick on fresh samples, and write "
                     "designs.csv, verification.csv and figures.")
-    p.add_argument("--rig", help="rig sheet JSON (M, k, x0, friction; docs/recording-format.md; e.g. written by "
+    p.add_argument("--rig", metavar="RIG.json", help="rig sheet JSON (M, k, x0, friction; docs/recording-format.md; e.g. written by "
                                  "`identify --write-rig`); default: the paper's rig and friction, eq. (12)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--secondary-mass", metavar="KG_LO:KG_HI", help="secondary mass range, kg (needs the rig's M)")
@@ -76,7 +76,8 @@ def add_parser(sub, number, count, add_json):
     p.add_argument("--out", metavar="DIR", help="write designs.csv, verification.csv and figures into DIR; evaluated "
                                             "designs are kept there as they finish, so the same command resumes")
     p.add_argument("--format", choices=["png", "pdf", "svg"], default="png", help="figure format (default png)")
-    p.add_argument("--backend", choices=["local", "dask"], default="local")
+    p.add_argument("--backend", choices=["local", "dask"], default="local",
+                   help="where the sample simulations run: local (numba threads, the default) or dask (a cluster)")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--quiet", action="store_true", help="no progress")
     add_json(p)

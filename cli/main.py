@@ -736,7 +736,8 @@ def build_parser():
                    help="continue an interrupted sweep from OUT.partial (same command otherwise): only missing cases run")
     p.add_argument("--chunk", type=_count("chunk"), metavar="N",
                    help="cases per chunk, the unit of work saved at once (default 64 numeric, 16 otherwise)")
-    p.add_argument("--backend", choices=["local", "dask"], default="local")
+    p.add_argument("--backend", choices=["local", "dask"], default="local",
+                   help="where the cases run: local (numba threads, the default) or dask (dask.distributed)")
     p.add_argument("--scheduler", help="dask scheduler address for --backend dask")
     p.add_argument("--threads", type=_count("threads"), help="numba threads for the local backend (default: all cores)")
     _add_integrator(p)
