@@ -176,6 +176,14 @@ def weights_at(speed, nodes):
     return out
 
 
+def curve_of(params):
+    """The restitution curve a candidate's params hold (candidate_restitution writes them): (node speeds in
+    m/s, restitution at each node)."""
+    n = int(params["nodes"])
+    return (np.array([params[f"speed_node{j + 1} (m/s)"] for j in range(n)]),
+            np.array([params[f"chi_node{j + 1}"] for j in range(n)]))
+
+
 def node_weights(speed, nodes):
     """(len(speed), len(nodes)) weights of the piecewise-linear curve's nodes (weights_at per speed)."""
     nodes = np.asarray(nodes, float)

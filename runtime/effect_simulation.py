@@ -25,7 +25,7 @@ import numpy as np
 
 from ..generated import extensions as ext
 from ..generated import oscillator as osc
-from .candidate_forms import weights_at
+from .candidate_forms import curve_of, weights_at
 
 NO_LAW, SPRING, FRICTION = 0, 1, 2
 OK, CHATTER, TOO_MANY = 0, 1, 2
@@ -173,9 +173,7 @@ def model_for(ctx, best, d0, rm, chi, rm_chi_from) -> dict | None:
         elif law:
             m["rm_chi_from"] += f"; refitted at the fitted clearance they are unphysical: rm {law['rm']:.3g}, chi {law['chi']:.3g}"
     elif e == "restitution_velocity":
-        k = int(p["nodes"])
-        m["nodes"] = np.array([p[f"speed_node{j + 1} (m/s)"] for j in range(k)])
-        m["chis"] = np.array([p[f"chi_node{j + 1}"] for j in range(k)])
+        m["nodes"], m["chis"] = curve_of(p)
         if "rm" in p:
             m.update(rm=p["rm"], rm_chi_from="rm refitted with the curve")
     elif e == "secondary_friction":

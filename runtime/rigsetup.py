@@ -84,31 +84,26 @@ def setup(given: dict, sheet=None, sheet_path=None, damper=True) -> Setup:
         for k, v in zip(FRICTION, (PAPER_ALPHA, PAPER_BETA, PAPER_GAMMA)):
             if k not in values:
                 values[k], origin[k] = v, PAPER + ", the rig sheet having no friction"
+    # each damper parameter's sheet key, and the SI value per unit of it: rm = m / M, d0 = d / (2 x0), chi
+    sheet_key = {"rm": "secondary_mass_kg", "d0": "clearance_m", "chi": "restitution"}
+    per_unit = {"rm": sheet.primary_mass_kg, "d0": 2 * sheet.static_offset_m, "chi": 1.0}
     if damper:
         if sheet.has_damper:
-            si["secondary_mass_kg"] = (sheet.secondary_mass_kg, _origin_of(sheet, "secondary_mass_kg"))
-            si["clearance_m"] = (sheet.clearance_m, _origin_of(sheet, "clearance_m"))
-            si["restitution"] = (sheet.restitution, _origin_of(sheet, "restitution"))
-            from_sheet = {"rm": sheet.secondary_mass_kg / sheet.primary_mass_kg,
-                          "d0": sheet.clearance_m / (2 * sheet.static_offset_m), "chi": sheet.restitution}
-            for k, v in from_sheet.items():
+            for k, key in sheet_key.items():
+                si[key] = (getattr(sheet, key), _origin_of(sheet, key))
                 if k not in values:
-                    values[k], origin[k] = v, _origin_of(sheet, {"rm": "secondary_mass_kg", "d0": "clearance_m",
-                                                                 "chi": "restitution"}[k])
+                    values[k], origin[k] = getattr(sheet, key) / per_unit[k], _origin_of(sheet, key)
         else:
             if "rm" not in values:
                 values["rm"], origin["rm"] = 0.0, "from the rig sheet: no secondary mass"
             for k, v in (("d0", UNREACHED_D0), ("chi", UNUSED_CHI)):
                 if k not in values:
                     values[k], origin[k] = v, NO_DAMPER
-    if damper:
         # a damper parameter the command line gave replaces the sheet's: say so in SI, the sheet's value beside it
-        as_si = {"rm": ("secondary_mass_kg", lambda v: v * sheet.primary_mass_kg),
-                 "d0": ("clearance_m", lambda v: 2 * v * sheet.static_offset_m), "chi": ("restitution", lambda v: v)}
-        for k, (key, to_si) in as_si.items():
+        for k, key in sheet_key.items():
             if origin.get(k) == COMMAND_LINE and isinstance(values[k], (int, float)):
-                old = getattr(sheet, key, None) if sheet.has_damper else None
-                si[key] = (to_si(values[k]), f"{COMMAND_LINE} (--{k})"
+                old = getattr(sheet, key) if sheet.has_damper else None
+                si[key] = (values[k] * per_unit[k], f"{COMMAND_LINE} (--{k})"
                            + (f"; the rig sheet's {old:.6g}" if old is not None else ""))
     return Setup(values, origin, rig, f"the rig sheet {sheet_path}", si)
 

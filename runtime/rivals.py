@@ -155,9 +155,10 @@ def comparable_nodes(params):
     certain), so what that node takes up is no speed dependence; with it, a clearance 20 % short (tune
     bc2082) had the curve add Delta BIC 129 beside it and was named a restitution, without it 41 against
     the clearance's 20 beside the curve. (The law checks leave that node out alike: candidate_forms.)"""
-    n = int(params["nodes"])
-    nodes = np.array([params[f"speed_node{j + 1} (m/s)"] for j in range(n)])
-    return nodes[1:] if n > 1 and params["chi_node1"] > 1 else nodes
+    from .candidate_forms import curve_of
+
+    nodes, chis = curve_of(params)
+    return nodes[1:] if len(nodes) > 1 and chis[0] > 1 else nodes
 
 
 def one_or_other(ctx: Ctx, pair, wg):

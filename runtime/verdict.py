@@ -96,27 +96,32 @@ CONTACT_LR = 10.8
 STICK_BELT_AGREES = 0.04
 
 
+def belt_speed_agrees(params) -> bool:
+    """A stick fit's params (stick_slip.candidate) with the belt speed fitted within STICK_BELT_AGREES of the
+    rig sheet's."""
+    sheet, fitted = params.get("belt_speed_sheet_m_per_s"), params.get("belt_speed_m_per_s")
+    return bool(sheet and fitted is not None and abs(fitted / sheet - 1) <= STICK_BELT_AGREES)
+
+
 def sticking_confirmed(c) -> bool:
-    """A stick_slip candidate whose belt speed, fitted, agrees with the rig sheet's (STICK_BELT_AGREES)."""
-    p = c.get("params") or {}
-    sheet, fitted = p.get("belt_speed_sheet_m_per_s"), p.get("belt_speed_m_per_s")
-    return bool(c.get("effect") == "stick_slip" and sheet and fitted is not None
-                and abs(fitted / sheet - 1) <= STICK_BELT_AGREES)
+    """A stick_slip candidate whose belt speed, fitted, agrees with the rig sheet's (belt_speed_agrees)."""
+    return c.get("effect") == "stick_slip" and belt_speed_agrees(c.get("params") or {})
 
 
-def _seen(v, visible, found) -> bool:
-    """At least `visible` of the baseline's simulated impacts above the noise and `found` of those
-    detected (v: null_model.impact_visibility's dict, None without a simulation)."""
+def _seen(ctx: Ctx, visible, found) -> bool:
+    """A damper rig with at least `visible` of the baseline's simulated impacts above the noise and `found` of
+    those detected (ctx.visibility: null_model.impact_visibility's dict, None without a simulation). Not with
+    a noise level that is only a lower bound (the visibility is then overstated)."""
+    if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
+        return False
+    v = ctx.visibility
     return bool(v and v.get("impacts") and v["visible_fraction"] >= visible and v["detected"] >= found * v["visible"])
 
 
 def impacts_mostly_seen(ctx: Ctx) -> bool:
     """A damper rig whose baseline's simulated impacts are mostly above this recording's noise and mostly
-    found (null_model.impact_visibility): its free flights cross few unseen impacts. Not with a noise level
-    that is only a lower bound (the visibility is then overstated)."""
-    if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
-        return False
-    return _seen(ctx.visibility, MOSTLY_SEEN, MOSTLY_SEEN)
+    found (null_model.impact_visibility): its free flights cross few unseen impacts."""
+    return _seen(ctx, MOSTLY_SEEN, MOSTLY_SEEN)
 
 
 def impacts_mostly_visible(ctx: Ctx) -> bool:
@@ -126,9 +131,7 @@ def impacts_mostly_visible(ctx: Ctx) -> bool:
     diagnoses of the tune halves and three spent held-out halves (methods of 2c9c6e8): where at least
     MOSTLY_SEEN of the simulated impacts are above the noise, no recording but a contact's has a held-out
     ratio above 0, whatever share was found (found 0.50-0.82 there: a contact, a friction law, a stick-slip)."""
-    if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
-        return False
-    return _seen(ctx.visibility, MOSTLY_SEEN, 0.0)
+    return _seen(ctx, MOSTLY_SEEN, 0.0)
 
 
 def impacts_lost(vis) -> bool:
@@ -224,7 +227,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # stick model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained,
     # 7 % held out, 29 % of the excess misfit explained). On a damper rig only, where it was chosen: without
     # one the misfit and explained rules still hold (the sliding runs' stick fits gain 22-31 %)
-    if (eid == "stick_slip" and ctx.rec.rig.has_damper and sticking_confirmed({"effect": eid, "params": res["params"]})
+    if (eid == "stick_slip" and ctx.rec.rig.has_damper and belt_speed_agrees(res["params"])
             and dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN):
         accepted = True
     lr = res.get("shape_lr_cv")
@@ -286,9 +289,10 @@ def decide(ctx: Ctx, cands, mismatch):
     if level_unknown and not ok:
         return _noise_undetermined(ctx, wg), None
     confirmed = [c for c in ok if sticking_confirmed(c)]
-    if impacts_lost(ctx.visibility) and confirmed:
+    lost = impacts_lost(ctx.visibility)
+    if lost and confirmed:
         ok = confirmed  # the stuck phases hold the belt's speed: no law of the motion takes up lost impacts so
-    elif impacts_lost(ctx.visibility):
+    elif lost:
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
         # the blind tune halves at 1 % noise gain 40-65 % with a 'spring'), so no effect can be told
