@@ -169,11 +169,14 @@ def one_or_other(ctx: Ctx, pair, wg):
     names = {c["effect"] for c in pair}
     L = math.log(max(len(ctx.il[0]), 2))
     k = {"clearance_asymmetry": 1, "secondary_friction": 1}
+    left_out = {}  # the restitution curve's nodes not fitted beside the clearance, said in its beside_other
     if "restitution_velocity" in names:
         rest = next(c for c in pair if c["effect"] == "restitution_velocity")
         nodes = comparable_nodes(rest["params"])
         x = clearance_and_restitution(ctx, nodes)
         k["restitution_velocity"] = len(nodes) - 1
+        if len(nodes) < int(rest["params"]["nodes"]):
+            left_out["restitution_velocity"] = "the slowest node (a restitution above 1)"
     else:
         drag = next(c for c in pair if c["effect"] == "secondary_friction")
         x = clearance_and_drag(ctx, drag["params"])
@@ -185,7 +188,8 @@ def one_or_other(ctx: Ctx, pair, wg):
     told = told_apart(beside[pick], beside[rival[pick]])
     for c in pair:
         c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
-                             "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick}
+                             "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick,
+                             **({"left_out": left_out[c["effect"]]} if c["effect"] in left_out else {})}
     if told:
         return None
     return cannot_tell(wg, (a, b), f"each take it up: fitted together, {a} adds Delta BIC {beside[a]:.0f} beside "

@@ -127,5 +127,6 @@ def test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node(tmp_pa
     d = diagnose(load_recording(csv, rig))
     rest = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
     assert rest["params"]["chi_node1"] > 1
+    assert rest["beside_other"]["left_out"].startswith("the slowest node")  # the output says what was left out
     assert d["verdict"]["effect"] != "restitution_velocity", d["verdict"]["explanation"]
     assert d["verdict"]["effect"] in ("clearance_asymmetry", "unexplained")
