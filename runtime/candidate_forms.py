@@ -197,6 +197,12 @@ def _curve_fit(ctx: Ctx, nodes):
                                 only=ctx.il[5])
 
 
+def _node_restitutions(res):
+    """The restitution at each node of a curve fitted by impact_law_residuals (res)."""
+    p, q = res[3]
+    return p * (1 + q) - 1
+
+
 def _restitution_bic(res, n):
     r, sig = res[0], res[1]
     return _bic(float(np.sum(np.minimum((r / sig) ** 2, Z_CAP**2))), len(r), len(r), n)
@@ -227,10 +233,20 @@ def candidate_restitution(ctx: Ctx):
         if np.any(np.diff(nodes) <= 0):
             break
         res = _curve_fit(ctx, nodes)
-        if res is not None:
-            fits[n] = (nodes, res)
+        if res is not None and _node_restitutions(res)[0] > 1:
+            # no passive impact returns energy: a slowest node above 1 is the bias of the slowest impacts'
+            # shared flight error (clean recordings of the tune halves read 1.3-3.5 there), not a restitution,
+            # and a curve whose gain rests on it takes up another effect (the spent held-out bc4895, a
+            # friction at 1 %: 1.57 +- 0.22 at 0.28 m/s, 0.38 at 1.13, named). The curve is constant below
+            # its second node instead
+            nodes = nodes[1:]
+            res = _curve_fit(ctx, nodes) if len(nodes) >= 2 else None
+        if res is not None and len(nodes) not in fits:
+            fits[len(nodes)] = (nodes, res)
     if not fits:
-        return None
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
+                    note="every curve the impacts allow needs a restitution above 1 at its slowest node, and "
+                         "constant below its second node it is one restitution: no speed dependence to fit")
     # the curve the BIC prefers among those that are restitution laws (the checks in _restitution_law): with
     # nodes at close quantiles of the impact speeds, a curve of more nodes can turn a cliff between two of them
     # while a curve of fewer is a law that takes up the same misfit (the blind tune half's bc120, a power law:
@@ -255,7 +271,7 @@ def _restitution_law(ctx: Ctx, nodes, res, n):
     v_start, v_end, _ = ctx.flights()
     pre_p, pre_s = ctx.imp.v_before[k], v_end[k - 1]
     H = node_weights(wv, nodes)
-    chi_nodes = p * (1 + q) - 1
+    chi_nodes = _node_restitutions(res)
     chi_imp = H @ chi_nodes
     post = np.array([ext.restitution_velocity_impact_map(a, b, q, c) for a, b, c in zip(pre_p, pre_s, chi_imp)])
     r = np.concatenate([ctx.imp.dv[k] - (post[:, 0] - pre_p), (v_start[k] - v_end[k - 1]) - (post[:, 1] - pre_s)])

@@ -167,17 +167,14 @@ def model_for(ctx, best, d0, rm, chi, rm_chi_from) -> dict | None:
     e = best["effect"]
     if e == "clearance_asymmetry":
         m["d0"] = 0.5 * p["clearance_m"] / x0
-        law = best.get("_law")
-        if law and law["rm"] > 0 and 0 < law["chi"] <= 1:  # the impact law refitted with that clearance
-            m.update(rm=law["rm"], chi=law["chi"], rm_chi_from="refitted at the fitted clearance")
-        elif law:
-            m["rm_chi_from"] += f"; refitted at the fitted clearance they are unphysical: rm {law['rm']:.3g}, chi {law['chi']:.3g}"
+        _refitted_impact_law(m, best.get("_law"), "at the fitted clearance")
     elif e == "restitution_velocity":
         m["nodes"], m["chis"] = curve_of(p)
         if "rm" in p:
             m.update(rm=p["rm"], rm_chi_from="rm refitted with the curve")
     elif e == "secondary_friction":
         m["drag"] = np.array([p.get("c_drag", 0.0), p.get("mu_drag", 0.0)])
+        _refitted_impact_law(m, best.get("_law"), "on the dragged flights")
     elif e in ("spring_nonlinearity", "friction_higher_order") and best.get("_law") is not None:
         law = best["_law"]
         refit = law["refit"]  # the baseline's coefficients refitted beside the law (weak form)
@@ -192,6 +189,16 @@ def model_for(ctx, best, d0, rm, chi, rm_chi_from) -> dict | None:
     if not (m["rm"] > 0 and m["chi"] and 0 < m["chi"] <= 1):
         return {"note": "no usable rm, chi for the simulation"}
     return m
+
+
+def _refitted_impact_law(m, law, where):
+    """The simulation's rm and chi from the impact law the candidate refitted (`law`: rm, chi; a clearance's
+    at its fitted length, a drag's on its dragged flights), where they are physical: the baseline's took up
+    the effect's imprint on the secondary's jumps, and simulated beside the effect would count it twice."""
+    if law and law["rm"] > 0 and 0 < law["chi"] <= 1:
+        m.update(rm=law["rm"], chi=law["chi"], rm_chi_from=f"refitted {where}")
+    elif law:
+        m["rm_chi_from"] += f"; refitted {where} they are unphysical: rm {law['rm']:.3g}, chi {law['chi']:.3g}"
 
 
 def run(m: dict, u0, up0, n, dt_s, x0):

@@ -95,7 +95,7 @@ def _drag_both(ctx: Ctx, ok, start):
 def candidate(ctx: Ctx):
     """Drag on the secondary's guide: its flights decelerate relative to the primary, by a dry (mu g) or a
     viscous (c w / m) drag or both, the form the impact law's BIC prefers."""
-    from .candidates import NO_LAW, _impact_law_scan, candidate_free_flight
+    from .candidates import NO_LAW, _impact_law_at, _impact_law_scan, candidate_free_flight
 
     if ctx.il is None:
         return None
@@ -137,4 +137,9 @@ def candidate(ctx: Ctx):
         groups["free_flight"] = ff["group"]
         params.update({"c_drag (free flight)": ff["params"]["c_drag"], "mu_drag (free flight)": ff["params"]["mu_drag"]})
         errors.update({"c_drag (free flight)": ff["errors"]["c_drag"], "mu_drag (free flight)": ff["errors"]["mu_drag"]})
-    return dict(groups=groups, k=k_il + (2 if ff is not None else 0), params=params, errors=errors, cv_gain=cv)
+    # the impact law refitted on the dragged flights, for simulating the drag: the baseline's chi took up the
+    # flights' slowing (the spent held-out bc4851, a viscous drag fitted to 10 %: chi 0.65 against the
+    # truth's 0.76; simulated with both, the drag and the low chi quenched the motion to a fifth)
+    law = _impact_law_at(ctx, dragged_flights(ctx, params.get("mu", 0.0), ok=ok, c=params.get("c_over_m_omega", 0.0)))
+    return dict(groups=groups, k=k_il + (2 if ff is not None else 0), params=params, errors=errors, cv_gain=cv,
+                law=law)

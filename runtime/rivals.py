@@ -1,6 +1,7 @@
 """Rival effects fitted together: two candidates that each take up the same misfit alone (a general
 spring law and a general friction law in the free flight; a wrong clearance and a speed-dependent
-restitution, or a wrong clearance and a guide's drag, in the impact law) are refitted side by side,
+restitution, a wrong clearance and a guide's drag, or a guide's drag and a speed-dependent restitution,
+in the impact law) are refitted side by side,
 and one is named only when it still adds Delta BIC > 10 beside the other while the other adds no more
 than 10 (or RIVAL_SHARE of what the first adds) beside it."""
 from __future__ import annotations
@@ -57,68 +58,113 @@ def best_clearance_scale(chi2):
     return (float(opt.x), float(opt.fun)) if opt.fun < vals[j] else (float(grid[j]), vals[j])
 
 
-def clearance_and_restitution(ctx: Ctx, nodes):
-    """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
-    clearance scaled and the restitution a curve through `nodes` (m/s of approach speed), each alone and
-    both together, the scale minimised over the clearance candidate's range: a wrong clearance and a
-    speed-dependent restitution both move the secondary's jumps, and fitted together the one missing is
-    the one that still takes up its part (dict: base, clearance_asymmetry, restitution_velocity, joint)."""
-    from .candidate_forms import node_weights
+# the impact-law effects a rival pair can hold, and the free parameters each brings: a clearance its scale, a
+# guide's drag its dry and viscous coefficients (from the drag candidate's), a restitution curve its nodes'
+# values (linear: impact_law_residuals fits them)
+IMPACT_LAW_RIVALS = ("clearance_asymmetry", "restitution_velocity", "secondary_friction")
+# the share of impacts each fit may call outliers, left out of every fit of the pair: a flight across a missed
+# impact, or a reconstruction the wrong clearance keeps in, shows in a few impacts, missing physics in many
+# (as the misfit leaves out its worst 2 %); one such impact, z 17 beside a clearance, had a curve's fastest
+# node add Delta BIC 326 beside the clearance it otherwise fitted no better (the spent held-out bc4903)
+PAIR_OUTLIERS = 0.02
+
+
+def _impact_z2(ctx: Ctx, q=1.0, drag=None, curve=None):
+    """Each impact's capped z^2 (its two residuals' sum, as the verdict caps them) in the impact law with
+    the clearance scaled by q, the guide dragged (`drag`: mu, c_over_m_omega) and the restitution a curve
+    (`curve`: columns of the approach velocities), on the baseline's impacts, flights and errors; None
+    where the flights give no law on those impacts."""
+    from .guide_drag import dragged_flights
 
     ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
-    omega = ctx.coef["omega"]
-    curve = lambda wv: node_weights(wv, nodes) * wv[:, None]  # noqa: E731
-
-    def chi2(q, model):
+    if drag:
+        fl = dragged_flights(ctx, drag.get("mu", 0.0), clearance_scale=q, ok=ok0, c=drag.get("c_over_m_omega", 0.0))
+    else:
         v_start, v_end, _ = ctx.flights(clearance_scale=q)
-        res = impact_law_residuals(ctx.imp, (v_start, v_end, ok0), omega, model=model, only=only0)
-        if res is None or len(res[0]) != len(sig0):
-            return 1e300
-        return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
-
-    return {"base": chi2(1.0, "baseline"),
-            "clearance_asymmetry": best_clearance_scale(lambda q: chi2(q, "baseline"))[1],
-            "restitution_velocity": chi2(1.0, curve), "joint": best_clearance_scale(lambda q: chi2(q, curve))[1]}
+        fl = (v_start, v_end, ok0)
+    res = impact_law_residuals(ctx.imp, fl, ctx.coef["omega"], model=curve or "baseline", only=only0)
+    if res is None or len(res[0]) != len(sig0):
+        return None
+    z2 = np.minimum((res[0] / sig0) ** 2, Z_CAP**2)
+    return z2[: len(z2) // 2] + z2[len(z2) // 2:]
 
 
-def clearance_and_drag(ctx: Ctx, drag):
-    """The impact law's chi^2 (capped as the verdict caps it; the baseline's impacts and errors) with the
-    clearance scaled and the secondary's guide dragged as the drag candidate found (`drag`: its params,
-    dry mu, viscous c / (m omega) or both), each alone and both together (the scale over the clearance
-    candidate's range, the drag from the candidate's values): a clearance too long and a drag both make the
-    secondary's flights take longer (dict: base, clearance_asymmetry, secondary_friction, joint)."""
-    from scipy.optimize import minimize
+class ImpactLawPair:
+    """A rival pair's laws fitted alone and together on the impact law: `fit(effects, keep)` gives the
+    least chi^2 with those effects' parameters free (the others at the baseline's), over the impacts `keep`,
+    and each impact's z^2 there."""
 
-    from .guide_drag import MAX_VISCOUS_DRAG, dragged_flights
+    def __init__(self, ctx: Ctx, pair):
+        from .candidate_forms import node_weights
+        from .guide_drag import MAX_VISCOUS_DRAG
 
-    ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
-    omega = ctx.coef["omega"]
-    free = [k for k in ("mu", "c_over_m_omega") if k in drag]  # the drag's form
-    d0 = np.array([drag[k] for k in free])
-    bounds = [CLEARANCE_RANGE] + [(0.0, 1.0) if k == "mu" else (0.0, MAX_VISCOUS_DRAG) for k in free]
+        self.ctx = ctx
+        self.curve = self.drag0 = None
+        for c in pair:
+            if c["effect"] == "restitution_velocity":
+                nodes = comparable_nodes(c["params"])
+                self.nodes = nodes
+                self.curve = lambda wv, nodes=nodes: node_weights(wv, nodes) * wv[:, None]
+            elif c["effect"] == "secondary_friction":
+                self.drag_keys = [k for k in ("mu", "c_over_m_omega") if k in c["params"]]  # the drag's form
+                self.drag0 = np.array([c["params"][k] for k in self.drag_keys])
+                self.drag_bounds = [(0.0, 1.0) if k == "mu" else (0.0, MAX_VISCOUS_DRAG) for k in self.drag_keys]
 
-    def chi2(p):
-        p = np.clip(p, [b[0] for b in bounds], [b[1] for b in bounds])
-        law = dict(zip(free, p[1:]))
-        fl = dragged_flights(ctx, law.get("mu", 0.0), clearance_scale=p[0], ok=ok0, c=law.get("c_over_m_omega", 0.0))
-        res = impact_law_residuals(ctx.imp, fl, omega, only=only0)
-        if res is None or len(res[0]) != len(sig0):
-            return 1e300
-        return float(np.sum(np.minimum((res[0] / sig0) ** 2, Z_CAP**2)))
+    def z2(self, effects, p):
+        """Each impact's z^2 with `effects` free at parameters p (the clearance's scale first, then the
+        drag's), or None."""
+        p = list(p)
+        q = p.pop(0) if "clearance_asymmetry" in effects else 1.0
+        drag = dict(zip(self.drag_keys, p)) if "secondary_friction" in effects else None
+        return _impact_z2(self.ctx, q, drag, self.curve if "restitution_velocity" in effects else None)
 
-    q_alone, clearance = best_clearance_scale(lambda q: chi2(np.r_[q, 0.0 * d0]))
-    alone = minimize(lambda d: chi2(np.r_[1.0, d]), d0, method="L-BFGS-B", bounds=bounds[1:], options={"eps": 1e-4})
-    drag_alone = min(float(alone.fun), chi2(np.r_[1.0, d0]))
-    joint = min(clearance, drag_alone)
-    for start in (np.r_[q_alone, 0.0 * d0], np.r_[1.0, d0]):
-        r = minimize(chi2, start, method="L-BFGS-B", bounds=bounds, options={"eps": 1e-4})
-        joint = min(joint, float(r.fun))
-    return {"base": chi2(np.r_[1.0, 0.0 * d0]), "clearance_asymmetry": clearance, "secondary_friction": drag_alone,
-            "joint": joint}
+    def fit(self, effects, keep=None):
+        """(chi^2, each impact's z^2) at the least chi^2 over `keep` with `effects` free."""
+        from scipy.optimize import minimize
+
+        def chi2(p):
+            z = self.z2(effects, p)
+            return 1e300 if z is None else float(np.sum(z if keep is None else z[keep]))
+
+        clearance, drag = "clearance_asymmetry" in effects, "secondary_friction" in effects
+        if not drag:
+            if not clearance:
+                best = []
+            else:
+                best = [best_clearance_scale(lambda q: chi2([q]))[0]]
+        else:
+            lo = [CLEARANCE_RANGE[0]] * clearance + [b[0] for b in self.drag_bounds]
+            hi = [CLEARANCE_RANGE[1]] * clearance + [b[1] for b in self.drag_bounds]
+            clip = lambda p: np.clip(p, lo, hi)  # noqa: E731
+            starts = [np.r_[[1.0] * clearance, self.drag0]]
+            if clearance:  # and from the clearance alone's best, without drag
+                starts.append(np.r_[best_clearance_scale(lambda q: chi2(np.r_[q, 0.0 * self.drag0]))[0], 0.0 * self.drag0])
+            best = min(starts, key=chi2)
+            for s in starts:
+                r = minimize(lambda p: chi2(clip(p)), s, method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"eps": 1e-4})
+                if chi2(clip(r.x)) < chi2(best):
+                    best = clip(r.x)
+        return chi2(best), self.z2(effects, best)
+
+    def compared(self, names):
+        """The chi^2 of the baseline, each of `names` alone and both (dict: base, each name, joint), over the
+        impacts none of the three fits calls an outlier (its worst PAIR_OUTLIERS)."""
+        a, b = names
+        fits = {"base": (), a: (a,), b: (b,), "joint": (a, b)}
+        first = {k: self.fit(e) for k, e in fits.items()}
+        if any(z is None for _, z in first.values()):  # (a fit whose flights give no law: nothing to trim by)
+            return {k: c for k, (c, _) in first.items()}, 0
+        n = len(first["base"][1])
+        keep = np.ones(n, bool)
+        worst = int(math.ceil(PAIR_OUTLIERS * n))
+        for k in (a, b, "joint"):
+            keep[np.argsort(-first[k][1])[:worst]] = False
+        return {k: self.fit(e, keep)[0] for k, e in fits.items()}, int((~keep).sum())
 
 
 # pairs of impact-law effects that each take up the same misfit alone, and how to fit each pair together
-RIVALS_IN_IMPACT_LAW = {("clearance_asymmetry", "restitution_velocity"), ("clearance_asymmetry", "secondary_friction")}
+RIVALS_IN_IMPACT_LAW = {("clearance_asymmetry", "restitution_velocity"), ("clearance_asymmetry", "secondary_friction"),
+                        ("restitution_velocity", "secondary_friction")}
 
 
 def rival_of(best, cands):
@@ -162,26 +208,24 @@ def comparable_nodes(params):
 
 
 def one_or_other(ctx: Ctx, pair, wg):
-    """Both of a rival pair take up the misfit: fitted together (clearance_and_restitution or
-    clearance_and_drag), one is named if told_apart (each gets `beside_other`, the loser `named` False);
-    None then, else the `unexplained` verdict saying why (both add: the recording holds both, or cannot
-    tell them apart; neither: each takes up the same misfit)."""
-    names = {c["effect"] for c in pair}
+    """Both of a rival pair take up the misfit: fitted together (ImpactLawPair), one is named if told_apart
+    (each gets `beside_other`, the loser `named` False); None then, else the `unexplained` verdict saying
+    why (both add: the recording holds both, or cannot tell them apart; neither: each takes up the same
+    misfit)."""
+    names = sorted(c["effect"] for c in pair)
+    law = ImpactLawPair(ctx, pair)
+    x, n_out = law.compared(names)
     L = math.log(max(len(ctx.il[0]), 2))
-    k = {"clearance_asymmetry": 1, "secondary_friction": 1}
-    left_out = {}  # the restitution curve's nodes not fitted beside the clearance, said in its beside_other
-    if "restitution_velocity" in names:
+    k = {"clearance_asymmetry": 1}
+    left_out = {}  # the restitution curve's nodes not fitted beside its rival, said in its beside_other
+    if law.curve is not None:
+        k["restitution_velocity"] = len(law.nodes) - 1
         rest = next(c for c in pair if c["effect"] == "restitution_velocity")
-        nodes = comparable_nodes(rest["params"])
-        x = clearance_and_restitution(ctx, nodes)
-        k["restitution_velocity"] = len(nodes) - 1
-        if len(nodes) < int(rest["params"]["nodes"]):
+        if len(law.nodes) < int(rest["params"]["nodes"]):
             left_out["restitution_velocity"] = "the slowest node (a restitution above 1)"
-    else:
-        drag = next(c for c in pair if c["effect"] == "secondary_friction")
-        x = clearance_and_drag(ctx, drag["params"])
-        k["secondary_friction"] = sum(key in drag["params"] for key in ("mu", "c_over_m_omega"))
-    a, b = sorted(names)
+    if law.drag0 is not None:
+        k["secondary_friction"] = len(law.drag_keys)
+    a, b = names
     rival = {a: b, b: a}
     beside = {e: x[rival[e]] - x["joint"] - k[e] * L for e in names}
     pick = max(beside, key=beside.get)
@@ -189,6 +233,7 @@ def one_or_other(ctx: Ctx, pair, wg):
     for c in pair:
         c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
                              "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick,
+                             "outlier_impacts_left_out": n_out,
                              **({"left_out": left_out[c["effect"]]} if c["effect"] in left_out else {})}
     if told:
         return None

@@ -430,6 +430,10 @@ REGISTRY = {
     **{f"rep4788_{tag}_{what}": Entry(("file", "docs/heldout-4788-scores.json"), ("summary", level, key), "{:d}")
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
+    # the held-out half 4663-4787, scored once with 00efb34: its report (docs/heldout-4662-report.md)
+    **{f"prev4662_{tag}_{what}": Entry(("report", "docs/heldout-4662-report.md"), ("summary", level, key), "{:d}")
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
        for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654, 3780, 3906, 4032, 4158, 4284, 4410, 4536) for tag, level in (("all", "all"),)
@@ -709,6 +713,25 @@ def read_json(path):
     return json.loads(p.read_text())
 
 
+def read_report(path):
+    """The summary table of a blind_evaluate report (Markdown) kept where its scores JSON was not (the
+    held-out half 4663-4787's, whose JSON was lost with its catalogue folder): {"summary": {level: ...}}."""
+    p = Path(path)
+    if not p.exists():
+        raise SystemExit(f"error: {path} is missing")
+    keys = {"n": "n", "named right": "right", "false alarms": "false_alarms", "misses": "misses", "failed": "failed"}
+    summary, head = {}, None
+    for line in p.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0] == "noise" and "named right" in cells:
+            head = cells
+        elif head and line.startswith("|") and not cells[0].startswith("---"):
+            summary[cells[0]] = {keys[h]: int(c) for h, c in zip(head, cells) if h in keys}
+            if cells[0] == "all":
+                return {"summary": summary}
+    raise SystemExit(f"error: {path} has no summary table")
+
+
 def run_pytest():
     """`make test` itself (the README's test command: the Makefile holds pytest's options, in one place)."""
     t0 = time.perf_counter()
@@ -734,7 +757,8 @@ def measure(keys, log=print):
                 log(f"running {' '.join(e.source)}")
                 kind = e.source[0]
                 results[e.source] = (machine() if kind == "machine" else run_pytest() if kind == "pytest"
-                                     else read_json(e.source[1]) if kind == "file" else run_cli(e.source[1:], tmp))
+                                     else read_json(e.source[1]) if kind == "file"
+                                     else read_report(e.source[1]) if kind == "report" else run_cli(e.source[1:], tmp))
             v = results[e.source]
             if callable(e.path):
                 v = e.path(v)

@@ -38,7 +38,7 @@ def test_no_number_is_read_from_a_missing_source(rn):
     # every path is a tuple of keys or a function of the command's JSON, every format a str.format
     for key, e in rn.REGISTRY.items():
         assert callable(e.path) or (isinstance(e.path, tuple) and e.path), key
-        assert e.source[0] in ("cli", "pytest", "machine", "file"), key
+        assert e.source[0] in ("cli", "pytest", "machine", "file", "report"), key
         assert "{" in e.fmt, key
 
 
@@ -71,3 +71,13 @@ def test_markers_are_filled_from_a_command(rn, monkeypatch, tmp_path):
                                  "<!--n:machine-->m<!--/n-->.\n"
     readme.write_text("<!--n:nosuchkey-->1<!--/n-->")
     assert rn.main([str(readme)]) == 2
+
+
+def test_a_reports_summary_table_is_read(rn, tmp_path):
+    # blind_evaluate's report layout: the first table with a "named right" column, up to its "all" row
+    p = tmp_path / "r.md"
+    p.write_text("# t\n\n| noise | n | named right | fraction | false alarms | misses | failed |\n| --- | --- | --- | --- "
+                 "| --- | --- | --- |\n| 0.1 % | 21 | 16 | 76 % | 1 | 4 | 0 |\n| all | 21 | 16 | 76 % | 1 | 4 | 0 |\n\n"
+                 "| noise | misses | x |\n| all | 9 | 9 |\n")
+    s = rn.read_report(p)["summary"]
+    assert s["0.1 %"] == {"n": 21, "right": 16, "false_alarms": 1, "misses": 4, "failed": 0} and set(s) == {"0.1 %", "all"}

@@ -130,3 +130,27 @@ def test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node(tmp_pa
     assert rest["beside_other"]["left_out"].startswith("the slowest node")  # the output says what was left out
     assert d["verdict"]["effect"] != "restitution_velocity", d["verdict"]["explanation"]
     assert d["verdict"]["effect"] in ("clearance_asymmetry", "unexplained")
+
+
+def test_a_drag_and_a_restitution_curve_are_told_apart_and_the_drag_simulated_with_its_own_law(tmp_path):
+    """Seed 4851 of the spent held-out half 4789-4913 (accelerometer, 0.3 %, third rig; the simulator's
+    drag viscous, c / (m omega) 0.115, restitution 0.761): a 2-node restitution curve alone takes up half
+    the impact law's misfit and had been named. Fitted together (rivals.ImpactLawPair), the drag adds beside
+    the curve and the curve nothing beside the drag. Simulated, the drag goes with the impact law refitted on
+    its dragged flights: the baseline's chi took up the flights' slowing (0.65), and with it the drag
+    quenched the motion to a fifth of the recording's amplitude."""
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 4851)
+    assert truth["label"] == "secondary_friction"
+    d = diagnose(load_recording(csv, rig))
+    cands = {c["effect"]: c for c in d["candidates"]}
+    b = cands["secondary_friction"]["beside_other"]
+    assert b["other"] == "restitution_velocity" and b["delta_bic"] > 10 >= b["other_delta_bic"]
+    assert d["verdict"]["effect"] == "secondary_friction"
+    assert abs(cands["secondary_friction"]["params"]["c_over_m_omega"] / truth["strength"] - 1) < 0.25
+    sim = d["simulation_check"]
+    aug, base = sim["augmented"], sim["baseline"]
+    assert aug["rm_chi_from"] == "refitted on the dragged flights"
+    e_true = truth["true"]["e"]
+    assert abs(aug["chi"] - e_true) < 0.5 * abs(base["chi"] - e_true)  # the dragged flights' law is nearer the truth
+    rec = sim["recording"]["cycle_amplitude_m"]
+    assert 0.7 < aug["cycle_amplitude_m"] / rec < 1.5
