@@ -233,34 +233,48 @@ def candidate_restitution(ctx: Ctx):
         if np.any(np.diff(nodes) <= 0):
             break
         res = _curve_fit(ctx, nodes)
-        if res is not None and _node_restitutions(res)[0] > 1:
-            # no passive impact returns energy: a slowest node above 1 is the bias of the slowest impacts'
-            # shared flight error (clean recordings of the tune halves read 1.3-3.5 there), not a restitution,
-            # and a curve whose gain rests on it takes up another effect (the spent held-out bc4895, a
-            # friction at 1 %: 1.57 +- 0.22 at 0.28 m/s, 0.38 at 1.13, named). The curve is constant below
-            # its second node instead
-            nodes = nodes[1:]
-            res = _curve_fit(ctx, nodes) if len(nodes) >= 2 else None
-        if res is not None and len(nodes) not in fits:
-            fits[len(nodes)] = (nodes, res)
+        if res is not None:
+            fits[n] = (nodes, res)
     if not fits:
-        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
-                    note="every curve the impacts allow needs a restitution above 1 at its slowest node, and "
-                         "constant below its second node it is one restitution: no speed dependence to fit")
+        return None
     # the curve the BIC prefers among those that are restitution laws (the checks in _restitution_law): with
     # nodes at close quantiles of the impact speeds, a curve of more nodes can turn a cliff between two of them
     # while a curve of fewer is a law that takes up the same misfit (the blind tune half's bc120, a power law:
     # its 4-node curve fell 0.70 -> 0.64 between 1.14 and 1.18 m/s, and the clearance was named alone)
     first = None
     for n in sorted(fits, key=lambda m: _restitution_bic(fits[m][1], m)):
-        out = _restitution_law(ctx, *fits[n], n)
+        out = _without_slowest_above_one(ctx, *fits[n], n)
         if out["group"] is not None:
             if first is not None:  # say which curve was set aside, and why
-                out["note"] = (f"the {first['params']['nodes']}-node curve the BIC prefers {first['why']}: it is "
-                               f"not a restitution law; the {n}-node curve is one")
+                out["note"] = "; ".join([f"the {first['params']['nodes']}-node curve the BIC prefers {first['why']}: it "
+                                         f"is not a restitution law; the {out['params']['nodes']}-node curve is one"]
+                                        + ([out["note"]] if out.get("note") else []))
             return out
         first = first or out
     return first
+
+
+def _without_slowest_above_one(ctx: Ctx, nodes, res, n):
+    """_restitution_law of the n-node curve, judged without its slowest node where that node reads above 1:
+    no passive impact returns energy, so there it is the bias of the slowest impacts' shared flight error
+    (clean recordings of the tune halves read 1.3-3.5), not a restitution, and a curve whose gain rests on it
+    takes up another effect (the spent held-out bc4895, a friction at 1 %: 1.57 +- 0.22 at 0.28 m/s, 0.38 at
+    1.13 m/s, named). The curve is then constant below its second node; with two nodes, it is one
+    restitution: no law."""
+    if _node_restitutions(res)[0] <= 1:
+        return _restitution_law(ctx, nodes, res, n)
+    why = f"needs a restitution of {_node_restitutions(res)[0]:.3g} at its slowest node ({nodes[0]:.3g} m/s)"
+    rest = _curve_fit(ctx, nodes[1:]) if n > 2 else None
+    if rest is None:
+        return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0, why=why + ", and without it "
+                    "is one restitution", note=f"the curve that fits {why}, and without that node it is one "
+                    "restitution: it is not a restitution law")
+    out = _restitution_law(ctx, nodes[1:], rest, n - 1)
+    if out["group"] is not None:
+        out["note"] = f"the {n}-node curve {why}: that node is left out, the curve constant below its second node"
+    else:  # (the curve judged is the n-node one without that node)
+        out["why"] += f" (the {n}-node curve without its slowest node, which {why.replace('needs', 'needed')})"
+    return out
 
 
 def _restitution_law(ctx: Ctx, nodes, res, n):

@@ -231,6 +231,8 @@ def one_or_other(ctx: Ctx, pair, wg):
     pick = max(beside, key=beside.get)
     told = told_apart(beside[pick], beside[rival[pick]])
     for c in pair:
+        if c.get("beside_other"):  # compared with another rival before: kept, the latest in beside_other
+            c.setdefault("beside_earlier", []).append(c["beside_other"])
         c["beside_other"] = {"other": rival[c["effect"]], "delta_bic": beside[c["effect"]],
                              "other_delta_bic": beside[rival[c["effect"]]], "named": told and c["effect"] == pick,
                              "outlier_impacts_left_out": n_out,

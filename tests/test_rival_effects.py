@@ -47,8 +47,11 @@ def test_a_guides_drag_adds_beside_a_clearance_that_also_takes_it_up(tmp_path):
     cands = {c["effect"]: c for c in d["candidates"]}
     assert d["verdict"]["effect"] == "secondary_friction"
     assert cands["clearance_asymmetry"]["accepted"]
-    b = cands["secondary_friction"]["beside_other"]
-    assert b["other"] == "clearance_asymmetry" and b["delta_bic"] > 10 >= b["other_delta_bic"]
+    drag = cands["secondary_friction"]
+    # (a restitution curve takes it up too: the drag is fitted beside each rival, the comparisons all kept)
+    b = next(x for x in [drag["beside_other"]] + drag.get("beside_earlier", []) if x["other"] == "clearance_asymmetry")
+    assert b["delta_bic"] > 10 >= b["other_delta_bic"]
+    assert cands["clearance_asymmetry"]["beside_other"]["named"] is False
 
 
 @pytest.mark.parametrize("seed", [2028, 60])
@@ -120,16 +123,20 @@ def test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node(tmp_pa
     """Blind tune seed 2082: the clearance 20 % short of the sheet's (0.1 % noise, displacement). Alone, a
     3-node restitution curve (slowest node 1.28) and the clearance each take up the misfit; fitted together
     with the slowest node, the curve added Delta BIC 129 beside the clearance, which added 1 beside it, and
-    the restitution was named (a false alarm). Without that node the two cannot be told apart: the verdict
-    names no restitution."""
+    the restitution was named (a false alarm). The curve is judged without that node (constant below its
+    second node), and fitted together over the impacts no fit calls an outlier, the clearance adds beside
+    the curve and the curve nothing beside it: the clearance is named, to 1 % of the truth's ratio."""
     csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 2082)
     assert truth["label"] == "clearance_asymmetry"
     d = diagnose(load_recording(csv, rig))
-    rest = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
-    assert rest["params"]["chi_node1"] > 1
-    assert rest["beside_other"]["left_out"].startswith("the slowest node")  # the output says what was left out
-    assert d["verdict"]["effect"] != "restitution_velocity", d["verdict"]["explanation"]
-    assert d["verdict"]["effect"] in ("clearance_asymmetry", "unexplained")
+    cands = {c["effect"]: c for c in d["candidates"]}
+    rest = cands["restitution_velocity"]
+    assert rest["params"]["chi_node1"] <= 1 and "slowest node" in rest["note"]  # the output says what was left out
+    b = cands["clearance_asymmetry"]["beside_other"]
+    assert b["other"] == "restitution_velocity" and b["delta_bic"] > 10 >= b["other_delta_bic"]
+    assert d["verdict"]["effect"] == "clearance_asymmetry", d["verdict"]["explanation"]
+    ratio = truth["true"]["d"] / sheet["clearance_m"]
+    assert abs(cands["clearance_asymmetry"]["params"]["clearance_over_sheet"] / ratio - 1) < 0.01
 
 
 def test_a_drag_and_a_restitution_curve_are_told_apart_and_the_drag_simulated_with_its_own_law(tmp_path):
