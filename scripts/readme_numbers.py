@@ -431,9 +431,8 @@ REGISTRY = {
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
     # the held-out half 4663-4787, scored once with 00efb34: its report (docs/heldout-4662-report.md)
-    **{f"prev4662_{tag}_{what}": Entry(("report", "docs/heldout-4662-report.md"), ("summary", level, key), "{:d}")
-       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
-       for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
+    **{f"prev4662_all_{what}": Entry(("report", "docs/heldout-4662-report.md"), ("summary", "all", key), "{:d}")
+       for what, key in (("right", "right"), ("fa", "false_alarms"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
        for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654, 3780, 3906, 4032, 4158, 4284, 4410, 4536) for tag, level in (("all", "all"),)
