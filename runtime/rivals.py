@@ -58,10 +58,6 @@ def best_clearance_scale(chi2):
     return (float(opt.x), float(opt.fun)) if opt.fun < vals[j] else (float(grid[j]), vals[j])
 
 
-# the impact-law effects a rival pair can hold, and the free parameters each brings: a clearance its scale, a
-# guide's drag its dry and viscous coefficients (from the drag candidate's), a restitution curve its nodes'
-# values (linear: impact_law_residuals fits them)
-IMPACT_LAW_RIVALS = ("clearance_asymmetry", "restitution_velocity", "secondary_friction")
 # the share of impacts each fit may call outliers, left out of every fit of the pair: a flight across a missed
 # impact, or a reconstruction the wrong clearance keeps in, shows in a few impacts, missing physics in many
 # (as the misfit leaves out its worst 2 %); one such impact, z 17 beside a clearance, had a curve's fastest
@@ -92,7 +88,9 @@ def _impact_z2(ctx: Ctx, q=1.0, drag=None, curve=None):
 class ImpactLawPair:
     """A rival pair's laws fitted alone and together on the impact law: `fit(effects, keep)` gives the
     least chi^2 with those effects' parameters free (the others at the baseline's), over the impacts `keep`,
-    and each impact's z^2 there."""
+    and each impact's z^2 there. Each effect brings its own free parameters: a clearance its scale, a guide's
+    drag its dry and viscous coefficients (from the drag candidate's, its form kept), a restitution curve its
+    nodes' values (linear: impact_law_residuals fits them)."""
 
     def __init__(self, ctx: Ctx, pair):
         from .candidate_forms import node_weights
