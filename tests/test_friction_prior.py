@@ -48,7 +48,6 @@ def test_prior_rows_give_the_gaussian_combination_of_fit_and_sheet():
     assert wf.fit()[0][blk] == pytest.approx(free, rel=1e-4)
 
 
-@pytest.mark.xfail(strict=True, reason=bc.RECORDING_CHANGED + "; seed 2102: verdict none (largest misfit 1.51 x what clean recordings show), the spring missed")
 def test_an_even_spring_law_is_named_with_the_sheets_friction(tmp_path, capsys):
     """Blind tune seed 2102 (accelerometer, 0.3 %; the simulator's spring k (x + q x^2/L + r x^4/L^3),
     q 0.118): on a near-harmonic motion u^2 and u'^2 are both a constant and a second harmonic, so fitted
