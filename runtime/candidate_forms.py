@@ -261,9 +261,10 @@ def _without_slowest_above_one(ctx: Ctx, nodes, res, n):
     takes up another effect (the spent held-out bc4895, a friction at 1 %: 1.57 +- 0.22 at 0.28 m/s, 0.38 at
     1.13 m/s, named). The curve is then constant below its second node; with two nodes, it is one
     restitution: no law."""
-    if _node_restitutions(res)[0] <= 1:
+    slowest = _node_restitutions(res)[0]
+    if slowest <= 1:
         return _restitution_law(ctx, nodes, res, n)
-    why = f"needs a restitution of {_node_restitutions(res)[0]:.3g} at its slowest node ({nodes[0]:.3g} m/s)"
+    why = f"needs a restitution of {slowest:.3g} at its slowest node ({nodes[0]:.3g} m/s)"
     rest = _curve_fit(ctx, nodes[1:]) if n > 2 else None
     if rest is None:
         return dict(group=None, k=n - 1, params={"nodes": n}, errors={}, cv_gain=0.0, why=why + ", and without it "

@@ -65,14 +65,14 @@ def best_clearance_scale(chi2):
 PAIR_OUTLIERS = 0.02
 
 
-def _impact_z2(ctx: Ctx, q=1.0, drag=None, curve=None):
+def _impact_z2(ctx: Ctx, baseline, q=1.0, drag=None, curve=None):
     """Each impact's capped z^2 (its two residuals' sum, as the verdict caps them) in the impact law with
     the clearance scaled by q, the guide dragged (`drag`: mu, c_over_m_omega) and the restitution a curve
-    (`curve`: columns of the approach velocities), on the baseline's impacts, flights and errors; None
-    where the flights give no law on those impacts."""
+    (`curve`: columns of the approach velocities), on the baseline's flights, impacts and errors
+    (`baseline`: ok, only, sigma); None where the flights give no law on those impacts."""
     from .guide_drag import dragged_flights
 
-    ok0, only0, sig0 = ctx.flights()[2], ctx.il[5], ctx.il[1]
+    ok0, only0, sig0 = baseline
     if drag:
         fl = dragged_flights(ctx, drag.get("mu", 0.0), clearance_scale=q, ok=ok0, c=drag.get("c_over_m_omega", 0.0))
     else:
@@ -97,6 +97,7 @@ class ImpactLawPair:
         from .guide_drag import MAX_VISCOUS_DRAG
 
         self.ctx = ctx
+        self.baseline = (ctx.flights()[2], ctx.il[5], ctx.il[1])  # every fit on the baseline's flights and impacts
         self.curve = self.drag0 = None
         for c in pair:
             if c["effect"] == "restitution_velocity":
@@ -114,15 +115,17 @@ class ImpactLawPair:
         p = list(p)
         q = p.pop(0) if "clearance_asymmetry" in effects else 1.0
         drag = dict(zip(self.drag_keys, p)) if "secondary_friction" in effects else None
-        return _impact_z2(self.ctx, q, drag, self.curve if "restitution_velocity" in effects else None)
+        return _impact_z2(self.ctx, self.baseline, q, drag, self.curve if "restitution_velocity" in effects else None)
 
     def fit(self, effects, keep=None):
         """(chi^2, each impact's z^2) at the least chi^2 over `keep` with `effects` free."""
         from scipy.optimize import minimize
 
-        def chi2(p):
-            z = self.z2(effects, p)
+        def total(z):
             return 1e300 if z is None else float(np.sum(z if keep is None else z[keep]))
+
+        def chi2(p):
+            return total(self.z2(effects, p))
 
         clearance, drag = "clearance_asymmetry" in effects, "secondary_friction" in effects
         if not drag:
@@ -137,12 +140,13 @@ class ImpactLawPair:
             starts = [np.r_[[1.0] * clearance, self.drag0]]
             if clearance:  # and from the clearance alone's best, without drag
                 starts.append(np.r_[best_clearance_scale(lambda q: chi2(np.r_[q, 0.0 * self.drag0]))[0], 0.0 * self.drag0])
-            best = min(starts, key=chi2)
+            tried = list(starts)
             for s in starts:
                 r = minimize(lambda p: chi2(clip(p)), s, method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"eps": 1e-4})
-                if chi2(clip(r.x)) < chi2(best):
-                    best = clip(r.x)
-        return chi2(best), self.z2(effects, best)
+                tried.append(clip(r.x))
+            best = min(tried, key=chi2)  # (a start kept where the search found no better)
+        z = self.z2(effects, best)
+        return total(z), z
 
     def compared(self, names):
         """The chi^2 of the baseline, each of `names` alone and both (dict: base, each name, joint), over the
