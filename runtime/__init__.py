@@ -2,8 +2,10 @@
 
 numba's on-disk cache keys a function on its own source file only: a kernel that calls a changed
 function in another file would load stale machine code. So the cache lives in a folder named by a
-hash of all runtime/ and generated/ sources; any change to either starts a fresh cache. A
-NUMBA_CACHE_DIR set by the user is respected.
+hash of all runtime/ and generated/ sources; any change to either starts a fresh cache. The hash
+includes the name the package is imported under: cached functions refer to their modules by name, and
+the same files imported as another package (a copy on sys.path) would find entries they cannot load.
+A NUMBA_CACHE_DIR set by the user is respected.
 """
 import hashlib
 import os
@@ -11,7 +13,7 @@ from pathlib import Path
 
 
 def _cache_dir():
-    h = hashlib.sha256()
+    h = hashlib.sha256(__name__.encode())
     here = Path(__file__).resolve().parent
     for folder in (here, here.parent / "generated"):
         for f in sorted(folder.glob("*.py")):

@@ -270,8 +270,12 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     x, spikes = despike(x, omega_rig, dt, keep_kinks=rec.rig.has_damper)
     # the slow part's spline fit leaves the ends of an integrated recording less exact
     ends = (t - t[0] < 4 * period) | (t[-1] - t < 4 * period) if accel else np.zeros(len(t), bool)
-    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes),
-                                                                 kinks=rec.rig.has_damper)
+    # without a damper no sample is near an impact: every one serves the long fit below the cubic's band,
+    # which then measures what the cubic's band would leave to a shape's extrapolation (blind tune halves'
+    # sensors without a damper: a low-pass's sigma from 0.73 to 0.98 of the true one, an AR(1)'s 0.95 to 0.99)
+    clear = None if rec.rig.has_damper else np.zeros(len(t), bool)
+    noise = acceleration_noise(rec) if accel else estimate_noise(x, period, dt, spikes=len(spikes), exclude=clear,
+                                                                 kinks=rec.rig.has_damper, long_fit=clear is not None)
     sigma_x = max(noise.sigma, 1e-15)
     log(f"noise: {noise.kind}, sigma {sigma_x:.3g} m, correlation {noise.tau:.2f} samples")
     if not accel:  # a displacement's velocity is smoothed

@@ -111,7 +111,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     if ctx.null is not None:  # asked for by the verdict (runtime/null_model.py)
         baseline["null_model"] = {"replicates": ctx.null["replicates"], "impacts": ctx.null["impacts"],
                                   "friction_law": ctx.null["friction_law"], "notes": ctx.null["notes"],
-                                  "floors": {k: null_model.floor(ctx.null, k) for k in ctx.groups}}
+                                  "floors": {k: null_model.floor(ctx.null, k) for k in ctx.groups},
+                                  "structure_floor": null_model.structure_floor(ctx.null)}
     out = {"verdict": verdict, "baseline": baseline, "candidates": cands, "mismatch": mismatch,
            "detection_limits": verdict["detection_limits"],
            "recording": rec.path, "warnings": warnings}

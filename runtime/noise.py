@@ -164,6 +164,13 @@ MAX_SHAPE_ERROR = 0.3  # RMS of log-spectrum misfit: above it no shape describes
 MAX_PHI = 0.95  # AR(1) shapes up to this: a larger phi puts most of the variance where nothing is measured
 
 
+def _ar1_phi_at_knee(fk):
+    """The AR(1) coefficient whose spectrum 1 / (1 - 2 phi cos 2 pi f + phi^2) is at half its peak at
+    f = fk (cycles per sample): (1 - phi)^2 = 4 phi sin^2(pi fk)."""
+    s = math.sin(math.pi * fk)
+    return float((1 + 2 * s * s) - 2 * s * math.sqrt(1 + s * s))
+
+
 def noise_shape(f, Pn, ok):
     """The noise spectrum on f (cycles per sample) from its measured part Pn[ok]: the best, in log
     spectrum, of white, AR(1) (phi <= MAX_PHI) and Butterworth low-pass (orders 1-3, digital:
@@ -178,14 +185,16 @@ def noise_shape(f, Pn, ok):
     y = np.log(Pn[ok])
     th = 2 * np.pi * f
     tan = np.tan(np.minimum(th, np.pi - 1e-9) / 2)
+    # a knee far below the measured band would leave its level undetermined (any lower knee with a
+    # higher level fits the same tail): knees from a third of the band's lowest frequency up, for the
+    # low-pass and the AR(1) alike (an AR(1)'s half-power frequency is (1 - phi) / (2 pi sqrt(phi)))
+    f_lo = float(f[np.argmax(ok)])
+    knee_lo = max(0.005, f_lo / 3)
     # (shape, at the family's edge): the largest phi, or a low-pass knee at the lowest allowed
-    phis = np.linspace(0.02, MAX_PHI, 49)
+    phis = np.linspace(0.02, min(MAX_PHI, _ar1_phi_at_knee(knee_lo)), 49)
     shapes = [(np.ones_like(f), False)]
     shapes += [(1.0 / (1 - 2 * phi * np.cos(th) + phi**2), phi == phis[-1]) for phi in phis]
-    # a knee far below the measured band would leave its level undetermined (any lower knee with a
-    # higher level fits the same tail): knees from a third of the band's lowest frequency up
-    f_lo = float(f[np.argmax(ok)])
-    knees = np.geomspace(max(0.005, f_lo / 3), 0.45, 60)
+    knees = np.geomspace(knee_lo, 0.45, 60)
     shapes += [(1.0 / (1 + (tan / math.tan(math.pi * fc)) ** (2 * n)), fc == knees[0]) for n in (1, 2, 3)
                for fc in knees]
     best, best_err, edge = None, MAX_SHAPE_ERROR, False
@@ -251,7 +260,7 @@ def _residual_spectrum(x, m, degree, exclude, f, need_clear=False):
     return r, good, np.where(ok, Pr / np.maximum(gain, 1e-12), 0.0), gain
 
 
-def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False):
+def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False, long_fit=False):
     """The noise's autocorrelation from the residual of a local cubic fit over a sixteenth of a period
     (the motion's curvature is followed to far below any sensor's noise there), robust to impacts.
 
@@ -260,8 +269,8 @@ def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False):
     continued below the band then (noise_shape), only its level: an impact taken for noise would raise
     the noise estimate and hide the impacts that would correct it.
 
-    exclude (the impacts, once detected): where the cubic's band leaves the level below it only a lower
-    bound, the spectrum is also measured further down, by a quintic over a fifth of a period on the
+    exclude (the impacts, once detected; none at all without a damper): where the cubic's band leaves the
+    level below it only a lower bound (or always, with long_fit), the spectrum is also measured further down, by a quintic over a fifth of a period on the
     samples whose fit reaches no impact; a sensor's low-pass knee between the two bands is then seen,
     not guessed (on the blind tune halves' displacement recordings, knees at 70-150 Hz had left sigma
     at 0.2-0.55 of the true one, and only a lower bound).
@@ -280,7 +289,7 @@ def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False):
     ok = gain > 0.5
     shape, edge, slope = _shape_below(f, Pn, ok, kinks)
     steep = _steeper(slope, STEEP)
-    if (_steeper(slope, STEEP_BELOW) or edge) and exclude is not None:  # (with kinks: no slope, no edge)
+    if (long_fit or _steeper(slope, STEEP_BELOW) or edge) and exclude is not None:  # (with kinks: no slope, no edge)
         # the cubic's band may leave the level below it a lower bound: measure further down, between impacts
         m_long = odd(LONG_PERIODS * period / dt, lo=m + 2)
         _, good_long, Pn_long, gain_long = _residual_spectrum(x, m_long, LONG_DEGREE, exclude, f, need_clear=True)

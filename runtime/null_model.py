@@ -118,11 +118,13 @@ def replicates(ctx, k=REPLICATES, seed=2024):
 
 
 def null_statistics(ctx, k=REPLICATES, log=lambda m: None) -> dict:
-    """Each group's misfit on k replicates calibrated the same way. Replicates that fail are counted in
-    `notes`, not hidden."""
+    """Each group's misfit on k replicates calibrated the same way, and the share of their free-flight
+    residual the sparse regression explains (`structure`). Replicates that fail are counted in `notes`,
+    not hidden."""
     from .baseline import build_context
+    from .misfit_location import sparse_residual
 
-    groups, impacts, notes = {}, [], []
+    groups, impacts, notes, structure = {}, [], [], []
     laws = set()
     for j, (rec, status, law) in enumerate(replicates(ctx, k)):
         laws.add(law)
@@ -136,10 +138,20 @@ def null_statistics(ctx, k=REPLICATES, log=lambda m: None) -> dict:
         impacts.append(0 if c.imp is None else int(len(c.imp.t)))
         for name, g in c.groups.items():
             groups.setdefault(name, []).append(g.misfit)
+        if "free_flight" in c.groups:
+            structure.append(sparse_residual(c)["explained_fraction"])
     log("null model: " + ", ".join(f"{n} misfit {np.median(v):.2f}" for n, v in groups.items())
         + f" ({len(impacts)} replicates)")
     return {"replicates": len(impacts), "friction_law": sorted(laws), "groups": groups, "impacts": impacts,
-            "notes": notes}
+            "notes": notes, "structure": structure}
+
+
+def structure_floor(null):
+    """The largest share of the free-flight residual that the sparse regression on (u, u') explains on the
+    replicates (misfit_location.sparse_residual): what noise alone, at this recording's windows and noise
+    shape, lets the regression pick up. None without replicates."""
+    v = (null or {}).get("structure")
+    return float(max(v)) if v else None
 
 
 def floor(null, group):

@@ -45,6 +45,17 @@ UNEXPLAINED = 1.0
 # ... and only past this many times the misfit the baseline's own simulations show when diagnosed the
 # same way (runtime/null_model.py; the largest ratio the tune half's 21 clean recordings reach is 2.69)
 NULL_UNEXPLAINED = 3.0
+# ... and only where features of (u, u') explain more of the free-flight residual than this many times the
+# most they explain on those simulations (misfit_location.sparse_residual; null_model.structure_floor): a
+# left-out force of the state is a share of order one (the tune halves' unexplained stick-slip, bc100:
+# 0.49 against replicates' 0.011 at most; the measured sliding runs 0.40-0.84), noise the sparse
+# regression's few terms over hundreds of windows (replicates 0.002-0.011)
+NOISE_STRUCTURE = 3.0
+# ... a comparison that holds where the simulations' residual is their noise: where features explain more
+# than this share of it, the calibration itself leaves a law of the motion behind on its own simulations
+# (the measured sliding runs k168Nm_v4300, k168Nm_v1100: 0.76, 0.92; k1002Nm_v4300's 0.019), and the
+# share tells nothing about the recording's noise
+NOISE_ONLY_STRUCTURE = 0.1
 
 
 MIN_VISIBLE = 0.5  # a damper rig whose model impacts are mostly below the noise: flights cannot be rebuilt
@@ -274,6 +285,21 @@ def _noise_undetermined(ctx: Ctx, wg):
             "rms_after": wg.rms, "units": units(wg.name), "noise_level_undetermined": True}
 
 
+def _noise_understated(ctx: Ctx, wg, structure, floor_share):
+    # physics left out of the free flight is a force of the state (or of time): a residual that features of
+    # (u, u') explain no better than they explain the noise of the baseline's own simulations is noise
+    # the estimate understated (its level below the band the motion leaves measurable), not missing physics
+    share = structure["explained_fraction"]
+    return {"effect": "none", "explanation": f"the paper's model misfits ({wg.name}: {wg.misfit:.2f} x noise), but "
+            f"features of (u, u') explain {share * 100:.1f} % of the residual, no more than "
+            f"{NOISE_STRUCTURE:g} x the {floor_share * 100:.1f} % they explain in the baseline's own simulations "
+            f"with noise added: the residual has no structure of the motion, so it is measurement noise whose "
+            f"level (sigma {ctx.noise.sigma:.3g} m) the estimate understates, about {wg.misfit:.1f} x in this "
+            "group; the detection limits assume the estimate and are optimistic by as much",
+            "group": wg.name, "rms_before": wg.rms, "rms_after": wg.rms, "units": units(wg.name),
+            "structure": structure, "noise_level_understated": True}
+
+
 def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
@@ -395,6 +421,10 @@ def decide(ctx: Ctx, cands, mismatch):
                 f"ratio {ratios[nm]:.2f} <= {NULL_UNEXPLAINED}); no candidate is needed",
                 "group": nm, "rms_before": g.rms, "rms_after": g.rms, "units": units(nm)}, None
     structure = sparse_residual(ctx)
+    floor_share = null_model.structure_floor(ctx.null)
+    if (wg.name == "free_flight" and floor_share is not None and floor_share <= NOISE_ONLY_STRUCTURE
+            and structure["explained_fraction"] <= NOISE_STRUCTURE * floor_share):
+        return _noise_understated(ctx, wg, structure, floor_share), None
     terms = ", ".join(f"{t['coefficient']:+.3g} {t['feature']}" for t in structure["terms"]) or "no dominant term"
     partial = [c for c in cands if c.get("applicable") and c["delta_bic"] > DELTA_BIC and c["cv_gain"] > MIN_CV_GAIN]
     part = ""
