@@ -236,9 +236,12 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # a stick fit whose stuck phases hold the sheet's belt speed is named by the gain rules alone: the belt
     # speed, fitted, is the evidence, which no clean recording's fit gives (STICK_BELT_AGREES), while the
     # stick model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained,
-    # 7 % held out, 29 % of the excess misfit explained). On a damper rig only, where it was chosen: without
-    # one the misfit and explained rules still hold (the sliding runs' stick fits gain 22-31 %)
-    if (eid == "stick_slip" and ctx.rec.rig.has_damper and belt_speed_agrees(res["params"])
+    # 7 % held out, 29 % of the excess misfit explained). First chosen on damper rigs; on rigs without one too:
+    # the tune halves' bc100 (fitted 0.998 x the sheet, 64 % explained) was `unexplained`, and the measured
+    # sliding runs, whose stick fits gain 22-55 %, fit belt speeds 0.91-1.14 x their sheets', none within 4 %;
+    # on the tune halves and the spent held-out half 4915-5039 no recording but a stick-slip fits a belt
+    # speed within 4 % of the sheet's
+    if (eid == "stick_slip" and belt_speed_agrees(res["params"])
             and dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN):
         accepted = True
     lr = res.get("shape_lr_cv")

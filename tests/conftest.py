@@ -27,6 +27,7 @@ SLOW = {  # node id: seconds
     "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[2028]": 33,
     "test_accelerometer_free_flight.py::test_a_detection_without_a_jump_is_not_taken_for_a_spike": 33,
     "test_stick_phases.py::test_stick_fraction_is_the_simulators[100]": 29,
+    "test_stick_phases.py::test_sticking_confirmed_by_the_belt_speed_is_named_without_a_damper": 30,
     "test_gap_search.py::test_at_ordinary_noise_the_gaps_give_impacts_and_almost_nothing_else": 28,
     "test_accelerometer_free_flight.py::test_free_flight_windows_hold_no_impact_and_omega_is_the_rigs": 25,
     "test_rival_effects.py::test_a_viscous_drag_is_fitted_as_one[60]": 24,

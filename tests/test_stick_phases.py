@@ -44,3 +44,18 @@ def test_accelerometer_stick_slip_with_a_damper_is_named(tmp_path):
     assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
     p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
     assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.002)
+
+
+def test_sticking_confirmed_by_the_belt_speed_is_named_without_a_damper(tmp_path):
+    """Seed 100 (displacement, 1 % white noise, no damper): the stick fit holds the simulator's belt speed
+    (to 4 %), yet its simple release law leaves about a third of the excess misfit; the belt speed is the
+    evidence (runtime/verdict.py), so the verdict is stick_slip, with a damper or without (it was
+    `unexplained` while that rule held on damper rigs only)."""
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed=100)
+    assert truth["label"] == "stick_slip" and not sheet.get("secondary_mass_kg")
+    d = diagnose(load_recording(csv, rig))
+    assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
+    p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+    assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.04)  # the simulator's belt
