@@ -240,12 +240,15 @@ def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56, damper=True):
 
 def test_a_stick_fit_at_the_sheets_belt_speed_is_named_by_the_gain_rules_alone():
     """Tune bc2066's stick fit (11 % gained, 7 % held out, its belt speed 0.994 x the sheet's) explains less
-    than MIN_EXPLAINED of the excess misfit: accepted all the same, the belt speed being the evidence; not
-    at 0.45 x the sheet's (a clean recording's fit), nor below MIN_GAIN or MIN_CV_GAIN, nor without a damper
-    (the measured sliding runs' stick fits gain 22-31 % within 14 % of the belt's speed)."""
+    than MIN_EXPLAINED of the excess misfit: accepted all the same, the belt speed being the evidence, with
+    a damper or without (tune bc100); not at 0.45 x the sheet's (a clean recording's fit), nor at the measured
+    sliding runs' 0.906-1.135 x (k1002Nm_v4300, k168Nm_v1100; their stick fits gain 22-55 %), nor below
+    MIN_GAIN or MIN_CV_GAIN."""
     c = _stick_scored(0.994)
     assert c["explained"] < verdict.MIN_EXPLAINED and c["accepted"]
-    assert not _stick_scored(0.994, damper=False)["accepted"]
+    assert _stick_scored(0.994, damper=False)["accepted"]
+    for sliding in (0.906, 1.063, 1.135):
+        assert not _stick_scored(sliding, gain=0.31, cv_gain=0.21, damper=False)["accepted"]
     assert not _stick_scored(0.45)["accepted"]
     assert not _stick_scored(0.994, gain=0.08)["accepted"]
     assert not _stick_scored(0.994, cv_gain=0.04)["accepted"]
