@@ -270,10 +270,10 @@ def estimate_noise(x, period, dt, spikes=0, exclude=None, kinks=False, long_fit=
     the noise estimate and hide the impacts that would correct it.
 
     exclude (the impacts, once detected; none at all without a damper): where the cubic's band leaves the
-    level below it only a lower bound (or always, with long_fit), the spectrum is also measured further down, by a quintic over a fifth of a period on the
-    samples whose fit reaches no impact; a sensor's low-pass knee between the two bands is then seen,
-    not guessed (on the blind tune halves' displacement recordings, knees at 70-150 Hz had left sigma
-    at 0.2-0.55 of the true one, and only a lower bound).
+    level below it only a lower bound (or always, with long_fit), the spectrum is also measured further
+    down, by a quintic over a fifth of a period on the samples whose fit reaches no impact; a sensor's
+    low-pass knee between the two bands is then seen, not guessed (on the blind tune halves' displacement
+    recordings, knees at 70-150 Hz had left sigma at 0.2-0.55 of the true one, and only a lower bound).
 
     The fit's own imprint on the residual, r = (1 - S) e, is inverted: the residual's autocovariance
     is the noise's convolved with the autocorrelation of the filter (1 - S), a linear system in the

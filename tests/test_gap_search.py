@@ -24,15 +24,17 @@ def _matched(times, true_t, tol=2e-3):
 
 def test_dense_impacts_missed_by_the_local_windows_are_found_in_the_gaps(tmp_path):
     """Blind seed 2058 (0.1 % noise, three rigid impacts a period): the local windows miss one impact in
-    ten, each of about a tenth of a metre per second, because a neighbour's jump holds the window's
-    maximum; between the found impacts the flight model finds most of them, and nothing that is not one."""
+    ten to thirteen, each of about a tenth of a metre per second, because a neighbour's jump holds the
+    window's maximum (7.7 % since 93be7f2, whose noise estimate is 1.09 x the true sigma where it was
+    1.37 x: 10 % before); between the found impacts the flight model finds most of them, and nothing that
+    is not one."""
     rec, true = _truth_and_context(tmp_path, 2058)
     big = true[np.abs(true[:, 1]) > 0.05, 0]
     first = build_context(rec, _gap_found=[])  # the first pass alone
     ctx = build_context(rec)
     missed_first = ~_matched(big, first.imp.t)
     missed_now = ~_matched(big, ctx.imp.t)
-    assert missed_first.mean() > 0.08, missed_first.mean()
+    assert missed_first.mean() > 0.05, missed_first.mean()  # the premise: the first pass leaves some to find
     assert missed_now.sum() < 0.5 * missed_first.sum(), (missed_now.sum(), missed_first.sum())
     added = np.setdiff1d(np.round(ctx.imp.t, 6), np.round(first.imp.t, 6))
     assert len(added) >= 0.5 * missed_first.sum()
