@@ -430,6 +430,10 @@ REGISTRY = {
     **{f"rep4788_{tag}_{what}": Entry(("file", "docs/heldout-4788-scores.json"), ("summary", level, key), "{:d}")
        for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
        for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
+    # a second fresh half scored once with the held-out half's methods (a replicate: docs/heldout-5166-scores.json)
+    **{f"rep5166_{tag}_{what}": Entry(("file", "docs/heldout-5166-scores.json"), ("summary", level, key), "{:d}")
+       for tag, level in (("01", "0.1 %"), ("03", "0.3 %"), ("1", "1 %"), ("all", "all"))
+       for what, key in (("n", "n"), ("right", "right"), ("fa", "false_alarms"))},
     # the held-out half 4663-4787, scored once with 00efb34: its report (docs/heldout-4662-report.md)
     **{f"prev4662_all_{what}": Entry(("report", "docs/heldout-4662-report.md"), ("summary", "all", key), "{:d}")
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
