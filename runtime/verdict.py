@@ -47,9 +47,10 @@ UNEXPLAINED = 1.0
 NULL_UNEXPLAINED = 3.0
 # ... and only where features of (u, u') explain more of the free-flight residual than this many times the
 # most they explain on those simulations (misfit_location.sparse_residual; null_model.structure_floor): a
-# left-out force of the state is a share of order one (the tune halves' unexplained stick-slip, bc100:
-# 0.49 against replicates' 0.011 at most; the measured sliding runs 0.40-0.84), noise the sparse
-# regression's few terms over hundreds of windows (replicates 0.002-0.011)
+# left-out force of the state is a share of order one (tune bc100's stick-slip, `unexplained` before sticking
+# was named without a damper: 0.49 against its replicates' 0.011 at most; the measured sliding runs
+# 0.40-0.84), noise the sparse regression's few terms over hundreds of windows (the replicates of bc100 and
+# of the spent held-out bc4935, whose understated noise this rule is for: 0.002-0.011; bc4935's own 0.005)
 NOISE_STRUCTURE = 3.0
 # ... a comparison that holds where the simulations' residual is their noise: where features explain more
 # than this share of it, the calibration itself leaves a law of the motion behind on its own simulations
