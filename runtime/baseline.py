@@ -90,6 +90,7 @@ class Ctx:
     detected: tuple | None = None  # (peaks, walls, half-width) of detect_impacts
     noise: NoiseModel | None = None
     null: dict | None = None  # runtime/null_model.null_statistics, computed when a verdict needs it
+    null_contexts: list | None = None  # runtime/null_model.calibrated_replicates, built when first asked for
     visibility: dict | None = None  # runtime/null_model.impact_visibility (rigs with a damper)
     simulations: dict = field(default_factory=dict)  # runtime/null_model._simulate's runs, by (n, h)
     impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples

@@ -37,6 +37,7 @@ from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
 from .misfit_location import localize
+from .null_gains import name_against_null
 from .verdict import decide, impacts_lost, lost_phrase, score_candidate
 
 
@@ -55,6 +56,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         if c["applicable"]:
             log(f"  {eid}: delta BIC {c['delta_bic']:9.1f}, RMS gain {c['gain'] * 100:5.1f} %, CV gain "
                 f"{c['cv_gain'] * 100:5.1f} %" + ("  accepted" if c["accepted"] else ""))
+    # a near miss measured against what it gains on this recording's own clean replicates
+    name_against_null(ctx, cands, log)
     verdict, best = decide(ctx, cands, mismatch)
     from . import simulation_check  # closing the loop: runtime/simulation_check.py
 

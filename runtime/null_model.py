@@ -117,21 +117,40 @@ def replicates(ctx, k=REPLICATES, seed=2024):
     return out
 
 
+def calibrated_replicates(ctx, k=REPLICATES):
+    """The k replicates each calibrated as a recording is (runtime/baseline.build_context, and the impact
+    visibility the naming rules ask for), built once per recording and shared by the misfit floors
+    (null_statistics) and the candidates' null gains (runtime/null_gains.py):
+    [(context or None, simulation status, friction law and damper, note or None)]."""
+    if ctx.null_contexts is not None and len(ctx.null_contexts) >= k:
+        return ctx.null_contexts[:k]
+    from .baseline import build_context
+
+    out = []
+    for j, (rec, status, law) in enumerate(replicates(ctx, k)):
+        try:
+            c = build_context(rec)
+            c.visibility = impact_visibility(c)
+            note = None
+        except Exception as exc:  # a replicate the pipeline cannot read is no floor; say so
+            c, note = None, f"replicate {j}: {type(exc).__name__}: {exc}"[:160]
+        out.append((c, status, law, note))
+    ctx.null_contexts = out
+    return out
+
+
 def null_statistics(ctx, k=REPLICATES, log=lambda m: None) -> dict:
     """Each group's misfit on k replicates calibrated the same way, and the share of their free-flight
     residual the sparse regression explains (`structure`). Replicates that fail are counted in `notes`,
     not hidden."""
-    from .baseline import build_context
     from .misfit_location import sparse_residual
 
     groups, impacts, notes, structure = {}, [], [], []
     laws = set()
-    for j, (rec, status, law) in enumerate(replicates(ctx, k)):
+    for j, (c, status, law, note) in enumerate(calibrated_replicates(ctx, k)):
         laws.add(law)
-        try:
-            c = build_context(rec)
-        except Exception as exc:  # a replicate the pipeline cannot read is no floor; say so
-            notes.append(f"replicate {j}: {type(exc).__name__}: {exc}"[:160])
+        if c is None:
+            notes.append(note)
             continue
         if status != "ok":
             notes.append(f"replicate {j}: simulation {status}")

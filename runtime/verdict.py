@@ -394,6 +394,13 @@ def decide(ctx: Ctx, cands, mismatch):
             where += (f" The stuck phases move at {p['belt_speed_m_per_s']:.4g} m/s, fitted, where the rig sheet's "
                       f"belt speed is {p['belt_speed_sheet_m_per_s']:.4g} m/s (within "
                       f"{STICK_BELT_AGREES * 100:.0f} %): sticking, which neither noise nor missed impacts imitate.")
+        elif (best.get("null_gains") or {}).get("named_by_it"):
+            ng = best["null_gains"]
+            where += (f" Named against this recording's own clean simulations: the same candidate gains "
+                      f"{max(ng['replicates']) * 100:.1f} % at most on {len(ng['replicates'])} replicates of the "
+                      f"calibrated baseline, here {min(best['gain'], best['cv_gain']) * 100:.0f} % fitted and "
+                      f"held out (more than {ng['threshold'] * 100:.0f} %), though the misfit is within what "
+                      "clean recordings of other rigs and noise levels show.")
         elif level_unknown:
             where += (" The noise level is only a lower bound here (band-limited noise): named because its RMS "
                       f"gain exceeds {STRONG_GAIN * 100:.0f} % fitted and held out, which no noise level changes.")
