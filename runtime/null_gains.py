@@ -11,7 +11,9 @@ on any replicate plus NULL_GAIN_MARGIN. Only where impacts are mostly seen (verd
 as for the other rules that lower the bar there: with impacts hidden in the noise, which of them a
 replicate hides depends on the simulation it is made from (the null model's choice of friction law and
 damper, which flips on small changes: tune bc2102), and its flights cross other impacts than the
-recording's. The replicates cost about one calibration each, so they are made only for a near miss.
+recording's. And only on displacement recordings: an accelerometer's replicates (the simulated
+acceleration averaged over each sample, the measured noise added) do not gain what its clean recordings
+gain (below). The replicates cost about one calibration each, so they are made only for a near miss.
 """
 from __future__ import annotations
 
@@ -25,7 +27,11 @@ from .verdict import DELTA_BIC, MIN_EXPLAINED, MIN_GAIN, impacts_lost, impacts_m
 # miss. The factor keeps the closest clean one (bc2018, 78 % of impacts seen, just short of the gate: a
 # friction law 12 % against 4 %) unnamed. Without the mostly-seen gate a clean recording at 1 % noise (bc112,
 # 51 % of impacts above it: a friction law 31 % against 0) and a wrong clearance (bc2084, 44 %: a
-# restitution curve 17 % against 1.5 %) were named.
+# restitution curve 17 % against 1.5 %) were named. Accelerometers: the tune half's clean accelerometer
+# recordings without a damper (bc036, bc074, bc076) gain 12-22 % with a spring law against at most 0.4 %, 0.4 %
+# and 9 % on their replicates (two of the three would be named), and the held-out half 5293-5417, scored once
+# with the rule on both sensors (68acf08), had its one false alarm there: a clean accelerometer (bc5313, every
+# impact seen) named a restitution curve, 23 % against at most 0.5 % on its replicates (read after scoring).
 NULL_GAIN_FACTOR = 3.0
 NULL_GAIN_MARGIN = 0.05
 # effects with rules of their own: a contact by its impacts' shape, sticking by the belt speed it fits,
@@ -65,7 +71,7 @@ def threshold(gains) -> float:
 def name_against_null(ctx, cands, log=lambda m: None) -> None:
     """Accept each near miss whose held gain exceeds its replicates' threshold (in place: `accepted`, and
     `null_gains` with the replicates' gains and the threshold, for every near miss asked)."""
-    if not impacts_mostly_seen(ctx) or impacts_lost(ctx.visibility):
+    if ctx.rec.displacement is None or not impacts_mostly_seen(ctx) or impacts_lost(ctx.visibility):
         return  # (impacts_mostly_seen is False with a noise level that is only a lower bound, or no damper)
     for c in cands:
         if not near_miss(c):

@@ -40,18 +40,22 @@ def test_the_threshold_grows_with_what_the_replicates_gain():
 
 
 def test_no_replicate_is_made_where_impacts_are_not_mostly_seen(monkeypatch):
-    # a rig without a damper (and one whose noise level is only a lower bound): the rule is not for them,
-    # and the replicates, about one calibration each, must not be made
+    # a rig without a damper, one whose noise level is only a lower bound, an accelerometer (whose replicates
+    # do not gain what its clean recordings gain): the rule is not for them, and the replicates, about one
+    # calibration each, must not be made
     def fail(*a, **k):
         raise AssertionError("replicates built")
 
     monkeypatch.setattr(null_gains, "null_gains", fail)
-    no_damper = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=False)), noise=None, visibility=None)
-    bound = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=True)),
+    no_damper = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=False), displacement=[0.0]), noise=None,
+                                visibility=None)
+    bound = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=True), displacement=[0.0]),
                             noise=SimpleNamespace(lower_bound=True),
                             visibility={"impacts": 100, "visible": 100, "detected": 100, "visible_fraction": 1.0,
                                         "visible_momentum_fraction": 1.0})
-    for ctx in (no_damper, bound):
+    accel = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=True), displacement=None),
+                            noise=SimpleNamespace(lower_bound=False), visibility=bound.visibility)
+    for ctx in (no_damper, bound, accel):
         cands = [_cand()]
         null_gains.name_against_null(ctx, cands)
         assert not cands[0]["accepted"] and "null_gains" not in cands[0]
@@ -79,3 +83,19 @@ def test_a_restitution_curve_below_the_misfit_limit_is_named_against_its_replica
     nodes = sorted(k for k in c["params"] if k.startswith("chi_node"))
     chis = [c["params"][k] for k in nodes]
     assert len(chis) >= 2 and chis[-1] < chis[0]
+
+
+def test_a_clean_accelerometer_is_not_named_by_its_replicates(tmp_path):
+    # the spent held-out half 5293-5417's clean accelerometer bc5313 (every impact seen): its restitution
+    # curve gains 23 % fitted and held out where its replicates let it gain under 1 %; on accelerometers the
+    # replicates do not gain what clean recordings gain, so the rule does not apply there
+    from impactdamper.runtime.diagnose import diagnose
+    from impactdamper.runtime.recording import load_recording
+
+    from blind_catalogue import write_for_test
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 5313)
+    assert truth["label"] == "none" and truth["sensor"] == "acceleration"
+    out = diagnose(load_recording(csv, rig))
+    assert out["verdict"]["effect"] == "none"
+    assert not any("null_gains" in c for c in out["candidates"])
