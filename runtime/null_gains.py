@@ -28,10 +28,10 @@ from .verdict import DELTA_BIC, MIN_EXPLAINED, MIN_GAIN, impacts_lost, impacts_m
 # friction law 12 % against 4 %) unnamed. Without the mostly-seen gate a clean recording at 1 % noise (bc112,
 # 51 % of impacts above it: a friction law 31 % against 0) and a wrong clearance (bc2084, 44 %: a
 # restitution curve 17 % against 1.5 %) were named. Accelerometers: the tune half's clean accelerometer
-# recordings without a damper (bc036, bc074, bc076) gain 12-22 % with a spring law against at most 0.4 %, 0.4 %
+# recordings without a damper (bc036, bc074, bc076) gain 12-22 % with a spring law against at most 0.3 %, 0.4 %
 # and 9 % on their replicates (two of the three would be named), and the held-out half 5293-5417, scored once
 # with the rule on both sensors (68acf08), had its one false alarm there: a clean accelerometer (bc5313, every
-# impact seen) named a restitution curve, 23 % against at most 0.5 % on its replicates (read after scoring).
+# impact seen) named a restitution curve, 23 % where its replicates gain nothing (read after scoring).
 NULL_GAIN_FACTOR = 3.0
 NULL_GAIN_MARGIN = 0.05
 # effects with rules of their own: a contact by its impacts' shape, sticking by the belt speed it fits,

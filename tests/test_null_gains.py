@@ -87,7 +87,7 @@ def test_a_restitution_curve_below_the_misfit_limit_is_named_against_its_replica
 
 def test_a_clean_accelerometer_is_not_named_by_its_replicates(tmp_path):
     # the spent held-out half 5293-5417's clean accelerometer bc5313 (every impact seen): its restitution
-    # curve gains 23 % fitted and held out where its replicates let it gain under 1 %; on accelerometers the
+    # curve gains 23 % fitted and held out where its replicates let it gain nothing; on accelerometers the
     # replicates do not gain what clean recordings gain, so the rule does not apply there
     from impactdamper.runtime.diagnose import diagnose
     from impactdamper.runtime.recording import load_recording
