@@ -344,7 +344,7 @@ def damper_check(ctx, plots_dir=None, fmt="png", named=None) -> dict:
     x = x0 * (1 + u)
     sim_m = with_impacts(measures(ts, x, w), ev_t[np.abs(ev_w) == 1] / w)
     sim_m["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], x, w)
-    sim_m.update(status=status, model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
+    sim_m.update(status=_run_status(sim_m, status), model="baseline", rm=rm, chi=chi, d0=d0, rm_chi_from=src)
     out = {"recording": rec_m, "baseline": sim_m,
            "_series": {"time_s": ts, "recording": ctx.x[i0:], "recording_v": ctx.v[i0:], "baseline": x}, "_omega": w}
     model = effect_simulation.model_for(ctx, named, d0, rm, chi, src) if named is not None else None
@@ -354,7 +354,7 @@ def damper_check(ctx, plots_dir=None, fmt="png", named=None) -> dict:
         xa = x0 * (1 + ua)
         aug = with_impacts(measures(ts, xa, w), ta[np.abs(wa) == 1])
         aug["spectrum_distance_decades"] = spectral_distance(ts, ctx.x[i0:], xa, w)
-        aug.update(status=st_a, model=model["effect"], rm=float(model["rm"]), chi=float(model["chi"]),
+        aug.update(status=_run_status(aug, st_a), model=model["effect"], rm=float(model["rm"]), chi=float(model["chi"]),
                    rm_chi_from=model["rm_chi_from"])
         out["augmented"] = aug
         out["_series"]["augmented"] = xa
@@ -390,6 +390,15 @@ CONTRADICTION_RATIO = 10.0
 DISTANCE_FLOOR = 0.05  # below it, distances are within the cycle-to-cycle scatter of the statistics
 
 
+DIVERGED = "diverged: no finite state left in the second half (the model as fitted blows up)"
+
+
+def _run_status(meas, status):
+    """The simulator's status, unless the samples say otherwise: a run the kernel finished whose state went
+    to inf or NaN (a fitted law extrapolated past the velocities it was fitted on) has diverged, not `ok`."""
+    return DIVERGED if meas.get("status") == "diverged" and status == "ok" else status
+
+
 def distance_to_recording(sim: dict, rec: dict) -> float:
     """How far a simulation's statistics are from the recording's: the mean |ln(sim / rec)| over the cycle
     amplitude, the frequency and the impacts per cycle (those both define; nan if none)."""
@@ -406,14 +415,27 @@ def _distances(sim):
     return (da, db) if da is not None and db is not None and np.isfinite(da) and np.isfinite(db) else None
 
 
+def _diverged(sim) -> bool:
+    """The named effect's simulation diverged where the baseline's ran (the spent held-out bc5419: a clean
+    recording's friction law beyond the cubic, fitted over the velocities the recording visits, blew up)."""
+    a, b = sim.get("augmented"), sim.get("baseline")
+    return bool(a and b and a.get("status") == DIVERGED and b.get("status") == "ok")
+
+
 def contradicts(sim) -> bool:
     """The named effect's simulation is an order of magnitude farther from the recording than the
-    baseline's (CONTRADICTION_RATIO): False when there is nothing to compare."""
+    baseline's (CONTRADICTION_RATIO), or diverged where the baseline's ran: False when there is nothing to
+    compare."""
+    if _diverged(sim):
+        return True
     d = _distances(sim)
     return bool(d and d[0] > CONTRADICTION_RATIO * max(d[1], DISTANCE_FLOOR))
 
 
 def contradiction(sim) -> str:
+    if _diverged(sim):
+        return ("simulated as fitted, it diverges (no finite state left in the second half) where the baseline's "
+                "simulation follows the recording: the effect as fitted is not a model of this motion")
     da, db = _distances(sim)
     a, r = sim["augmented"], sim["recording"]
     return (f"simulated as fitted, it loses the recording's motion (distance {da:.2g} against the baseline "

@@ -99,3 +99,4 @@ def test_a_clean_accelerometer_is_not_named_by_its_replicates(tmp_path):
     out = diagnose(load_recording(csv, rig))
     assert out["verdict"]["effect"] == "none"
     assert not any("null_gains" in c for c in out["candidates"])
+

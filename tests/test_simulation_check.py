@@ -215,3 +215,40 @@ def test_a_simulation_that_loses_the_motion_contradicts_the_verdict():
     assert not sc.contradicts(sim(7.0, 0.05, status="chatter: stopped"))  # nothing to compare
     assert not sc.contradicts({"baseline": {"distance_to_recording": 0.1}})
     assert "loses the recording's motion" in sc.contradiction(sim(7.0, 0.05))
+
+
+def test_a_named_effect_whose_simulation_blows_up_contradicts_it():
+    # the kernel can finish a run whose state went to NaN (a fitted law extrapolated past the velocities it
+    # was fitted on): its samples, not its status, say so, and a model that blows up where the baseline's
+    # simulation runs has lost the recording's motion
+    t = np.arange(4000) * 1e-3
+    x = np.full_like(t, np.nan)
+    x[:1000] = np.sin(2 * math.pi * 5 * t[:1000])
+    m = sc.measures(t, x, 2 * math.pi * 5)
+    assert m["status"] == "diverged"
+    assert sc._run_status(m, "ok") == sc.DIVERGED
+    assert sc._run_status(m, "chatter") == "chatter"  # a stopped run keeps its own status
+    ok = sc.measures(t, np.sin(2 * math.pi * 5 * t), 2 * math.pi * 5)
+    assert sc._run_status(ok, "ok") == "ok"
+    sim = {"baseline": {"status": "ok", "distance_to_recording": 0.02},
+           "augmented": {"status": sc.DIVERGED}}
+    assert sc.contradicts(sim) and "diverges" in sc.contradiction(sim)
+    sim["baseline"]["status"] = sc.DIVERGED  # nothing to compare against
+    assert not sc.contradicts(sim)
+
+
+def test_a_clean_recording_whose_named_law_blows_up_in_simulation_is_none(tmp_path):
+    # the spent held-out half 5419-5543's clean displacement bc5419 (0.1 %, every impact seen): a friction law
+    # beyond the cubic gained 21 % (26 % held out) by the mostly-seen rule, but simulated as fitted it
+    # diverges (runtime/simulation_check._run_status), which sets it aside: the verdict is decided again
+    from impactdamper.runtime.diagnose import diagnose
+    from impactdamper.runtime.recording import load_recording
+
+    from blind_catalogue import write_for_test
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 5419)
+    assert truth["label"] == "none" and truth["sensor"] == "displacement"
+    out = diagnose(load_recording(csv, rig))
+    assert out["verdict"]["effect"] == "none"
+    law = next(c for c in out["candidates"] if c["effect"] == "friction_higher_order")
+    assert "diverges" in law.get("note", "")
