@@ -70,19 +70,22 @@ def threshold(gains) -> float:
 
 def name_against_null(ctx, cands, log=lambda m: None) -> None:
     """Accept each near miss whose held gain exceeds its replicates' threshold (in place: `accepted`, and
-    `null_gains` with the replicates' gains and the threshold, for every near miss asked)."""
+    `null_gains` with the replicates' gains, the threshold and its own held gain, for every near miss asked)."""
     if ctx.rec.displacement is None or not impacts_mostly_seen(ctx) or impacts_lost(ctx.visibility):
         return  # (impacts_mostly_seen is False with a noise level that is only a lower bound, or no damper)
     for c in cands:
         if not near_miss(c):
             continue
-        gains = null_gains(ctx, c["effect"])
-        if not gains:
+        gains, held = null_gains(ctx, c["effect"]), held_gain(c)
+        if not gains:  # said, not skipped: the near miss stays unnamed for want of a floor
+            why = [n for _c, _s, _l, n in (ctx.null_contexts or []) if n]
+            c["null_gains"] = {"replicates": [], "threshold": None, "held_gain": held, "named_by_it": False,
+                               "note": "no replicate could be calibrated: " + "; ".join(why)}
             continue
         need = threshold(gains)
-        named = held_gain(c) > need
-        c["null_gains"] = {"replicates": gains, "threshold": need, "named_by_it": named}
-        log(f"  {c['effect']}: held-out gain {held_gain(c) * 100:.1f} % against {max(gains) * 100:.1f} % at most "
+        named = held > need
+        c["null_gains"] = {"replicates": gains, "threshold": need, "held_gain": held, "named_by_it": named}
+        log(f"  {c['effect']}: held-out gain {held * 100:.1f} % against {max(gains) * 100:.1f} % at most "
             f"on {len(gains)} replicates" + ("  accepted" if named else ""))
         if named:
             c["accepted"] = True

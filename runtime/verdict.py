@@ -398,7 +398,7 @@ def decide(ctx: Ctx, cands, mismatch):
             ng = best["null_gains"]
             where += (f" Named against this recording's own clean simulations: the same candidate gains "
                       f"{max(ng['replicates']) * 100:.1f} % at most on {len(ng['replicates'])} replicates of the "
-                      f"calibrated baseline, here {min(best['gain'], best['cv_gain']) * 100:.0f} % fitted and "
+                      f"calibrated baseline, here {ng['held_gain'] * 100:.0f} % fitted and "
                       f"held out (more than {ng['threshold'] * 100:.0f} %), though the misfit is within what "
                       "clean recordings of other rigs and noise levels show.")
         elif level_unknown:

@@ -100,3 +100,18 @@ def test_a_clean_accelerometer_is_not_named_by_its_replicates(tmp_path):
     assert out["verdict"]["effect"] == "none"
     assert not any("null_gains" in c for c in out["candidates"])
 
+
+def test_a_near_miss_without_a_calibrated_replicate_says_so(monkeypatch):
+    # no floor to judge it by: not named, and the output says why rather than leaving the near miss untested
+    monkeypatch.setattr(null_gains, "null_gains", lambda ctx, eid: [])
+    ctx = SimpleNamespace(rec=SimpleNamespace(rig=SimpleNamespace(has_damper=True), displacement=[0.0]),
+                          noise=SimpleNamespace(lower_bound=False),
+                          visibility={"impacts": 100, "visible": 100, "detected": 100, "visible_fraction": 1.0,
+                                      "visible_momentum_fraction": 1.0},
+                          null_contexts=[(None, "ok", "fitted", "replicate 0: ValueError: too short")])
+    cands = [_cand()]
+    null_gains.name_against_null(ctx, cands)
+    ng = cands[0]["null_gains"]
+    assert not cands[0]["accepted"] and not ng["named_by_it"] and ng["replicates"] == []
+    assert "too short" in ng["note"]
+
