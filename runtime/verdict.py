@@ -108,16 +108,20 @@ CONTACT_LR = 10.8
 STICK_BELT_AGREES = 0.04
 
 
-def belt_speed_agrees(params) -> bool:
+def belt_speed_agrees(params, errors=None) -> bool:
     """A stick fit's params (stick_slip.candidate) with the belt speed fitted within STICK_BELT_AGREES of the
-    rig sheet's."""
+    rig sheet's, and measured to a standard error (errors, when given) no wider than half that window, so
+    that the agreement is a measurement and not a loose fit landing near the sheet."""
     sheet, fitted = params.get("belt_speed_sheet_m_per_s"), params.get("belt_speed_m_per_s")
-    return bool(sheet and fitted is not None and abs(fitted / sheet - 1) <= STICK_BELT_AGREES)
+    if not (sheet and fitted is not None and abs(fitted / sheet - 1) <= STICK_BELT_AGREES):
+        return False
+    err = (errors or {}).get("belt_speed_m_per_s", 0.0) if errors is not None else 0.0
+    return bool(np.isfinite(err) and err <= 0.5 * STICK_BELT_AGREES * abs(sheet))
 
 
 def sticking_confirmed(c) -> bool:
     """A stick_slip candidate whose belt speed, fitted, agrees with the rig sheet's (belt_speed_agrees)."""
-    return c.get("effect") == "stick_slip" and belt_speed_agrees(c.get("params") or {})
+    return c.get("effect") == "stick_slip" and belt_speed_agrees(c.get("params") or {}, c.get("errors") or {})
 
 
 def _seen(ctx: Ctx, visible, found) -> bool:
@@ -234,16 +238,18 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
                    and (not flight_seen or res["cv_gain"] >= SEEN_FLIGHT_CV_SHARE * gain))
     accepted = bool(dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN
                     and (g0.misfit > lim[main] or strong or seen_strong) and explained > MIN_EXPLAINED)
-    # a stick fit whose stuck phases hold the sheet's belt speed is named by the gain rules alone: the belt
-    # speed, fitted, is the evidence, which no clean recording's fit gives (STICK_BELT_AGREES), while the
-    # stick model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained,
-    # 7 % held out, 29 % of the excess misfit explained). First chosen on damper rigs; on rigs without one too:
-    # the tune halves' bc100 (fitted 0.998 x the sheet, 64 % explained) was `unexplained`, and the measured
-    # sliding runs, whose stick fits gain 22-55 %, fit belt speeds 0.91-1.14 x their sheets', none within 4 %;
-    # on the tune halves and the spent held-out half 4915-5039 no recording but a stick-slip fits a belt
-    # speed within 4 % of the sheet's
-    if (eid == "stick_slip" and belt_speed_agrees(res["params"])
-            and dbic > DELTA_BIC and gain > MIN_GAIN and res["cv_gain"] > MIN_CV_GAIN):
+    # a stick fit whose stuck phases hold the sheet's belt speed is named by that alone: the belt speed,
+    # fitted, is the evidence, which no other recording's fit gives (STICK_BELT_AGREES), while the stick
+    # model's simple release law may leave much of the misfit (the tune halves' bc2066: 11 % gained, 7 % held
+    # out, 29 % of the excess misfit explained) or none of it. First named past the misfit gate only, with
+    # Delta BIC > 10 and the gains above MIN_GAIN and MIN_CV_GAIN; the tune halves' two stick-slips at 1 %
+    # noise (bc052: fitted 0.992 x the sheet +- 0.8 %, 8.6 % worse than the baseline; bc2116: 0.989 x +- 1.1 %,
+    # 4 % better, Delta BIC 3) stayed `none` so, while no recording but a stick-slip, in the tune halves and
+    # five spent held-out halves (kept diagnoses, methods of 8f5a45e), fits a belt speed within 48 % of the
+    # sheet's. First on damper rigs; on rigs without one too: the tune halves' bc100 (fitted 0.998 x the
+    # sheet, 64 % explained) was `unexplained`, and the measured sliding runs, whose stick fits gain 22-55 %,
+    # fit belt speeds 0.91-1.14 x their sheets', none within 4 %
+    if eid == "stick_slip" and belt_speed_agrees(res["params"], res.get("errors")):
         accepted = True
     lr = res.get("shape_lr_cv")
     shape_seen = impacts_mostly_visible(ctx)
@@ -320,8 +326,11 @@ def decide(ctx: Ctx, cands, mismatch):
         return _noise_undetermined(ctx, wg), None
     confirmed = [c for c in ok if sticking_confirmed(c)]
     lost = impacts_lost(ctx.visibility)
-    if lost and confirmed:
-        ok = confirmed  # the stuck phases hold the belt's speed: no law of the motion takes up lost impacts so
+    if confirmed:
+        # the stuck phases hold the belt's speed: no law of the motion takes up lost impacts so, a law of the
+        # free flight fitted across stick phases takes up the sticking, and the impact laws are not read
+        # across them (stick_slip.not_across_stick_phases): sticking comes first, whatever its Delta BIC
+        ok = confirmed
     elif lost:
         # the free flights run across impacts nobody can see and the impact law has only the loudest:
         # on such recordings a general law of the motion takes up the invisible impacts (clean ones of
@@ -391,6 +400,11 @@ def decide(ctx: Ctx, cands, mismatch):
                  f"the baseline misfits most at {mismatch['summary']}.")
         if sticking_confirmed(best):
             p = best["params"]
+            if best["cv_gain"] <= MIN_CV_GAIN:
+                where = (f" Evidence: the stuck phases ({p['stick_fraction'] * 100:.0f} % of the samples); the stick "
+                         f"model's release law does not fit the free flights better (misfit "
+                         f"{ctx.groups[best['group']].misfit:.2f} -> {best['misfit_after']:.2f} x noise, "
+                         f"{best['cv_gain'] * 100:.0f} % on held-out data).")
             where += (f" The stuck phases move at {p['belt_speed_m_per_s']:.4g} m/s, fitted, where the rig sheet's "
                       f"belt speed is {p['belt_speed_sheet_m_per_s']:.4g} m/s (within "
                       f"{STICK_BELT_AGREES * 100:.0f} %): sticking, which neither noise nor missed impacts imitate.")

@@ -219,9 +219,9 @@ def test_a_stick_slip_at_the_sheets_belt_speed_passes_the_gates_for_unseen_impac
     assert _decide(_stick(1.0, accepted=False), missed)["effect"] == "none"
 
 
-def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56, damper=True):
+def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56, damper=True, err=0.001):
     """score_candidate on a stick fit taking `gain` of a free-flight misfit of `misfit` x noise off (far less
-    than MIN_EXPLAINED of its excess), its belt speed fitted at `ratio` x the sheet's."""
+    than MIN_EXPLAINED of its excess), its belt speed fitted at `ratio` x the sheet's 0.46 m/s +- `err`."""
     from impactdamper.runtime.baseline import Group
 
     n = 400
@@ -234,21 +234,45 @@ def _stick_scored(ratio, gain=0.11, cv_gain=0.07, misfit=2.56, damper=True):
     ctx.groups = {"free_flight": g0}
     res = dict(group=g1, k=3, cv_gain=cv_gain, limit_from_errors=False,
                params={"belt_speed_m_per_s": 0.46 * ratio, "belt_speed_sheet_m_per_s": 0.46, "stick_fraction": 0.1},
-               errors={"belt_speed_m_per_s": 0.001})
+               errors={"belt_speed_m_per_s": err})
     return verdict.score_candidate(ctx, "stick_slip", res)
 
 
-def test_a_stick_fit_at_the_sheets_belt_speed_is_named_by_the_gain_rules_alone():
+def test_a_stick_fit_at_the_sheets_belt_speed_is_named_by_the_belt_speed_alone():
     """Tune bc2066's stick fit (11 % gained, 7 % held out, its belt speed 0.994 x the sheet's) explains less
     than MIN_EXPLAINED of the excess misfit: accepted all the same, the belt speed being the evidence, with
-    a damper or without (tune bc100); not at 0.45 x the sheet's (a clean recording's fit), nor at the measured
-    sliding runs' 0.906-1.135 x (k1002Nm_v4300, k168Nm_v1100; their stick fits gain 22-55 %), nor below
-    MIN_GAIN or MIN_CV_GAIN."""
+    a damper or without (tune bc100), and so are fits that gain less than MIN_GAIN or nothing at all (tune
+    bc2116 at 1 % noise: 4 % gained, Delta BIC 3; bc052: 0.992 x the sheet +- 0.8 %, 8.6 % worse than the
+    baseline); not at 0.45 x the sheet's (a clean recording's fit), nor at the measured sliding runs'
+    0.906-1.135 x (k1002Nm_v4300, k168Nm_v1100; their stick fits gain 22-55 %), nor with a belt speed whose
+    standard error is wider than half the agreement's window (2.6 % of the sheet's: a loose fit landing near
+    the sheet)."""
     c = _stick_scored(0.994)
     assert c["explained"] < verdict.MIN_EXPLAINED and c["accepted"]
     assert _stick_scored(0.994, damper=False)["accepted"]
+    assert _stick_scored(0.989, gain=0.04, cv_gain=0.04)["accepted"]
+    assert _stick_scored(0.992, gain=-0.086, cv_gain=-0.086)["accepted"]
     for sliding in (0.906, 1.063, 1.135):
         assert not _stick_scored(sliding, gain=0.31, cv_gain=0.21, damper=False)["accepted"]
     assert not _stick_scored(0.45)["accepted"]
-    assert not _stick_scored(0.994, gain=0.08)["accepted"]
-    assert not _stick_scored(0.994, cv_gain=0.04)["accepted"]
+    assert not _stick_scored(0.994, err=0.012)["accepted"]
+    assert _stick_scored(0.994, err=0.009)["accepted"]
+
+
+def test_sticking_confirmed_comes_before_a_larger_delta_bic():
+    """The spent held-out bc5515 (an accelerometer's stick-slip at 0.1 %): its stick fit holds 0.9994 x the
+    sheet's belt speed but gains nothing (Delta BIC -10), the impact law misfitting across the stick phases;
+    with another candidate accepted at a larger Delta BIC, the stuck phases still decide, and the
+    explanation says the stick model itself fits no better."""
+    stick = dict(_stick(0.9994), delta_bic=-10.3, cv_gain=0.0, rms_after=2.9e-3, misfit_after=2.0)
+    other = {"effect": "clearance_asymmetry", "applicable": True, "accepted": True, "strong": False,
+             "group": "impact_law", "delta_bic": 500.0, "rms_before": 1e-3, "rms_after": 5e-4, "misfit_after": 1.0,
+             "cv_gain": 0.3, "explained": 0.8, "params": {"clearance_over_sheet": 1.1}, "errors": {}}
+    ctx = _ctx(vis=None)
+    ctx.groups = {"free_flight": SimpleNamespace(name="free_flight", misfit=2.0, rms=2.9e-3),
+                  "impact_law": SimpleNamespace(name="impact_law", misfit=3.0, rms=1e-3)}
+    ctx.impulse_width, ctx.il, ctx.noise.sigma = None, None, 1e-5
+    v = verdict.decide(ctx, [other, stick], {"summary": "phase -45..0 deg"})[0]
+    assert v["effect"] == "stick_slip", v["explanation"]
+    assert "does not fit the free flights better" in v["explanation"]
+    assert "rig sheet's belt speed" in v["explanation"]
