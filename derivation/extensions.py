@@ -120,6 +120,7 @@ def restitution_velocity():
 
 
 def contact_compliance():
+    vapp, chi_c = sp.symbols("v_approach chi", real=True)
     # a half-sine contact force of duration Tc carrying a unit impulse: the velocity changes smoothly
     # over the contact instead of jumping, and the displacement follows the integral of that step
     pulse = sp.pi / (2 * Tc) * sp.sin(sp.pi * s / Tc)
@@ -140,7 +141,15 @@ def contact_compliance():
                    # modes that vanish at the contact's start and end (the jump stays the whole jump)
                    "contact_velocity_mode": ([(s, "time since contact start"), (Tc, "contact duration"),
                                               (kmode, "mode number 1, 2, ...")], [sp.sin(kmode * sp.pi * s / Tc)],
-                                             "k-th correction to the velocity response, 0 <= s <= Tc")})
+                                             "k-th correction to the velocity response, 0 <= s <= Tc"),
+                   # what the impact law sees: the symmetric pulse acts as a rigid jump at its centre, Tc/2 after
+                   # the secondary meets the wall and Tc/2 before it leaves; its flights, extended to that centre
+                   # (where a rigid reconstruction puts them at the wall), lie beyond the wall by the approach
+                   # speed (and the separation speed, chi times it) times Tc/2
+                   "contact_wall_overshoot": ([(vapp, "approach speed, |primary - secondary| before"),
+                                               (chi_c, "restitution"), (Tc, "contact duration")],
+                                              [vapp * Tc / 2, chi_c * vapp * Tc / 2],
+                                              "(flight in, flight out): position beyond the wall at the pulse's centre")})
 
 
 def clearance_asymmetry():

@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 3a6d14bfca14acbe. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 7c3143fcd5c1c846. Do not edit: change derivation/ and regenerate.
 """Averaged limit cycle of the uncontrolled oscillator (section 2.2).
 
 Source: derivation/averaging.py.

@@ -1,5 +1,5 @@
 # Generated from template templates/numba_module.py.j2 by `impactdamper derive`.
-# Derivation hash: 3a6d14bfca14acbe. Do not edit: change derivation/ and regenerate.
+# Derivation hash: 7c3143fcd5c1c846. Do not edit: change derivation/ and regenerate.
 """Candidate physics the paper's model leaves out (impactdamper diagnose).
 
 Source: derivation/extensions.py.
@@ -127,6 +127,20 @@ def contact_compliance_contact_velocity_mode(s, Tc, k):
     Returns: k-th correction to the velocity response, 0 <= s <= Tc
     """
     return math.sin(math.pi*k*s/Tc)
+
+
+@numba.njit(cache=True, fastmath=False)
+def contact_compliance_contact_wall_overshoot(v_approach, chi, Tc):
+    """contact_compliance: (flight in, flight out): position beyond the wall at the pulse's centre.
+
+    Arguments, in order:
+        v_approach: approach speed, |primary - secondary| before
+        chi: restitution
+        Tc: contact duration
+    Returns: (flight in, flight out): position beyond the wall at the pulse's centre
+    """
+    _t0 = ((1.0/2.0))*Tc*v_approach
+    return (_t0, _t0*chi)
 
 
 @numba.njit(cache=True, fastmath=False)

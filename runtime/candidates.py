@@ -212,6 +212,13 @@ def candidate_compliance(ctx: Ctx):
         if g_il is not None:
             groups["impact_law"] = g_il
             params["contact_clearance_over_sheet"] = q
+    # what the contact does to the impact law with the baseline's (rigid) impacts: its flights lie beyond
+    # the walls at each pulse's centre, by the approach speed times Tc/2 (contact_wall_overshoot); the
+    # duration that fits best, signed (a negative one is no contact), for telling a contact the shape
+    # cannot see from a clearance or restitution that moves the same impacts (verdict.contact_alternative)
+    il_contact = _impact_law_contact(ctx, grid[-1])
+    if il_contact is not None:
+        params["Tc_impact_law_s"], errors["Tc_impact_law_s"] = il_contact["Tc_s"], il_contact["error_s"]
     # a compliant contact shows in the shape of each impact; the walls it moves in the impact law are what
     # a different clearance also moves (on the blind tune halves it took up a speed-dependent restitution)
     # the likelihood ratio of the contact against rigid impacts, with the noise's spectrum (a chi^2 drop),
@@ -219,7 +226,34 @@ def candidate_compliance(ctx: Ctx):
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
                 signature="impact_shape", cv_gain=float(np.mean(gains)),
                 shape_lr=float(table[0.0][0].sum() - table[Tc][0].sum()), shape_lr_cv=lr_cv,
-                shape_limit=lambda level: _shortest_contact(ctx, shape, rigid, level, grid[-1]))
+                shape_limit=lambda level: _shortest_contact(ctx, shape, rigid, level, grid[-1]),
+                impact_law_contact=il_contact)
+
+
+def _impact_law_contact(ctx: Ctx, longest):
+    """The contact duration (s, signed, within +-longest) that the impact law fits on the baseline's rigid
+    impacts: {Tc_s, error_s, chi2_drop (from the baseline's impact law, same impacts and errors)}; None
+    without an impact law."""
+    if ctx.il is None:
+        return None
+    v_start, v_end, ok = ctx.flights()
+    imp = ctx.imp
+    approach = np.zeros(len(imp.t))
+    approach[1:] = np.abs(imp.v_before[1:] - v_end)  # as impact_law_residuals: primary minus secondary before
+    approach[0] = np.median(approach[1:]) if len(approach) > 1 else 0.0
+    fitted = ctx.impact_law_rm_chi()  # the restitution the impact law fits, else the rig sheet's
+    chi = fitted[1] if fitted is not None else float(ctx.rec.rig.restitution or 0.0)
+
+    def flights_of(T):
+        into, out = ext.contact_compliance_contact_wall_overshoot(approach, chi, T)
+        return ctx.flights(overshoot=(into, out))
+
+    T, g, err, _ = _impact_law_scan(ctx, -longest, longest, flights_of)
+    if g is None:
+        return None
+    g0 = ctx.groups["impact_law"]  # (the scan keeps the baseline's impacts and their errors: g0.sigma)
+    drop = float(np.sum((g0.r / g0.sigma) ** 2) - np.sum((g.r / g.sigma) ** 2))
+    return {"Tc_s": float(T), "error_s": float(err), "chi2_drop": drop}
 
 
 def _halves_chi2(im):

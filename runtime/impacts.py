@@ -310,21 +310,27 @@ def fit_impacts(t, x, peaks, walls, W, Tc=0.0, noise: NoiseModel | None = None, 
 
 
 def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None, x=None, decel=0.0,
-                      clearance_scale=1.0):
+                      clearance_scale=1.0, overshoot=None):
     """Secondary velocity at the start and end of each flight k -> k+1, from the wall positions.
 
     In the paper's model the secondary flies freely between impacts; with `decel` (m/s^2) a dry drag
-    on its guide decelerates it relative to the primary. With the signal (t, x) given, a flight along
-    which the reconstructed secondary would leave the clearance is marked invalid (a missed impact).
-    Returns (v_start, v_end, ok)."""
+    on its guide decelerates it relative to the primary. With `overshoot` = (into, out of) each impact
+    (m, per impact), a flight ends that far beyond the wall at the impact's time and the next starts
+    that far beyond it (a compliant contact: generated contact_compliance_contact_wall_overshoot). With
+    the signal (t, x) given, a flight along which the reconstructed secondary would leave the clearance
+    is marked invalid (a missed impact). Returns (v_start, v_end, ok)."""
     hR = half_clearance * clearance_scale + e
     hL = half_clearance * clearance_scale - e
     # where the secondary touches each wall: the generated gaps (linear, so in metres too) at x2 = 0
     right, left = ext.clearance_asymmetry_wall_gaps(imp.x, np.zeros_like(imp.x), half_clearance * clearance_scale, e)
     pos = np.where(imp.wall > 0, right, -left)
+    start, end = pos[:-1], pos[1:]
+    if overshoot is not None:
+        into, out = overshoot
+        start, end = start + imp.wall[:-1] * out[:-1], end + imp.wall[1:] * into[1:]
     dtk = np.diff(imp.t)
     acc = decel * imp.wall[:-1]  # leaving the right wall it moves left relative to the primary: drag pushes right
-    v0 = (np.diff(pos) - 0.5 * acc * dtk**2) / dtk
+    v0 = (end - start - 0.5 * acc * dtk**2) / dtk
     v1 = v0 + acc * dtk
     ok = np.ones(len(v0), bool) if max_gap is None else dtk < max_gap
     if t is not None:
@@ -334,7 +340,7 @@ def secondary_flights(imp: Impacts, half_clearance, e=0.0, max_gap=None, t=None,
             if b <= a:
                 continue
             sk = t[a:b] - imp.t[k]
-            rel = pos[k] + v0[k] * sk + 0.5 * acc[k] * sk**2 - x[a:b]
+            rel = start[k] + v0[k] * sk + 0.5 * acc[k] * sk**2 - x[a:b]
             if np.any(rel > hR + 0.05 * half_clearance) or np.any(rel < -hL - 0.05 * half_clearance):
                 ok[k] = False
     return v0, v1, ok

@@ -281,7 +281,39 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             "strong": bool(accepted and strong), **({"note": res["note"]} if res.get("note") else {}),
             **({"shape_likelihood_ratio": {"fitted": res["shape_lr"], "held_out": lr, "named_by_it": by_shape}}
                if lr is not None else {}),
+            **({"impact_law_contact": res["impact_law_contact"]} if res.get("impact_law_contact") else {}),
             "_mask": res.get("mask"), "_group": g, "_design": res.get("design"), "_law": res.get("law")}
+
+
+def contact_alternative(ctx: Ctx, cands, best):
+    """The contact_compliance candidate when it stands beside `best`, an impact-law effect named from a
+    displacement recording, as an explanation the recording cannot tell from it; else None.
+
+    A compliant contact acts on the impact law as a rigid impact at its pulse's centre, met Tc/2 earlier
+    and left Tc/2 later: the flights reconstructed to that centre lie beyond the walls by the approach and
+    separation speeds times Tc/2 (contact_wall_overshoot), which a larger clearance or a restitution that
+    falls with impact speed also gives. It stands when the duration the impact law fits that way
+    (candidates._impact_law_contact) is positive by two standard errors, no longer than the shortest contact
+    the impacts' shape would have shown (its detection limit Tc_s), and takes the impact law's chi^2 down
+    to within DELTA_BIC of what `best` takes it. Chosen with the tune halves' 25 displacement damper
+    recordings whose impact law a candidate improves by chi^2 > 100: the three contacts fit 2.7-6.2 ms (half
+    to all of their true durations); the clearances smaller than the sheet's, the restitution curves and
+    one drag fit a negative duration; the drag bc012 (4.6 ms) is longer than its shape's limit (2.9 ms).
+    The spent held-out bc5623, a 2.9 ms contact named a clearance by the near-miss rule, fits 2.4 ms, 5 less
+    chi^2 than the clearance, below its shape's 5.8 ms limit."""
+    if best.get("group") != "impact_law" or best.get("effect") == "contact_compliance" or ctx.pulses is not None:
+        return None
+    c = next((c for c in cands if c["effect"] == "contact_compliance" and c.get("applicable")), None)
+    fit = (c or {}).get("impact_law_contact")
+    g = best.get("_group")
+    if not fit or g is None or not np.isfinite(fit["error_s"]) or fit["Tc_s"] <= 2 * fit["error_s"]:
+        return None
+    shape_limit = c["detection_limit"].get("Tc_s")
+    if shape_limit is not None and fit["Tc_s"] > shape_limit:
+        return None  # the impacts' shape would have shown a contact that long
+    g0 = ctx.groups["impact_law"]
+    named_drop = float(np.sum((g0.r / g0.sigma) ** 2) - np.sum((g.r / g.sigma) ** 2))
+    return c if fit["chi2_drop"] >= named_drop - DELTA_BIC else None
 
 
 def _noise_undetermined(ctx: Ctx, wg):
@@ -393,6 +425,12 @@ def decide(ctx: Ctx, cands, mismatch):
         verdict = spring_or_friction(ctx, cands, ok[0], wg)
         if verdict is not None:
             return verdict, None
+    if ok and contact_alternative(ctx, cands, ok[0]) is not None:
+        fit = next(c for c in cands if c["effect"] == "contact_compliance")["impact_law_contact"]
+        return cannot_tell(wg, [ok[0]["effect"], "contact_compliance"],
+                           f"each explain it: a compliant contact of {fit['Tc_s'] * 1e3:.2g} ms (fitted by the impact "
+                           f"law, +- {fit['error_s'] * 1e3:.1g} ms), shorter than the impacts' shape could show, moves "
+                           "the secondary's flights as much"), None
     if ok:
         best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
