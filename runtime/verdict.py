@@ -295,12 +295,14 @@ def contact_alternative(ctx: Ctx, cands, best):
     falls with impact speed also gives. It stands when the duration the impact law fits that way
     (candidates._impact_law_contact) is positive by two standard errors, no longer than the shortest contact
     the impacts' shape would have shown (its detection limit Tc_s), and takes the impact law's chi^2 down
-    to within DELTA_BIC of what `best` takes it. Chosen with the tune halves' 25 displacement damper
-    recordings whose impact law a candidate improves by chi^2 > 100: the three contacts fit 2.7-6.2 ms (half
-    to all of their true durations); the clearances smaller than the sheet's, the restitution curves and
-    one drag fit a negative duration; the drag bc012 (4.6 ms) is longer than its shape's limit (2.9 ms).
-    The spent held-out bc5623, a 2.9 ms contact named a clearance by the near-miss rule, fits 2.4 ms, 5 less
-    chi^2 than the clearance, below its shape's 5.8 ms limit."""
+    to within DELTA_BIC of what `best` takes it. Chosen on the tune halves' displacement damper recordings
+    (kept diagnoses of 7670f5a): the three contacts at 0.1-0.3 % noise fit 3.05, 6.21 and
+    3.17 ms, within 7 % of their true durations (bc030, bc032, bc2096); every other recording whose impact
+    law this fit improves by chi^2 > 100 fits a negative duration (clearances smaller than the sheet's,
+    restitution curves, a spring, a stick-slip, a clean recording) except the three drags, 3.2-10 ms, each
+    longer than its shape's limit (2.7-2.9 ms: bc012, bc2076, bc062); no tune verdict moved. The spent
+    held-out bc5623, a 2.9 ms contact named a clearance by the near-miss rule, fits 2.4 ms, 5 less chi^2
+    than the clearance, below its shape's 5.8 ms limit."""
     if best.get("group") != "impact_law" or best.get("effect") == "contact_compliance" or ctx.pulses is not None:
         return None
     c = next((c for c in cands if c["effect"] == "contact_compliance" and c.get("applicable")), None)
