@@ -55,6 +55,10 @@ SLOW = {  # node id: seconds
     "test_blind_catalogue.py::test_generator_is_deterministic_and_keeps_the_truth_off_the_sheet": 10,
     # diagnosed in 19 s by blind_evaluate (2026-12-24)
     "test_rival_effects.py::test_a_short_clearance_is_not_named_a_restitution_by_its_slowest_node": 19,
+    # blind seeds diagnosed whole (2026-12-24)
+    "test_contact_impact_law.py::test_a_contact_the_shape_cannot_see_is_not_named_a_clearance": 60,
+    "test_stick_phases.py::test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed[52]": 20,
+    "test_stick_phases.py::test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed[5515]": 30,
 }
 
 

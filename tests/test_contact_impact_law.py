@@ -91,3 +91,23 @@ def test_the_impact_law_fits_a_contacts_duration(tmp_path):
         else:
             assert fit["Tc_s"] == pytest.approx(truth["true"]["contact"]["Tc"], rel=0.15), fit
             assert fit["Tc_s"] > 5 * fit["error_s"]
+
+
+def test_a_contact_the_shape_cannot_see_is_not_named_a_clearance(tmp_path):
+    """The spent held-out seed 5623, a 2.9 ms contact at 0.1 % (displacement, every impact seen), its shape
+    short of the likelihood-ratio rule: a clearance, a restitution curve and a drag each gained several
+    times what they gain on its clean replicates, and the near-miss rule named the clearance (a false
+    alarm). The impact law fits a contact about as long as the simulator's, shorter than the shape could
+    show, explaining the impact law as well as the clearance: `unexplained`, both named as the two it
+    cannot tell apart."""
+    from impactdamper.runtime.diagnose import diagnose
+    from impactdamper.runtime.recording import load_recording
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 5623)
+    assert truth["label"] == "contact_compliance"
+    d = diagnose(load_recording(csv, rig))
+    v = d["verdict"]
+    assert v["effect"] == "unexplained", v["explanation"]
+    assert "contact_compliance" in v["ambiguous"] and "clearance_asymmetry" in v["ambiguous"]
+    fit = next(c for c in d["candidates"] if c["effect"] == "contact_compliance")["impact_law_contact"]
+    assert fit["Tc_s"] == pytest.approx(truth["true"]["contact"]["Tc"], rel=0.3)

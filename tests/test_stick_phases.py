@@ -59,3 +59,19 @@ def test_sticking_confirmed_by_the_belt_speed_is_named_without_a_damper(tmp_path
     assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
     p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
     assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.04)  # the simulator's belt
+
+
+@pytest.mark.parametrize("seed", [52, 5515])
+def test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed(tmp_path, seed):
+    """Tune seed 52 (displacement, 1 % noise: the stick fit 8.6 % worse than the baseline) and the spent
+    held-out seed 5515 (an accelerometer at 0.1 %, its impact law misfitting across the stick phases, the
+    stick fit gaining nothing): each fits the simulator's belt speed from its stuck phases, and that alone
+    names stick_slip (they were `none` and `unexplained` while Delta BIC and the gains had to pass too)."""
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, seed)
+    assert truth["label"] == "stick_slip"
+    d = diagnose(load_recording(csv, rig))
+    assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
+    p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
+    assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.04)
