@@ -432,7 +432,8 @@ def decide(ctx: Ctx, cands, mismatch):
         return cannot_tell(wg, [ok[0]["effect"], "contact_compliance"],
                            f"each explain it: a compliant contact of {fit['Tc_s'] * 1e3:.2g} ms (fitted by the impact "
                            f"law, +- {fit['error_s'] * 1e3:.1g} ms), shorter than the impacts' shape could show, moves "
-                           "the secondary's flights as much"), None
+                           "the secondary's flights as much (an accelerometer on the primary would show a "
+                           "contact's pulse: on the tune halves every contact so recorded is named)"), None
     if ok:
         best = ok[0]  # the largest Delta BIC
         where = (f" Evidence: the {best['group']} residuals (misfit {ctx.groups[best['group']].misfit:.2f} -> "
