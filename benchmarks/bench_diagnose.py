@@ -5,7 +5,9 @@ recording diagnosed in under 30 s on one core, warm).
 
 The recordings come from the test-only simulator (tests/diagnose_catalogue.py: solve_ivp, its own force
 laws): the paper's rig with a damper (m = 56 g: rm = 0.1; d = 24 mm: d0 = 1.2; chi = 0.75, as tests/test_diagnose.py) and without, 3 um of white noise
-and 5 spikes. Each is diagnosed by the CLI in a fresh process with one thread (NUMBA_NUM_THREADS,
+and 5 spikes; and the blind tune seed 44 (tests/blind_catalogue.py: a power-law restitution at 0.3 % noise)
+simulated for 24 s instead of 10, a recording whose candidates include a near miss, refitted on the null
+model's replicates (runtime/null_gains.py), the slowest path diagnose takes. Each is diagnosed by the CLI in a fresh process with one thread (NUMBA_NUM_THREADS,
 OMP/OPENBLAS_NUM_THREADS = 1) after one warm-up run (numba's on-disk cache filled); the minimum of the
 repeats is reported, start-up included.
 """
@@ -55,10 +57,26 @@ def main(argv=None):
                 times.append(time.perf_counter() - t0)
             d = json.loads((tmp / "d.json").read_text())
             rows.append((name, len(t), min(times), max(times), d["verdict"]["effect"], d["baseline"]["impacts"]))
+        import blind_catalogue as bc
+
+        bc.DURATION = duration  # the seed's draws do not depend on the length; its simulation runs longer
+        csv, rig, sheet, truth, t = bc.write_for_test(tmp, 44)
+        cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), "--rig", str(rig), f"--json={tmp / 'd.json'}"]
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            times.append(time.perf_counter() - t0)
+        d = json.loads((tmp / "d.json").read_text())
+        near = [c["effect"] for c in d["candidates"] if "null_gains" in c]
+        rows.append((f"blind seed 44 ({truth['label']}, near miss: {', '.join(near) or 'none'})", len(t), min(times),
+                     max(times), d["verdict"]["effect"], d["baseline"]["impacts"]))
     target = 30.0
     lines = ["# Benchmark: `impactdamper diagnose`", "",
              f"Machine: {machine()['text']}; load average at the start {machine()['load']:.2f}. "
-             f"Recordings of {duration:g} s at 2 kHz from tests/diagnose_catalogue.py (3 um noise, 5 spikes); one "
+             f"Recordings of {duration:g} s at 2 kHz from tests/diagnose_catalogue.py (3 um noise, 5 spikes) and "
+             f"tests/blind_catalogue.py (seed 44, simulated {duration:g} s); one "
              f"thread; warm (after one run); minimum of {repeats} runs of the CLI, start-up included.", "",
              "| recording | samples | wall (min) | wall (max) | verdict | impacts found |", "| --- | --- | --- | --- | --- | --- |"]
     for name, n, tmin, tmax, verdict, imp in rows:

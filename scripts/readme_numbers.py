@@ -467,6 +467,8 @@ REGISTRY = {
     **{f"bench_lane_{w}": Entry(BENCH, _bench_lane_speedup(w), "{:.1f}") for w in (4, 8, 16)},
     "bench_diagnose_damper_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 0, "wall_min_s"), "{:.1f}"),
     "bench_diagnose_free_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 1, "wall_min_s"), "{:.1f}"),
+    # blind seed 44 simulated 24 s: a near miss, its candidate refitted on the null model's replicates
+    "bench_diagnose_near_miss_s": Entry(("file", "benchmarks/RESULTS_diagnose.json"), ("rows", 2, "wall_min_s"), "{:.1f}"),
     "bench_diagnose_target": Entry(("file", "benchmarks/RESULTS_diagnose.json"), _diagnose_target_met),
     "design_paper_sims": Entry(DESIGN_PAPER, ("simulations",), "{:d}"),
     "design_paper_s": Entry(DESIGN_PAPER, ("wall_s",), "{:.0f}"),
