@@ -28,6 +28,19 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
 
 
+def _timed(csv, rig, tmp, env, repeats):
+    """(wall times of `repeats` CLI runs of diagnose after one warm-up run (numba's cache), its output)."""
+    cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), *(["--rig", str(rig)] if rig else []),
+           f"--json={tmp / 'd.json'}"]
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        times.append(time.perf_counter() - t0)
+    return times, json.loads((tmp / "d.json").read_text())
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="benchmarks/RESULTS_diagnose.md")
@@ -48,27 +61,13 @@ def main(argv=None):
         for name, damper in (("with damper", DAMP), ("without damper", None)):
             t, X = simulate(PAPER, duration=duration, damper=damper, noise=3e-6, seed=11)
             csv = write(tmp, name.replace(" ", "_"), t, X, PAPER, damper)
-            cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), f"--json={tmp / 'd.json'}"]
-            subprocess.run(cmd, check=True, capture_output=True, env=env)  # warm-up: numba's cache
-            times = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True, capture_output=True, env=env)
-                times.append(time.perf_counter() - t0)
-            d = json.loads((tmp / "d.json").read_text())
+            times, d = _timed(csv, None, tmp, env, repeats)
             rows.append((name, len(t), min(times), max(times), d["verdict"]["effect"], d["baseline"]["impacts"]))
         import blind_catalogue as bc
 
         bc.DURATION = duration  # the seed's draws do not depend on the length; its simulation runs longer
         csv, rig, sheet, truth, t = bc.write_for_test(tmp, 44)
-        cmd = [sys.executable, "-m", "impactdamper", "diagnose", str(csv), "--rig", str(rig), f"--json={tmp / 'd.json'}"]
-        subprocess.run(cmd, check=True, capture_output=True, env=env)
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True, env=env)
-            times.append(time.perf_counter() - t0)
-        d = json.loads((tmp / "d.json").read_text())
+        times, d = _timed(csv, rig, tmp, env, repeats)
         near = [c["effect"] for c in d["candidates"] if "null_gains" in c]
         rows.append((f"blind seed 44 ({truth['label']}, near miss: {', '.join(near) or 'none'})", len(t), min(times),
                      max(times), d["verdict"]["effect"], d["baseline"]["impacts"]))
