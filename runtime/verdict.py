@@ -115,7 +115,7 @@ def belt_speed_agrees(params, errors=None) -> bool:
     sheet, fitted = params.get("belt_speed_sheet_m_per_s"), params.get("belt_speed_m_per_s")
     if not (sheet and fitted is not None and abs(fitted / sheet - 1) <= STICK_BELT_AGREES):
         return False
-    err = (errors or {}).get("belt_speed_m_per_s", 0.0) if errors is not None else 0.0
+    err = (errors or {}).get("belt_speed_m_per_s", 0.0)
     return bool(np.isfinite(err) and err <= 0.5 * STICK_BELT_AGREES * abs(sheet))
 
 
@@ -427,8 +427,9 @@ def decide(ctx: Ctx, cands, mismatch):
         verdict = spring_or_friction(ctx, cands, ok[0], wg)
         if verdict is not None:
             return verdict, None
-    if ok and contact_alternative(ctx, cands, ok[0]) is not None:
-        fit = next(c for c in cands if c["effect"] == "contact_compliance")["impact_law_contact"]
+    alternative = contact_alternative(ctx, cands, ok[0]) if ok else None
+    if alternative is not None:
+        fit = alternative["impact_law_contact"]
         return cannot_tell(wg, [ok[0]["effect"], "contact_compliance"],
                            f"each explain it: a compliant contact of {fit['Tc_s'] * 1e3:.2g} ms (fitted by the impact "
                            f"law, +- {fit['error_s'] * 1e3:.1g} ms), shorter than the impacts' shape could show, moves "
