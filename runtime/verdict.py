@@ -150,6 +150,16 @@ def impacts_mostly_visible(ctx: Ctx) -> bool:
     return _seen(ctx, MOSTLY_SEEN, 0.0)
 
 
+def flights_whole(ctx: Ctx) -> bool:
+    """A displacement recording of a rig without a damper, its noise level measured (not a lower bound):
+    no impact can cut its free flight, so a law of the motion takes up nothing a detector missed, as
+    where impacts are mostly seen (impacts_mostly_seen). Not an accelerometer's: its clean recordings
+    without a damper gain 12-30 % with a spring law (double integration's drift taken up; tune bc036,
+    bc074, bc076, and every spent held-out half's), where the displacement ones gain under 5 % with any."""
+    return bool(ctx.rec.displacement is not None and not ctx.rec.rig.has_damper
+                and not getattr(ctx.noise, "lower_bound", False))
+
+
 def impacts_lost(vis) -> bool:
     """Most of the momentum the baseline's simulated impacts exchange is in impacts below this recording's
     noise (null_model.impact_visibility): by momentum, not by count, so that a simulation chattering in
@@ -228,10 +238,14 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     # where impacts are mostly seen, the impact law's modelled noise may exceed its residual's (bc2058, a
     # restitution: misfit 1.00 x noise, and the effect takes 35 % of it off, 51 % held out): a gain no
     # clean recording's impact-law candidate reaches names the effect there whatever the misfit
-    # where most impacts are seen, a law of the free flight needs no misfit above the clean recordings',
-    # if it holds on held-out data about as well as where it was fitted (SEEN_FLIGHT_CV_SHARE)
+    # where most impacts are seen, or none can be (flights_whole), a law of the free flight needs no misfit
+    # above the clean recordings', if it holds on held-out data about as well as where it was fitted
+    # (SEEN_FLIGHT_CV_SHARE): the kept diagnoses of the tune halves and six spent held-out halves hold 30
+    # clean displacement recordings without a damper, none with a candidate gaining 5 % (their free flights
+    # misfit 0.88-1.37 x noise, one 3.9); two spent springs were left unnamed (bc5505: 11 %, 12 % held out,
+    # named so; bc5755: 21 %, which a friction law takes up as well, so `unexplained`). No tune verdict moves
     mostly_seen = impacts_mostly_seen(ctx)
-    flight_seen = main == "free_flight" and mostly_seen
+    flight_seen = main == "free_flight" and (mostly_seen or flights_whole(ctx))
     strong_gain = (SEEN_STRONG_GAIN if main == "impact_law" and mostly_seen else
                    MIN_GAIN if flight_seen else STRONG_GAIN)
     seen_strong = (strong_gain < STRONG_GAIN and min(gain, res["cv_gain"]) > strong_gain

@@ -58,6 +58,8 @@ SLOW = {  # node id: seconds
     # blind seeds diagnosed whole (2026-12-24)
     "test_contact_impact_law.py::test_a_contact_the_shape_cannot_see_is_not_named_a_clearance": 60,
     "test_stick_phases.py::test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed[52]": 20,
+    # blind seeds diagnosed whole (2026-12-25; 22 s with blind_evaluate beside it)
+    "test_impacts_seen.py::test_without_a_damper_a_weak_spring_is_named_and_a_clean_recording_is_not[5505]": 22,
     "test_stick_phases.py::test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed[5515]": 30,
 }
 

@@ -85,7 +85,8 @@ def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_s
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
 
 
-def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400, group="free_flight", effect="spring_nonlinearity"):
+def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400, group="free_flight", effect="spring_nonlinearity",
+                      **rig):
     """score_candidate on a group (the free flights unless told) misfitting `misfit` x noise (below the
     clean recordings' limit), a candidate taking `gain` of its RMS off (fitted) and `cv_gain` held out."""
     from impactdamper.runtime.baseline import Group
@@ -96,7 +97,7 @@ def _flight_candidate(vis, cv_gain, misfit=1.5, gain=0.3, n=400, group="free_fli
     sig = np.full(n, 1e-4)
     g0 = Group(group, z * sig, sig, n / 4, np.arange(n) % 2)
     g1 = Group(group, (1 - gain) * z * sig, sig, n / 4, np.arange(n) % 2)
-    ctx = _ctx(vis=vis)
+    ctx = _ctx(vis=vis, **rig)
     ctx.groups = {group: g0}
     res = dict(group=g1, k=3, cv_gain=cv_gain, params={"c": 0.1}, errors={"c": 0.01})
     return verdict.score_candidate(ctx, effect, res)
@@ -131,6 +132,29 @@ def test_below_the_misfit_limit_a_flight_law_is_named_only_where_impacts_are_mos
     assert not _flight_candidate(seen, cv_gain=0.12)["accepted"]  # 0.12 < 0.5 x 0.3
     # above the limit the misfit rule names it as before, where impacts hide too
     assert _flight_candidate(hidden, cv_gain=0.2, misfit=3.0, gain=0.5)["accepted"]
+
+
+def test_without_a_damper_a_displacements_flight_law_is_named_below_the_misfit_limit():
+    """No impact can cut a rig's free flight without a damper: on a displacement recording a flight law is
+    named by the gain rules there as where impacts are mostly seen (verdict.flights_whole); not on an
+    accelerometer's (whose clean recordings without a damper gain 12-30 % with a spring law), nor with a
+    noise level that is only a lower bound."""
+    assert _flight_candidate(None, cv_gain=0.28, damper=False)["accepted"]
+    assert not _flight_candidate(None, cv_gain=0.12, damper=False)["accepted"]  # holds out too little
+    assert not _flight_candidate(None, cv_gain=0.28, damper=False, displacement=False)["accepted"]
+    assert not _flight_candidate(None, cv_gain=0.28, damper=False, lower_bound=True)["accepted"]
+    assert not _flight_candidate(None, cv_gain=0.28)["accepted"]  # a damper whose impacts nobody simulated
+
+
+@pytest.mark.parametrize("seed", [5505, 2034])
+def test_without_a_damper_a_weak_spring_is_named_and_a_clean_recording_is_not(tmp_path, seed):
+    """Blind seeds without a damper, displacement, 0.3 % and 0.1 % noise: 5505 (the spent held-out half
+    5419-5543) a spring law of the simulator's form, its free flights misfitting less than the clean
+    recordings' limit; 2034 (a tune half) clean. The spring is named, the clean recording is not."""
+    d, truth = _diagnose_seed(tmp_path, seed)
+    assert not truth["true"]["m"] and truth["sensor"] == "displacement"
+    assert d["baseline"]["groups"]["free_flight"]["misfit"] < verdict.MISFIT_BY_SENSOR["displacement"]["free_flight"]
+    assert d["verdict"]["effect"] == truth["label"], d["verdict"]["explanation"]
 
 
 def test_a_contacts_shape_needs_its_impacts_above_the_noise_not_found():
