@@ -141,5 +141,8 @@ def candidate(ctx: Ctx):
     # flights' slowing (the spent held-out bc4851, a viscous drag fitted to 10 %: chi 0.65 against the
     # truth's 0.76; simulated with both, the drag and the low chi quenched the motion to a fifth)
     law = _impact_law_at(ctx, dragged_flights(ctx, params.get("mu", 0.0), ok=ok, c=params.get("c_over_m_omega", 0.0)))
+    # judged where the drag itself shows, the secondary's flights (the impact law): the primary's reaction
+    # between impacts is rm times smaller, and its free flights misfit by the calibration as much (the spent
+    # held-out bc5683: its clean replicates' 0.9-2.1 x noise, the recording's 1.44)
     return dict(groups=groups, k=k_il + (2 if ff is not None else 0), params=params, errors=errors, cv_gain=cv,
-                law=law)
+                law=law, signature="impact_law")

@@ -85,6 +85,25 @@ def test_a_restitution_curve_below_the_misfit_limit_is_named_against_its_replica
     assert len(chis) >= 2 and chis[-1] < chis[0]
 
 
+def test_a_guides_drag_is_judged_on_the_impact_law_and_named_against_its_replicates(tmp_path):
+    # the spent held-out half 5671-5795's bc5683: a viscous drag of the loose mass (c / (m omega) = 0.235),
+    # 0.1 % noise, most impacts seen. The drag shows in the secondary's flights (the impact law); its reaction
+    # takes 11 % off the primary's free flights, which misfit here (1.44 x noise) within what this rig's clean
+    # replicates show, so the share of their excess it explains (41 %) is not what the drag is judged by
+    from impactdamper.runtime.diagnose import diagnose
+    from impactdamper.runtime.recording import load_recording
+
+    from blind_catalogue import write_for_test
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 5683)
+    assert truth["label"] == "secondary_friction" and truth["true"]["drag"]["mu"] == 0.0
+    out = diagnose(load_recording(csv, rig))
+    assert out["verdict"]["effect"] == "secondary_friction", out["verdict"]["explanation"]
+    c = next(c for c in out["candidates"] if c["effect"] == "secondary_friction")
+    assert c["group"] == "impact_law" and c["null_gains"]["named_by_it"]
+    assert c["params"]["c_over_m_omega"] == pytest.approx(truth["strength"], rel=0.2)
+
+
 def test_a_clean_accelerometer_is_not_named_by_its_replicates(tmp_path):
     # the spent held-out half 5293-5417's clean accelerometer bc5313 (every impact seen): its restitution
     # curve gains 23 % fitted and held out where its replicates let it gain nothing; on accelerometers the
