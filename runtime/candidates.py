@@ -226,7 +226,7 @@ def candidate_compliance(ctx: Ctx):
     return dict(groups=groups, k=2 if "impact_law" in groups else 1, params=params, errors=errors,
                 signature="impact_shape", cv_gain=float(np.mean(gains)),
                 shape_lr=float(table[0.0][0].sum() - table[Tc][0].sum()), shape_lr_cv=lr_cv,
-                shape_limit=lambda level: _shortest_contact(ctx, shape, rigid, level, grid[-1]),
+                shape_limit=lambda named: _shortest_contact(ctx, shape, rigid, named, grid[-1]),
                 impact_law_contact=il_contact)
 
 
@@ -261,11 +261,12 @@ def _halves_chi2(im):
     return np.array([np.sum(im.shape_chi2[im.impact_block == b]) for b in (0, 1)])
 
 
-def _shortest_contact(ctx: Ctx, shape, rigid, level, longest, seed=0, steps=6):
+def _shortest_contact(ctx: Ctx, shape, rigid, named, longest, seed=0, steps=6):
     """The shortest contact this recording would have shown by its shape, on a grid of `steps` durations
     up to `longest`: a contact of duration T added at every fitted impact (impacts.contact_departure, the
     rigid fits' jumps) to the rigid fits themselves, with a realization of the recording's noise, then
-    both halves' likelihood ratio at T at least `level`; None if no duration of the grid is. (Not
+    the two halves' likelihood ratios at T passing `named` (verdict.shape_names_contact); None if no
+    duration of the grid does. (Not
     injected into the recording itself: its rigid fits have put each kink where the recording's own
     noise fits best, which a contact centred there does not undo; with noise drawn anew, a rigid fit
     takes up more of a contact by its kink's time than the ratio's noise-free value says.) rigid: the
@@ -275,7 +276,7 @@ def _shortest_contact(ctx: Ctx, shape, rigid, level, longest, seed=0, steps=6):
     noise = ctx.noise.sample(len(ctx.x), np.random.default_rng(seed))
     for T in np.linspace(longest / steps, longest, steps):
         x = smooth + contact_departure(ctx.t, rigid.t, rigid.dv, T) + noise
-        if np.min(_halves_chi2(shape(0.0, x)) - _halves_chi2(shape(T, x))) >= level:
+        if named(_halves_chi2(shape(0.0, x)) - _halves_chi2(shape(T, x))):
             return float(T)
     return None
 

@@ -93,6 +93,19 @@ SEEN_FLIGHT_CV_SHARE = 0.5
 # other-effect recording's held-out ratio exceeds 0; the contacts' reach 37 (bc032, 6.3 ms at 0.3 %
 # noise) and 0 (bc030, 3.3 ms at 0.1 %).
 CONTACT_LR = 10.8
+# ... on the two halves together (their sum at least 2 x CONTACT_LR), each at least CONTACT_LR_EACH (a chi^2
+# of one parameter exceeds 3.84 once in twenty): the halves' ratios of one contact differ by their impacts
+# (the spent held-out contacts bc5751, 6.7 ms at 0.3 % noise: 22.6 and 8.3; bc5499, 2.2 ms: 19.6 and 9.8).
+# Kept diagnoses of the tune halves and six spent held-out halves, where most impacts are above the noise:
+# of about 100 recordings without a contact, one half of one reaches above 0 (the held-out bc5691, clean
+# at 0.3 %: 21.6 and -0.2); every named contact's halves exceed 40 (the least: bc032, 42.6 and 53.3)
+CONTACT_LR_EACH = 3.84
+
+
+def shape_names_contact(lrs) -> bool:
+    """A contact shown by its impacts' shape: the two held-out likelihood ratios (each half of the impacts,
+    the duration fitted on the other) sum to more than 2 x CONTACT_LR, each above CONTACT_LR_EACH."""
+    return bool(len(lrs) == 2 and min(lrs) > CONTACT_LR_EACH and sum(lrs) > 2 * CONTACT_LR)
 
 
 # A stick-slip fit whose belt speed, fitted (stick_slip.candidate), is the rig sheet's to within this share:
@@ -267,7 +280,7 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
         accepted = True
     lr = res.get("shape_lr_cv")
     shape_seen = impacts_mostly_visible(ctx)
-    by_shape = bool(lr is not None and min(lr) > CONTACT_LR and shape_seen)
+    by_shape = bool(lr is not None and shape_seen and shape_names_contact(lr))
     if by_shape:
         accepted = True
         dbic = max(dbic, res["shape_lr"] - res["k"] * math.log(max(n_tot, 2)))
@@ -282,8 +295,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     limits.update({k: float(v) for k, v in res.get("limit_of", lambda chi2: {})(need**2).items()})
     if lr is not None and shape_seen:
         # a contact is named by its shape too: the shortest that, simulated on this recording's rigid fits
-        # with its noise, reaches CONTACT_LR on both halves of the impacts, if shorter than the limit above
-        shortest = res["shape_limit"](CONTACT_LR)
+        # with its noise, passes shape_names_contact on the halves of the impacts, if shorter than the limit above
+        shortest = res["shape_limit"](shape_names_contact)
         if shortest is not None:
             limits["Tc_s"] = min(limits.get("Tc_s", math.inf), shortest)
             limits["Tc_nondim"] = limits["Tc_s"] * ctx.coef["omega"]
@@ -464,6 +477,13 @@ def decide(ctx: Ctx, cands, mismatch):
             where += (f" The stuck phases move at {p['belt_speed_m_per_s']:.4g} m/s, fitted, where the rig sheet's "
                       f"belt speed is {p['belt_speed_sheet_m_per_s']:.4g} m/s (within "
                       f"{STICK_BELT_AGREES * 100:.0f} %): sticking, which neither noise nor missed impacts imitate.")
+        elif (best.get("shape_likelihood_ratio") or {}).get("named_by_it"):
+            lr = best["shape_likelihood_ratio"]
+            where = (f" Evidence: the shape of the impacts, each fitted with the noise's covariance: the contact "
+                     f"against rigid impacts, a likelihood ratio of {lr['held_out'][0]:.1f} and "
+                     f"{lr['held_out'][1]:.1f} on the two halves of the impacts, each with the duration fitted on "
+                     f"the other (named above {2 * CONTACT_LR:g} together, {CONTACT_LR_EACH:g} each); the baseline "
+                     f"misfits most at {mismatch['summary']}.")
         elif (best.get("null_gains") or {}).get("named_by_it"):
             ng = best["null_gains"]
             where += (f" Named against this recording's own clean simulations: the same candidate gains "

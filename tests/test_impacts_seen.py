@@ -190,14 +190,18 @@ def _contact(vis, lr_cv):
 
 def test_a_contact_is_named_by_its_shape_where_its_impacts_are_visible_though_few_were_found():
     """Every impact above the noise, half of them found, held-out likelihood ratios 105 and 96 (bc4567's):
-    named by its shape; not where most impacts are below the noise, nor with one ratio under CONTACT_LR."""
+    named by its shape; not where most impacts are below the noise, nor with one ratio under CONTACT_LR_EACH
+    or the two summing to less than 2 x CONTACT_LR; named with one under CONTACT_LR where the other makes
+    up for it (the spent held-out bc5751's 22.6 and 8.3)."""
     found_half = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 150}
     hidden = dict(found_half, visible_fraction=0.5, visible=150)
     c = _contact(found_half, [105.0, 96.0])
     assert c["accepted"] and c["shape_likelihood_ratio"]["named_by_it"]
     assert c["detection_limit"]["Tc_s"] == pytest.approx(0.002)
     assert not _contact(hidden, [105.0, 96.0])["accepted"]
-    assert not _contact(found_half, [105.0, verdict.CONTACT_LR - 1])["accepted"]
+    assert not _contact(found_half, [105.0, verdict.CONTACT_LR_EACH - 0.1])["accepted"]
+    assert not _contact(found_half, [verdict.CONTACT_LR + 0.5, verdict.CONTACT_LR - 0.6])["accepted"]
+    assert _contact(found_half, [22.6, 8.3])["accepted"]
 
 
 def _stick(ratio, accepted=True, strong=False):

@@ -131,7 +131,8 @@ def test_the_shortest_contact_by_simulation_is_the_one_a_real_contact_shows_abov
 
     def shape(Tc, xs=x):
         return fit_impacts(t, xs, peaks, walls, W, Tc=Tc, noise=noise, whiten=True)
-    T = _shortest_contact(SimpleNamespace(t=t, x=x, noise=noise), shape, shape(0.0), level, 2.5 * W / FS)
+    T = _shortest_contact(SimpleNamespace(t=t, x=x, noise=noise), shape, shape(0.0), lambda lr: min(lr) >= level,
+                          2.5 * W / FS)
     assert T is not None
     for factor, above in ((1.6, True), (0.6, False)):
         t, x, peaks, walls, noise = recording(factor * T, 12, level=0.001, pulse="half-sine")
