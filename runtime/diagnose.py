@@ -153,6 +153,9 @@ def unphysical(params: dict) -> list:
     return out
 
 
+OWN_EVIDENCE = ("stick_slip", "track_friction")  # named by stuck phases and the track, not by impacts
+
+
 def lost_in_noise(out):
     """With most of the model's impacts below this recording's noise (null_model.impact_visibility),
     the flights and the impact law are reconstructed across impacts nobody can see: a Fisher-information
@@ -167,5 +170,8 @@ def lost_in_noise(out):
     if not impacts_lost(vis):
         return
     why = f"not determinable: {lost_phrase(vis)}, so flights and impacts cannot be reconstructed"
-    limits = {c["effect"]: {"not determinable": why} for c in out["candidates"] if c.get("applicable")}
+    # every effect of the damper's too, where too few impacts were found to fit it at all (not applicable):
+    # its limit is what the lost impacts leave undetermined, not absent
+    limits = {c["effect"]: {"not determinable": why} for c in out["candidates"]
+              if c.get("applicable") or c["effect"] not in OWN_EVIDENCE}
     out["verdict"]["detection_limits"] = out["detection_limits"] = limits

@@ -220,8 +220,9 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
     groups = None if res is None else (res.get("groups") or ({res["group"].name: res["group"]}
                                                               if res.get("group") is not None else None))
     if not groups:
-        return {"effect": eid, "applicable": False,
-                "note": (res or {}).get("note", "needs an impact damper on the rig sheet")}
+        why = ("no impact law: too few impacts detected to rebuild the loose mass's flights" if ctx.rec.rig.has_damper
+               else "needs an impact damper on the rig sheet")
+        return {"effect": eid, "applicable": False, "note": (res or {}).get("note", why)}
     # chi^2 with the noise known, per residual and scaled to the baseline's count (a candidate may
     # use another subset of flights, and must not gain by dropping residuals); summed over groups
     dchi2, n_tot = 0.0, 0.0

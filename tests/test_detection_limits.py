@@ -63,3 +63,26 @@ def test_friction_truth_beyond_the_cubic_vanishes_for_a_cubic():
               "true": dict(base, friction_extra={"form": "stribeck_exp", "w": 0.1, "eps": 0.05, "norm": 1.0})}
     assert max(true_in_limit_units(wide)[0].values()) < 1e-6
     assert max(true_in_limit_units(narrow)[0].values()) > 1e-3
+
+
+def test_with_the_impacts_lost_every_effect_of_the_dampers_limit_is_not_determinable():
+    """Most of the model's impact momentum below the noise: the limit of each damper effect is said to be
+    not determinable, whether its candidate could be fitted or, no impact law being left, not; the stick
+    phases and the track's friction are evidence of their own and get none."""
+    from impactdamper.runtime.diagnose import lost_in_noise
+
+    vis = {"impacts": 80, "visible": 5, "visible_fraction": 0.06, "visible_momentum_fraction": 0.13,
+           "median_z": 1.3, "detected": 0, "model": "friction from the rig sheet, damper from the rig sheet"}
+    cands = [{"effect": "spring_nonlinearity", "applicable": True},
+             {"effect": "restitution_velocity", "applicable": False, "note": "no impact law"},
+             {"effect": "stick_slip", "applicable": False}, {"effect": "track_friction", "applicable": False}]
+    out = {"verdict": {}, "baseline": {"impact_visibility": vis}, "candidates": cands, "detection_limits": {}}
+    lost_in_noise(out)
+    assert set(out["detection_limits"]) == {"spring_nonlinearity", "restitution_velocity"}
+    assert all("not determinable" in v for v in out["detection_limits"].values())
+    assert out["verdict"]["detection_limits"] == out["detection_limits"]
+    # with the impacts above the noise, nothing is said for them
+    out = {"verdict": {}, "baseline": {"impact_visibility": dict(vis, visible_momentum_fraction=0.9)},
+           "candidates": cands, "detection_limits": {}}
+    lost_in_noise(out)
+    assert out["detection_limits"] == {}
