@@ -61,6 +61,7 @@ SLOW = {  # node id: seconds
     # blind seeds diagnosed whole (2026-12-25; 22 s with blind_evaluate beside it)
     "test_impacts_seen.py::test_without_a_damper_a_weak_spring_is_named_and_a_clean_recording_is_not[5505]": 22,
     "test_null_gains.py::test_a_guides_drag_is_judged_on_the_impact_law_and_named_against_its_replicates": 60,
+    "test_impacts_seen.py::test_a_long_contact_whose_halves_differ_is_named_by_its_shape": 35,
     "test_stick_phases.py::test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed[5515]": 30,
 }
 

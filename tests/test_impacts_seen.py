@@ -204,6 +204,19 @@ def test_a_contact_is_named_by_its_shape_where_its_impacts_are_visible_though_fe
     assert _contact(found_half, [22.6, 8.3])["accepted"]
 
 
+def test_a_long_contact_whose_halves_differ_is_named_by_its_shape(tmp_path):
+    """The spent held-out bc5751: a Hertzian contact of 6.7 ms at the median impact speed, 0.3 % noise, the
+    paper's rig. Its two halves of impacts give held-out likelihood ratios on either side of CONTACT_LR;
+    together they pass shape_names_contact, and the duration fitted from the shape is the simulator's."""
+    d, truth = _diagnose_seed(tmp_path, 5751)
+    assert truth["label"] == "contact_compliance"
+    c = next(c for c in d["candidates"] if c["effect"] == "contact_compliance")
+    lr = c["shape_likelihood_ratio"]["held_out"]
+    assert min(lr) < verdict.CONTACT_LR < max(lr) and c["shape_likelihood_ratio"]["named_by_it"]
+    assert d["verdict"]["effect"] == "contact_compliance", d["verdict"]["explanation"]
+    assert c["params"]["Tc_s"] == pytest.approx(truth["true"]["contact"]["Tc"], rel=0.25)
+
+
 def _stick(ratio, accepted=True, strong=False):
     """An accepted stick_slip candidate, its belt speed fitted at `ratio` x the sheet's 0.62 m/s."""
     return {"effect": "stick_slip", "applicable": True, "accepted": accepted, "strong": strong,
