@@ -167,8 +167,8 @@ def flights_whole(ctx: Ctx) -> bool:
     """A displacement recording of a rig without a damper, its noise level measured (not a lower bound):
     no impact can cut its free flight, so a law of the motion takes up nothing a detector missed, as
     where impacts are mostly seen (impacts_mostly_seen). Not an accelerometer's: its clean recordings
-    without a damper gain 12-30 % with a spring law (double integration's drift taken up; tune bc036,
-    bc074, bc076, and every spent held-out half's), where the displacement ones gain under 5 % with any."""
+    without a damper gain 12-30 % with a spring law (tune bc036, bc074, bc076, and every spent held-out
+    half's; what they take up is not known), where the displacement ones gain under 5 % with any."""
     return bool(ctx.rec.displacement is not None and not ctx.rec.rig.has_damper
                 and not getattr(ctx.noise, "lower_bound", False))
 
