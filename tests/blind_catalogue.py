@@ -361,10 +361,38 @@ def generate(seed, runs=None):
     return sheet, truth, t, ("displacement_m" if sensor == "displacement" else "acceleration_m_per_s2"), signal
 
 
+# Labels whose short-span difference is taken with the reference restarted from the true state after every
+# impact. A friction law's imprint between impacts is small, and from one common start impacting motion
+# amplifies it (the reference's impacts come a little earlier or later, and every later flight differs):
+# measured on the spent held-out halves' friction_higher_order recordings drawn before 2026-12-25, eight
+# judged 1.0-9.7 sigma from one start were 0.12-0.78 sigma restarted at each impact, and the refitted
+# weak form with the TRUE added shape as its one extra column gained 0-12 % on them (Delta BIC -4 to 8 on
+# displacement recordings): what a model restarted at each impact cannot absorb is the effect's evidence.
+RESTARTED_AT_IMPACTS = ("friction_higher_order",)
+
+
+def restarted_at_impacts(sys_on, sys_off, y_start, tq, impacts, no_stick):
+    """X of sys_off at the times tq (from 0), restarted from sys_on's state just after each of sys_on's
+    impacts (`impacts`: its simulate's list, times first) and at tq[0] from y_start."""
+    edges = [0.0] + [float(i[0]) for i in impacts if 0.0 < i[0] < tq[-1]] + [float(tq[-1]) + 1e-9]
+    out = np.empty(len(tq))
+    for t0, t1 in zip(edges[:-1], edges[1:]):
+        sel = (tq >= t0) & (tq < t1) if t0 == 0.0 else (tq > t0) & (tq < t1)
+        if t1 == edges[-1]:
+            sel |= tq == tq[-1]
+        if not sel.any():
+            continue
+        y0 = y_start if t0 == 0.0 else simulate(sys_on, y_start, t0 + 1e-7, [t0 + 1e-7], raise_on_stick=no_stick).y[:, 0]
+        t_from = 0.0 if t0 == 0.0 else t0 + 1e-7
+        out[sel] = simulate(sys_off, y0, float(tq[sel][-1]) - t_from + 1e-9, tq[sel] - t_from, raise_on_stick=False).y[0]
+    return out
+
+
 def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level, reference=None):
     """Effect on vs off, noise-free. short: from the SAME state at the recording's start, RMS difference of X
     over 3 periods, in units of this recording's noise sigma (level x amplitude) (a common start keeps the
-    sensitivity of impacting motion out of it);
+    sensitivity of impacting motion out of it; for RESTARTED_AT_IMPACTS labels the reference also starts
+    again from the true state after every impact);
     stats: amplitude, mean, impact rate over the recording from the same initial state.
     reference = (system, its stats over the recording from the same initial state): judged against that
     system instead of the effect-free one (sys_off, st_off unused), a REFITTED one (best_cubic for
@@ -385,8 +413,12 @@ def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level
         y_start[2] = min(max(y_start[2], -half), half)
     tq = np.linspace(0, 3 * T, 600)
     try:
-        a = simulate(sys_on, y_start, tq[-1] + 1e-9, tq, raise_on_stick=no_stick).y[0]
-        b = simulate(sys_off, y_start, tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
+        run_on = simulate(sys_on, y_start, tq[-1] + 1e-9, tq, raise_on_stick=no_stick)
+        a = run_on.y[0]
+        if label in RESTARTED_AT_IMPACTS:
+            b = restarted_at_impacts(sys_on, sys_off, y_start, tq, run_on.impacts, no_stick)
+        else:
+            b = simulate(sys_off, y_start, tq[-1] + 1e-9, tq, raise_on_stick=False).y[0]
         diff = a - b
         if fitted_offset:
             diff = diff - np.mean(diff)
@@ -405,6 +437,8 @@ def visibility(sys_on, sys_off, on, st_on, st_off, t_pre, label, no_stick, level
            "stick_fraction": st_on["stick_fraction"],
            "thresholds": {"short": VIS_SHORT, "amplitude": VIS_AMPLITUDE, "mean": VIS_MEAN, "rate": VIS_RATE,
                           "stick": VIS_STICK}}
+    if label in RESTARTED_AT_IMPACTS:
+        out["short_restarted_at_impacts"] = True
     if fitted_offset:
         out["against"] = "refitted reference (offset fitted: short-span mean taken out, mean shift not counted)"
     return out

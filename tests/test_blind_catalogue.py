@@ -258,3 +258,33 @@ def test_visibility_against_a_refitted_reference_counts_no_offset():
     sig = st["amplitude_m"]
     assert full["short_rms_over_noise_sigma"] * sig == pytest.approx(math.sqrt(1.5) * d, rel=0.02)
     assert fit["short_rms_over_noise_sigma"] * sig == pytest.approx(d / math.sqrt(2), rel=0.02)
+
+
+def test_friction_visibility_restarts_the_reference_after_every_impact():
+    """friction_higher_order is judged against a reference started again from the true state after each
+    impact (bc.RESTARTED_AT_IMPACTS). Check on a harmonic primary (constant friction) with a damper: the
+    system restarted against itself leaves nothing, and a reference whose equilibrium is moved by
+    dF0 / k = d differs within each flight by d (1 - cos(omega (t - t_impact))), the no-damper test's
+    law started again at every impact (times from the simulation's impact list)."""
+    from dataclasses import replace
+    from blind_sim import simulate
+
+    base = bc.draw_base(np.random.default_rng(11), "restitution_velocity")
+    s = replace(bc.build(base), F1=0.0, F2=0.0, F3=0.0)
+    T = 2 * math.pi / s.omega
+    y0 = [s.x0 + 0.9 * (s.x0 * base["A1"]), 0.0, 0.0, 0.3 * s.x0 * s.omega]
+    tq = np.linspace(0, 3 * T, 600)
+    run = simulate(s, y0, tq[-1] + 1e-9, tq)
+    imps = [i[0] for i in run.impacts]
+    assert len(imps) >= 4  # flights to restart
+    same = bc.restarted_at_impacts(s, s, np.array(y0), tq, run.impacts, False)
+    assert np.max(np.abs(same - run.y[0])) < 1e-9 * s.x0 * base["A1"] * 1e3
+    ref = replace(s, F0=s.F0 * 1.001, _extra_cache={})
+    d = s.x0 * 0.001
+    got = run.y[0] - bc.restarted_at_impacts(s, ref, np.array(y0), tq, run.impacts, False)
+    last = np.array([max([0.0] + [ti for ti in imps if ti < t]) for t in tq])
+    want = -d * (1 - np.cos(s.omega * (tq - last)))  # the reference sits d higher
+    assert np.sqrt(np.mean((got - want) ** 2)) < 0.05 * np.sqrt(np.mean(want ** 2))
+    # and much less than from one common start, where the impacts carry the difference on
+    far = run.y[0] - simulate(ref, y0, tq[-1] + 1e-9, tq).y[0]
+    assert np.sqrt(np.mean(got ** 2)) < np.sqrt(np.mean(far ** 2))
