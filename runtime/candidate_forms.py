@@ -149,7 +149,9 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     # out of each basis function, its range, and the baseline's coefficients refitted beside it
     law = dict(a=a.copy(), proj=proj[:, :n].copy(), centre=centre, half=half,
                refit=wf.coefficients(theta, ctx.coef["x0"]))
-    return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n], law=law)
+    # the whole basis as forcing of the flights (runtime/flight_path.py: the law judged by the path it gives)
+    return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n], law=law,
+                forcing=-x0 * raw)
 
 
 def candidate_spring(ctx: Ctx):

@@ -36,6 +36,7 @@ from ..generated.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
+from .flight_path import path_evidence
 from .misfit_location import localize
 from .null_gains import name_against_null
 from .verdict import decide, impacts_lost, lost_phrase, score_candidate
@@ -56,6 +57,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         if c["applicable"]:
             log(f"  {eid}: delta BIC {c['delta_bic']:9.1f}, RMS gain {c['gain'] * 100:5.1f} %, CV gain "
                 f"{c['cv_gain'] * 100:5.1f} %" + ("  accepted" if c["accepted"] else ""))
+    # the laws of the free flight judged by the path they give, whole flights (reported, not yet a rule)
+    path_evidence(ctx, cands, log)
     # a near miss measured against what it gains on this recording's own clean replicates
     name_against_null(ctx, cands, log)
     verdict, best = decide(ctx, cands, mismatch)
@@ -85,6 +88,7 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         c.pop("_group", None)
         c.pop("_design", None)
         c.pop("_law", None)
+        c.pop("_forcing", None)
     baseline = {"params": {k: float(v) for k, v in ctx.coef.items()}, "groups": base, "noise_m": ctx.sigma_x,
                 "spikes_removed": ctx.spikes, "impacts": 0 if ctx.imp is None else int(len(ctx.imp.t))}
     if rec.rig.friction:  # the fit held to the sheet's friction (baseline._hold_friction_to_sheet), and without

@@ -310,7 +310,8 @@ def score_candidate(ctx: Ctx, eid, res) -> dict:
             **({"shape_likelihood_ratio": {"fitted": res["shape_lr"], "held_out": lr, "named_by_it": by_shape}}
                if lr is not None else {}),
             **({"impact_law_contact": res["impact_law_contact"]} if res.get("impact_law_contact") else {}),
-            "_mask": res.get("mask"), "_group": g, "_design": res.get("design"), "_law": res.get("law")}
+            "_mask": res.get("mask"), "_group": g, "_design": res.get("design"), "_law": res.get("law"),
+            "_forcing": res.get("forcing")}
 
 
 def contact_alternative(ctx: Ctx, cands, best):

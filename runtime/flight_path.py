@@ -1,0 +1,205 @@
+"""The recording fitted flight by flight as the solution of eq. (6): a law of the free flight judged by
+the path it gives, not by the local force balance.
+
+Between impacts eq. (6) in the weak form's dimensional terms (runtime/signal.WeakForm) is
+
+    X'' + omega^2 X = omega^2 h(t),   h = offset(t) - a1 X' + b1 X'^2 - c1 X'^3 + sum_j theta_j g_j(t),
+
+with X' the recording's velocity. Given omega that is linear: on a flight from t_a,
+
+    X(t) = A cos(omega (t - t_a)) + B sin(omega (t - t_a)) + omega int_{t_a}^t sin(omega (t - s)) h(s) ds,
+
+so each flight keeps a free state (A, B: the flight starts wherever the last impact left it) and the
+offset's knots, the friction's terms and a candidate's columns are shared by every flight. The fit is
+to the displacement itself, over whole flights. The weak form (runtime/signal.py) reads the force
+balance through test functions a fifth of a period long (they must fit between impacts), which loses
+most of what a small force does to a flight: on spent held-out recordings with friction beyond the
+cubic, the weak form with the TRUE added shape as its one column reached Delta BIC -4 to 8 where this
+fit gives 14-94 (tests/test_flight_path.py checks it on a synthetic flight instead).
+
+Noise: the residual is in metres, over the recording's noise sigma; band-limited noise puts tau times
+the white level into the slow columns, so chi^2 counts N / tau samples (runtime/noise.NoiseModel.tau).
+Only displacement recordings: an accelerometer's integrated displacement carries the integration's
+drift in every flight.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SEGMENT_PERIODS = 2.0  # a long stretch without impacts is cut into pieces about this long
+MIN_SEGMENT = 12  # samples: a shorter flight is left out (its state takes 2 of them)
+OMEGA_SPAN = 0.01  # omega refitted within +- 1 % of the baseline's
+
+
+def flight_segments(ctx):
+    """[(i0, i1)] sample ranges between the impacts (ctx.imp's and every detection's, with the
+    detector's half-width either side), inside the weak form's windows (an integrated recording's
+    ends are not), stretches longer than SEGMENT_PERIODS periods cut into pieces."""
+    n = len(ctx.t)
+    ok = ctx.wf.covered().copy()
+    margin = int(ctx.detected[2]) if ctx.detected is not None else 4
+    marks = [] if ctx.imp is None else list(np.searchsorted(ctx.t, ctx.imp.t))
+    if ctx.detected is not None:
+        marks += [int(i) for i in ctx.detected[0]]
+    if ctx.rec.rig.has_damper and ctx.noise is not None:
+        # and where a fainter kink stands out (the baseline keeps its windows clear of these too): an
+        # impact inside a flight is a velocity jump that no smooth law of the motion should be asked to fit
+        from .baseline import FAINT
+        from .impacts import detect_impacts
+
+        faint, _, _ = detect_impacts(ctx.t, ctx.x, 2 * math.pi / ctx.omega_rig, ctx.noise, scale=FAINT)
+        marks += [int(i) for i in faint]
+    for i in marks:
+        ok[max(0, i - margin):i + margin + 1] = False
+    per = 2 * math.pi / ctx.coef["omega"] / ctx.dt
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2]):
+        k = max(1, int(round((b - a) / (SEGMENT_PERIODS * per))))
+        cut = np.linspace(a, b, k + 1).astype(int)
+        out += [(int(p), int(q)) for p, q in zip(cut[:-1], cut[1:]) if q - p >= MIN_SEGMENT]
+    return out
+
+
+def _cumtrapz(f, dt):
+    out = np.zeros_like(f)
+    out[1:] = np.cumsum(0.5 * (f[1:] + f[:-1]) * dt, axis=0)
+    return out
+
+
+class FlightPath:
+    """The flights of one recording, fitted as above (ctx: runtime/baseline.Ctx)."""
+
+    def __init__(self, ctx):
+        self.t, self.x, self.v, self.dt = ctx.t, ctx.x, ctx.v, ctx.dt
+        self.segments = flight_segments(ctx)
+        self.rows = np.zeros(len(ctx.t), bool)
+        for a, b in self.segments:
+            self.rows[a:b] = True
+        knots = ctx.wf.knot_t
+        eye = np.eye(len(knots))
+        offset = np.column_stack([np.interp(ctx.t, knots, eye[i]) for i in range(len(knots))])
+        v = ctx.v
+        self.forcing = np.column_stack([offset, -v, v**2, -v**3])  # h's baseline terms
+        self.omega0 = float(ctx.coef["omega"])
+        self.sigma = float(ctx.sigma_x)
+        tau = ctx.noise.tau if ctx.noise is not None else 1.0
+        self.n = int(self.rows.sum())
+        self.n_eff = self.n / max(tau, 1.0)
+        self.period = 2 * math.pi / self.omega0
+        # two-fold cross-validation by alternate blocks of two periods (as the weak form's)
+        self.block = (((ctx.t - ctx.t[0]) / (2 * self.period)).astype(int) % 2)
+
+    def _projected(self, G, w):
+        """Each column of G (forcing, n x m) as its particular solution on every flight, less what the
+        flight's own state (cos, sin) takes up; and the recording so projected."""
+        P = np.zeros((len(self.t), G.shape[1]))
+        y = np.zeros(len(self.t))
+        for a, b in self.segments:
+            tt = self.t[a:b] - self.t[a]
+            c, s = np.cos(w * tt), np.sin(w * tt)
+            g = G[a:b]
+            part = w * (s[:, None] * _cumtrapz(c[:, None] * g, self.dt) - c[:, None] * _cumtrapz(s[:, None] * g, self.dt))
+            Q, _ = np.linalg.qr(np.column_stack([c, s]))
+            P[a:b] = part - Q @ (Q.T @ part)
+            xx = self.x[a:b]
+            y[a:b] = xx - Q @ (Q.T @ xx)
+        return P, y
+
+    def residual(self, extra=None, w=None, fit_rows=None):
+        """(residual in m on every flight sample, zero elsewhere; the coefficients) of the fit with the
+        candidate's forcing columns `extra` (n x k), at omega `w` (default: the baseline's), fitted on
+        `fit_rows` (default: every flight sample)."""
+        G = self.forcing if extra is None else np.column_stack([self.forcing, extra])
+        P, y = self._projected(G, self.omega0 if w is None else w)
+        sel = self.rows if fit_rows is None else self.rows & fit_rows
+        theta = np.linalg.lstsq(P[sel], y[sel], rcond=None)[0]
+        r = np.where(self.rows, y - P @ theta, 0.0)
+        return r, theta
+
+    def best_omega(self, extra=None):
+        """omega within OMEGA_SPAN of the baseline's with the least squared residual (golden section)."""
+        def rss(w):
+            return float(np.sum(self.residual(extra, w)[0] ** 2))
+
+        g = (math.sqrt(5) - 1) / 2
+        a, b = (1 - OMEGA_SPAN) * self.omega0, (1 + OMEGA_SPAN) * self.omega0
+        c, d = b - g * (b - a), a + g * (b - a)
+        fc, fd = rss(c), rss(d)
+        for _ in range(16):
+            if fc < fd:
+                b, d, fd = d, c, fc
+                c = b - g * (b - a)
+                fc = rss(c)
+            else:
+                a, c, fc = c, d, fd
+                d = a + g * (b - a)
+                fd = rss(d)
+        return 0.5 * (a + b)
+
+    def chi2(self, r):
+        return float(np.sum(r**2)) / self.sigma**2
+
+    def test(self, features):
+        """A law's columns (forcing, n x m; the first k used, k picked by BIC with the residual variance
+        estimated, as runtime/candidate_forms picks a basis's size) against the baseline's path:
+        Delta BIC with the noise known, RMS gain, the held-out gain on each of the two folds (the size
+        picked on the training fold), the path's misfit, and omega refitted."""
+        if self.n < 20 * (self.forcing.shape[1] + features.shape[1]):
+            return None
+        w = self.best_omega()
+        r0, _ = self.residual(None, w)
+        chi0 = self.chi2(r0)
+        ln_n = math.log(max(self.n_eff, 2.0))
+
+        def pick(fit_rows=None):
+            best = None
+            for k in range(1, features.shape[1] + 1):
+                r, _ = self.residual(features[:, :k], w, fit_rows)
+                sel = self.rows if fit_rows is None else self.rows & fit_rows
+                rss = max(float(np.sum(r[sel] ** 2)), 1e-300)
+                bic = self.n_eff * math.log(rss / sel.sum()) + k * ln_n
+                if best is None or bic < best[0]:
+                    best = (bic, k, r)
+            return best[1], best[2]
+
+        k, r1 = pick()
+        chi1 = self.chi2(r1)
+        dbic = (chi0 - chi1) * self.n_eff / self.n - k * ln_n
+        folds = []
+        for b in (0, 1):
+            train = self.block != b
+            kb, rc = pick(train)
+            rb, _ = self.residual(None, w, train)
+            test = self.rows & (self.block == b)
+            folds.append(1 - math.sqrt(float(np.sum(rc[test] ** 2)) / max(float(np.sum(rb[test] ** 2)), 1e-300)))
+        return {"size": k, "delta_bic": float(dbic), "gain": 1 - math.sqrt(chi1 / max(chi0, 1e-300)),
+                "cv_gains": folds, "misfit": math.sqrt(chi0 / self.n), "omega_rad_per_s": w,
+                "flights": len(self.segments), "samples": self.n}
+
+
+PATH_LAWS = ("spring_nonlinearity", "friction_higher_order")
+
+
+def path_evidence(ctx, cands, log=lambda m: None) -> None:
+    """Each applicable law of the free flight gets its flight-path test (FlightPath.test) as
+    `flight_path`, on displacement recordings (in place). Reported beside the weak form's scores; the
+    verdict does not use it yet: on the blind tune halves (probe of 2026-12-25) clean recordings where
+    impacts are mostly seen reach Delta BIC 32 (bc2054) and 800 (bc2072, 29 impacts a second, path misfit
+    1.15), a guide's drag gives a friction law 286 (bc012), and a true friction law 61 with one fold's
+    held-out gain below 0 (bc024): no rule separates them yet."""
+    if ctx.rec.displacement is None:
+        return
+    laws = [c for c in cands if c["effect"] in PATH_LAWS and c.get("applicable") and c.get("_forcing") is not None]
+    if not laws:
+        return
+    fp = FlightPath(ctx)
+    for c in laws:
+        res = fp.test(c["_forcing"])
+        c["flight_path"] = res if res is not None else {
+            "note": f"{fp.n} flight samples in {len(fp.segments)} flights: too few for the law's columns"}
+        if res is not None:
+            log(f"  {c['effect']}: flight path Delta BIC {res['delta_bic']:.1f}, held-out gains "
+                + ", ".join(f"{g * 100:.1f} %" for g in res["cv_gains"]))
