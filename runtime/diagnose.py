@@ -21,6 +21,9 @@ Pipeline (all fits are piece by piece, so the sensitivity of impacting motion ne
 5. Candidates (derivation/extensions.py, generated/extensions.py): each refits its group with its
    extra parameters; chosen by BIC with the known noise (Delta BIC > 10), a relative RMS gain, and
    a two-fold blocked cross-validation (fitted on one half of the recording, scored on the other).
+   A law of the free flight is also judged by the path it gives (runtime/flight_path.py: whole flights
+   fitted as eq. (6)'s solution), which names it where nothing else is named and its replicates do not
+   reach it.
 6. Verdict: the best accepted candidate, `none` when the baseline fits to within noise, or
    `unexplained` (with a sparse regression of the residual on state features) otherwise.
 7. Closing the loop (runtime/simulation_check.py, runtime/effect_simulation.py): the baseline and the
@@ -36,7 +39,7 @@ from ..generated.extensions import EFFECT_IDS
 from .baseline import build_context
 from .candidates import FITTERS
 from .recording import Recording
-from .flight_path import path_evidence
+from .flight_path import name_by_path, path_evidence
 from .misfit_location import localize
 from .null_gains import name_against_null
 from .verdict import decide, impacts_lost, lost_phrase, score_candidate
@@ -57,10 +60,12 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         if c["applicable"]:
             log(f"  {eid}: delta BIC {c['delta_bic']:9.1f}, RMS gain {c['gain'] * 100:5.1f} %, CV gain "
                 f"{c['cv_gain'] * 100:5.1f} %" + ("  accepted" if c["accepted"] else ""))
-    # the laws of the free flight judged by the path they give, whole flights (reported, not yet a rule)
+    # the laws of the free flight judged by the path they give, whole flights
     path_evidence(ctx, cands, log)
     # a near miss measured against what it gains on this recording's own clean replicates
     name_against_null(ctx, cands, log)
+    # where nothing is named yet, a law of the free flight by the path it gives (runtime/flight_path.py)
+    name_by_path(ctx, cands, log)
     verdict, best = decide(ctx, cands, mismatch)
     from . import simulation_check  # closing the loop: runtime/simulation_check.py
 

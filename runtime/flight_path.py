@@ -31,6 +31,7 @@ import numpy as np
 SEGMENT_PERIODS = 2.0  # a long stretch without impacts is cut into pieces about this long
 MIN_SEGMENT = 12  # samples: a shorter flight is left out (its state takes 2 of them)
 OMEGA_SPAN = 0.01  # omega refitted within +- 1 % of the baseline's
+KINK_Z = 4.0  # a flight whose baseline chi^2 lies this many standard deviations above its count is left out
 
 
 def flight_segments(ctx):
@@ -86,11 +87,39 @@ class FlightPath:
         self.omega0 = float(ctx.coef["omega"])
         self.sigma = float(ctx.sigma_x)
         tau = ctx.noise.tau if ctx.noise is not None else 1.0
+        self.tau = float(tau)
         self.n = int(self.rows.sum())
         self.n_eff = self.n / max(tau, 1.0)
         self.period = 2 * math.pi / self.omega0
         # two-fold cross-validation by alternate blocks of two periods (as the weak form's)
         self.block = (((ctx.t - ctx.t[0]) / (2 * self.period)).astype(int) % 2)
+        self.dropped = self._drop_kinked()
+
+    def _set_segments(self, segments):
+        self.segments = segments
+        self.rows = np.zeros(len(self.t), bool)
+        for a, b in segments:
+            self.rows[a:b] = True
+        self.n = int(self.rows.sum())
+        self.n_eff = self.n / max(self.tau, 1.0)
+
+    def _drop_kinked(self):
+        """Leave out the flights the baseline's path misses by far more than the noise allows (chi^2 over
+        its samples beyond KINK_Z standard deviations of a chi^2 with that many, tau-correlated, samples):
+        a flight that holds a velocity jump nobody detected (an impact, a carried phase's start) is no
+        flight of eq. (6), and no smooth law should be asked to take it up. Returns how many were left out."""
+        if not self.segments:
+            return 0
+        r, _ = self.residual(None)
+        keep = []
+        for a, b in self.segments:
+            n = (b - a) / max(self.tau, 1.0)
+            z = (float(np.sum(r[a:b] ** 2)) / self.sigma**2 / max(self.tau, 1.0) - n) / math.sqrt(2 * n)
+            if z <= KINK_Z:
+                keep.append((a, b))
+        dropped = len(self.segments) - len(keep)
+        self._set_segments(keep)
+        return dropped
 
     def _projected(self, G, w):
         """Each column of G (forcing, n x m) as its particular solution on every flight, less what the
@@ -177,19 +206,22 @@ class FlightPath:
             folds.append(1 - math.sqrt(float(np.sum(rc[test] ** 2)) / max(float(np.sum(rb[test] ** 2)), 1e-300)))
         return {"size": k, "delta_bic": float(dbic), "gain": 1 - math.sqrt(chi1 / max(chi0, 1e-300)),
                 "cv_gains": folds, "misfit": math.sqrt(chi0 / self.n), "omega_rad_per_s": w,
-                "flights": len(self.segments), "samples": self.n}
+                "flights": len(self.segments), "flights_left_out": self.dropped, "samples": self.n}
 
 
 PATH_LAWS = ("spring_nonlinearity", "friction_higher_order")
+# Chosen on the blind catalogue's tune halves (probe of 2026-12-25, kinked flights left out): where impacts
+# are mostly seen, clean recordings' laws reach Delta BIC 11 on the path at most (bc2030's spring, a drag
+# recording), and so do their replicates but one (bc2054's: 70, where the recording itself gives -8); the
+# true friction laws reach 61 (bc024, 0.1 %), 109 (bc102) and 1794 (bc2040, the rival spring 370).
+PATH_DBIC = 30.0  # the best law's Delta BIC on the path ...
+PATH_RIVAL = 0.5  # ... the other law's at most this share of it ...
+PATH_NULL_FACTOR = 3.0  # ... and above this many times the most it reaches on a replicate, plus PATH_DBIC
 
 
 def path_evidence(ctx, cands, log=lambda m: None) -> None:
     """Each applicable law of the free flight gets its flight-path test (FlightPath.test) as
-    `flight_path`, on displacement recordings (in place). Reported beside the weak form's scores; the
-    verdict does not use it yet: on the blind tune halves (probe of 2026-12-25) clean recordings where
-    impacts are mostly seen reach Delta BIC 32 (bc2054) and 800 (bc2072, 29 impacts a second, path misfit
-    1.15), a guide's drag gives a friction law 286 (bc012), and a true friction law 61 with one fold's
-    held-out gain below 0 (bc024): no rule separates them yet."""
+    `flight_path`, on displacement recordings (in place)."""
     if ctx.rec.displacement is None:
         return
     laws = [c for c in cands if c["effect"] in PATH_LAWS and c.get("applicable") and c.get("_forcing") is not None]
@@ -203,3 +235,56 @@ def path_evidence(ctx, cands, log=lambda m: None) -> None:
         if res is not None:
             log(f"  {c['effect']}: flight path Delta BIC {res['delta_bic']:.1f}, held-out gains "
                 + ", ".join(f"{g * 100:.1f} %" for g in res["cv_gains"]))
+
+
+def _path_dbic(c):
+    fp = c.get("flight_path") or {}
+    return fp.get("delta_bic", -math.inf)
+
+
+def name_by_path(ctx, cands, log=lambda m: None) -> None:
+    """Where no other rule named anything, a law of the free flight is named by its path (in place:
+    `accepted`, and `flight_path["named_by_it"]` with the replicates' Delta BICs and the threshold): its
+    Delta BIC above PATH_DBIC, the rival law's under PATH_RIVAL of it, the mean of its two held-out gains
+    above 0, and above PATH_NULL_FACTOR x the most it reaches on this recording's replicates (the calibrated
+    baseline simulated and noised like it: runtime/null_model.calibrated_replicates) plus PATH_DBIC. Only on
+    displacement recordings whose flights are whole: impacts mostly seen (verdict.impacts_mostly_seen) or
+    no damper (verdict.flights_whole)."""
+    from .candidates import FITTERS
+    from .null_model import calibrated_replicates
+    from .verdict import flights_whole, impacts_lost, impacts_mostly_seen
+
+    if ctx.rec.displacement is None or any(c.get("accepted") for c in cands):
+        return
+    if impacts_lost(ctx.visibility) or not (impacts_mostly_seen(ctx) or flights_whole(ctx)):
+        return
+    laws = sorted((c for c in cands if c["effect"] in PATH_LAWS and "delta_bic" in (c.get("flight_path") or {})),
+                  key=lambda c: -_path_dbic(c))
+    if not laws or _path_dbic(laws[0]) <= PATH_DBIC:
+        return
+    best, fpb = laws[0], laws[0]["flight_path"]
+    rival = _path_dbic(laws[1]) if len(laws) > 1 else -math.inf
+    if rival > PATH_RIVAL * fpb["delta_bic"] or sum(fpb["cv_gains"]) <= 0:
+        fpb["named_by_it"] = False
+        fpb["note"] = ("the other law of the free flight reaches %.0f beside it" % rival if rival > PATH_RIVAL * fpb["delta_bic"]
+                       else "no gain on held-out data")
+        return
+    reps = []
+    for c, _status, _law, _note in calibrated_replicates(ctx):
+        if c is None:
+            continue
+        res = FITTERS[best["effect"]](c)
+        if res.get("forcing") is not None:
+            r = FlightPath(c).test(res["forcing"])
+            if r is not None:
+                reps.append(r["delta_bic"])
+    if not reps:
+        fpb.update(named_by_it=False, note="no replicate could be calibrated or tested")
+        return
+    need = PATH_NULL_FACTOR * max(max(reps), 0.0) + PATH_DBIC
+    named = fpb["delta_bic"] > need
+    fpb.update(replicates=reps, threshold=need, named_by_it=named)
+    log(f"  {best['effect']}: flight path Delta BIC {fpb['delta_bic']:.0f} against {max(reps):.0f} at most on "
+        f"{len(reps)} replicates" + ("  accepted" if named else ""))
+    if named:
+        best["accepted"] = True

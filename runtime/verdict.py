@@ -373,6 +373,12 @@ def _noise_understated(ctx: Ctx, wg, structure, floor_share):
             "structure": structure, "noise_level_understated": True}
 
 
+def _other_path_dbic(cands, best):
+    """The flight-path Delta BIC of the other law of the free flight (runtime/flight_path.py), -inf if none."""
+    return max([(c.get("flight_path") or {}).get("delta_bic", -math.inf) for c in cands
+                if c is not best and "flight_path" in c] or [-math.inf])
+
+
 def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
@@ -452,7 +458,8 @@ def decide(ctx: Ctx, cands, mismatch):
         # 8 ms contact is explained by contact_compliance with 1.5 x clearance's): naming one would be a guess
         ok = [c for c in ok if c["group"] == "impact_law" and c["delta_bic"] > AMBIGUOUS * ok[0]["delta_bic"]]
         return cannot_tell(wg, [c["effect"] for c in ok], "each explain it: the recording cannot tell which"), None
-    if ok and ok[0].get("_design") is not None:
+    by_path = bool(ok and (ok[0].get("flight_path") or {}).get("named_by_it"))
+    if ok and ok[0].get("_design") is not None and not by_path:  # (the path compared both laws already)
         verdict = spring_or_friction(ctx, cands, ok[0], wg)
         if verdict is not None:
             return verdict, None
@@ -486,6 +493,15 @@ def decide(ctx: Ctx, cands, mismatch):
                      f"{lr['held_out'][1]:.1f} on the two halves of the impacts, each with the duration fitted on "
                      f"the other (named above {2 * CONTACT_LR:g} together, {CONTACT_LR_EACH:g} each); the baseline "
                      f"misfits most at {mismatch['summary']}.")
+        elif by_path:
+            fp = best["flight_path"]
+            where = (f" Evidence: the path of the free flights, each fitted whole as eq. (6)'s solution from its "
+                     f"own state: Delta BIC {fp['delta_bic']:.0f} (the other law of the free flight reaches "
+                     f"{max(_other_path_dbic(cands, best), -99):.0f}), {fp['gain'] * 100:.1f} % RMS gain, held out "
+                     f"{fp['cv_gains'][0] * 100:.1f} % and {fp['cv_gains'][1] * 100:.1f} %; on {len(fp['replicates'])} "
+                     f"replicates of the calibrated baseline the same law reaches {max(fp['replicates']):.0f} at most "
+                     f"(named above {fp['threshold']:.0f}); the weak form's local force balance, which misfits "
+                     f"{ctx.groups[best['group']].misfit:.2f} x noise, does not show it.")
         elif (best.get("null_gains") or {}).get("named_by_it"):
             ng = best["null_gains"]
             where += (f" Named against this recording's own clean simulations: the same candidate gains "

@@ -110,3 +110,20 @@ def test_the_candidates_own_basis_finds_it_on_the_path_and_not_on_a_clean_record
     assert found["delta_bic"] > 25 and min(found["cv_gains"]) > 0, found
     assert found["delta_bic"] > out["bumped"]["spring_nonlinearity"]["delta_bic"] + 10  # the law of u' it is
     assert all(r["delta_bic"] < 0 for r in out["clean"].values()), out["clean"]
+
+
+def test_diagnose_names_the_bump_by_its_path_and_not_the_clean_recording(tmp_path):
+    """The whole pipeline on the two recordings: the weak form alone leaves the bump unnamed (its Delta BIC
+    is under 10); the path names it, against replicates of the calibrated baseline (runtime/null_model.py)."""
+    from impactdamper.runtime.diagnose import diagnose
+
+    for extra, seed, want in ((True, 4, "friction_higher_order"), (False, 3, "none")):
+        ctx = _recording(tmp_path, extra, seed)
+        d = diagnose(ctx.rec)
+        assert d["verdict"]["effect"] == want, d["verdict"]
+        c = {c["effect"]: c for c in d["candidates"]}["friction_higher_order"]
+        assert c["delta_bic"] < 10  # the weak form's own score: not what names it
+        if extra:
+            fp = c["flight_path"]
+            assert fp["named_by_it"] and fp["delta_bic"] > fp["threshold"] >= 30
+            assert "path of the free flights" in d["verdict"]["explanation"]
