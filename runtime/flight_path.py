@@ -245,14 +245,14 @@ def _path_dbic(c):
 def name_by_path(ctx, cands, log=lambda m: None) -> None:
     """Where no other rule named anything, a law of the free flight is named by its path (in place:
     `accepted`, and `flight_path["named_by_it"]` with the replicates' Delta BICs and the threshold): its
-    Delta BIC above PATH_DBIC, the rival law's under PATH_RIVAL of it, the mean of its two held-out gains
-    above 0, and above PATH_NULL_FACTOR x the most it reaches on this recording's replicates (the calibrated
+    Delta BIC above PATH_DBIC, the rival law's under PATH_RIVAL of it, no candidate of another kind above
+    DELTA_BIC (its Delta BIC in its own group), the mean of its two held-out gains above 0, and above PATH_NULL_FACTOR x the most it reaches on this recording's replicates (the calibrated
     baseline simulated and noised like it: runtime/null_model.calibrated_replicates) plus PATH_DBIC. Only on
     displacement recordings whose flights are whole: impacts mostly seen (verdict.impacts_mostly_seen) or
     no damper (verdict.flights_whole)."""
     from .candidates import FITTERS
     from .null_model import calibrated_replicates
-    from .verdict import flights_whole, impacts_lost, impacts_mostly_seen
+    from .verdict import DELTA_BIC, flights_whole, impacts_lost, impacts_mostly_seen
 
     if ctx.rec.displacement is None or any(c.get("accepted") for c in cands):
         return
@@ -263,6 +263,17 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
     if not laws or _path_dbic(laws[0]) <= PATH_DBIC:
         return
     best, fpb = laws[0], laws[0]["flight_path"]
+    # an effect of another kind that takes up a misfit too (Delta BIC above DELTA_BIC, named or not) acts in
+    # the flights as well: a guide's drag pulls on the primary between impacts, which a law of u' takes up
+    # (the held-out half 5923-6047, scored with 0ff247a: two drags named a friction law on the path, Delta
+    # BIC 106 and 188, beside a drag's 591 and a restitution curve's 124; read after scoring)
+    others = [c for c in cands if c.get("applicable") and c["effect"] not in PATH_LAWS
+              and c.get("delta_bic", -math.inf) > DELTA_BIC]
+    if others:
+        o = max(others, key=lambda c: c["delta_bic"])
+        fpb.update(named_by_it=False, note=f"not asked: {o['effect']} takes up a misfit too (Delta BIC "
+                   f"{o['delta_bic']:.0f}), and what acts in the flights may be it")
+        return
     rival = _path_dbic(laws[1]) if len(laws) > 1 else -math.inf
     if rival > PATH_RIVAL * fpb["delta_bic"] or sum(fpb["cv_gains"]) <= 0:
         fpb["named_by_it"] = False

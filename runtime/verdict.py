@@ -500,8 +500,8 @@ def decide(ctx: Ctx, cands, mismatch):
                      f"{max(_other_path_dbic(cands, best), -99):.0f}), {fp['gain'] * 100:.1f} % RMS gain, held out "
                      f"{fp['cv_gains'][0] * 100:.1f} % and {fp['cv_gains'][1] * 100:.1f} %; on {len(fp['replicates'])} "
                      f"replicates of the calibrated baseline the same law reaches {max(fp['replicates']):.0f} at most "
-                     f"(named above {fp['threshold']:.0f}); the weak form's local force balance, which misfits "
-                     f"{ctx.groups[best['group']].misfit:.2f} x noise, does not show it.")
+                     f"(named above {fp['threshold']:.0f}); by the weak form's local force balance (misfit "
+                     f"{ctx.groups[best['group']].misfit:.2f} x noise) no rule named it.")
         elif (best.get("null_gains") or {}).get("named_by_it"):
             ng = best["null_gains"]
             where += (f" Named against this recording's own clean simulations: the same candidate gains "
