@@ -213,7 +213,9 @@ PATH_LAWS = ("spring_nonlinearity", "friction_higher_order")
 # Chosen on the blind catalogue's tune halves (probe of 2026-12-25, kinked flights left out): where impacts
 # are mostly seen, clean recordings' laws reach Delta BIC 11 on the path at most (bc2030's spring, a drag
 # recording), and so do their replicates but one (bc2054's: 70, where the recording itself gives -8); the
-# true friction laws reach 61 (bc024, 0.1 %), 109 (bc102) and 1794 (bc2040, the rival spring 370).
+# true friction laws reach 61 (bc024, 0.1 %), 109 (bc102) and 1794 (bc2040, the rival spring 370). Rigs without
+# a damper are left out: there the tune halves' bc2044 (friction beyond the cubic, regenerated 2026-12-25) gave
+# a spring law 104 and the friction law 11 (named a spring), while bc102 was named right.
 PATH_DBIC = 30.0  # the best law's Delta BIC on the path ...
 PATH_RIVAL = 0.5  # ... the other law's at most this share of it ...
 PATH_NULL_FACTOR = 3.0  # ... and above this many times the most it reaches on a replicate, plus PATH_DBIC
@@ -248,21 +250,30 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
     Delta BIC above PATH_DBIC, the rival law's under PATH_RIVAL of it, no candidate of another kind above
     DELTA_BIC (its Delta BIC in its own group), the mean of its two held-out gains above 0, and above PATH_NULL_FACTOR x the most it reaches on this recording's replicates (the calibrated
     baseline simulated and noised like it: runtime/null_model.calibrated_replicates) plus PATH_DBIC. Only on
-    displacement recordings whose flights are whole: impacts mostly seen (verdict.impacts_mostly_seen) or
-    no damper (verdict.flights_whole)."""
+    displacement recordings of a rig with a damper whose impacts are mostly seen (verdict.impacts_mostly_seen):
+    no flight then crosses many missed impacts, and the impacts tell a law of u' from a law of u."""
     from .candidates import FITTERS
     from .null_model import calibrated_replicates
-    from .verdict import DELTA_BIC, flights_whole, impacts_lost, impacts_mostly_seen
+    from .verdict import DELTA_BIC, impacts_lost, impacts_mostly_seen
 
     if ctx.rec.displacement is None or any(c.get("accepted") for c in cands):
-        return
-    if impacts_lost(ctx.visibility) or not (impacts_mostly_seen(ctx) or flights_whole(ctx)):
         return
     laws = sorted((c for c in cands if c["effect"] in PATH_LAWS and "delta_bic" in (c.get("flight_path") or {})),
                   key=lambda c: -_path_dbic(c))
     if not laws or _path_dbic(laws[0]) <= PATH_DBIC:
         return
     best, fpb = laws[0], laws[0]["flight_path"]
+    if not ctx.rec.rig.has_damper:
+        # on a motion close to a sinusoid u'^2 = A^2 - u^2: a law of u' (its even part) moves the path as a law
+        # of u does, and only impacts, which change u' at a given u, tell them apart (tune bc2044, no damper:
+        # a friction bump named a spring law, path Delta BIC 104 against the friction law's 11)
+        fpb.update(named_by_it=False, note="not asked: without impacts a law of u' and a law of u move the "
+                   "near-sinusoidal path alike")
+        return
+    if impacts_lost(ctx.visibility) or not impacts_mostly_seen(ctx):
+        fpb.update(named_by_it=False, note="not asked: the impacts are not mostly seen, so flights may cross "
+                   "missed ones")
+        return
     # an effect of another kind that takes up a misfit too (Delta BIC above DELTA_BIC, named or not) acts in
     # the flights as well: a guide's drag pulls on the primary between impacts, which a law of u' takes up
     # (the held-out half 5923-6047, scored with 0ff247a: two drags named a friction law on the path, Delta

@@ -112,18 +112,35 @@ def test_the_candidates_own_basis_finds_it_on_the_path_and_not_on_a_clean_record
     assert all(r["delta_bic"] < 0 for r in out["clean"].values()), out["clean"]
 
 
-def test_diagnose_names_the_bump_by_its_path_and_not_the_clean_recording(tmp_path):
-    """The whole pipeline on the two recordings: the weak form alone leaves the bump unnamed (its Delta BIC
-    is under 10); the path names it, against replicates of the calibrated baseline (runtime/null_model.py)."""
+def test_without_a_damper_the_path_does_not_name_the_bump(tmp_path):
+    """On a rig without a damper the motion is close to a sinusoid (u'^2 = A^2 - u^2), so a law of u' moves
+    the path as a law of u does: the path test still measures the bump (above), but no verdict is read off
+    it there, and the weak form alone leaves the bump unnamed."""
     from impactdamper.runtime.diagnose import diagnose
 
-    for extra, seed, want in ((True, 4, "friction_higher_order"), (False, 3, "none")):
-        ctx = _recording(tmp_path, extra, seed)
-        d = diagnose(ctx.rec)
-        assert d["verdict"]["effect"] == want, d["verdict"]
-        c = {c["effect"]: c for c in d["candidates"]}["friction_higher_order"]
-        assert c["delta_bic"] < 10  # the weak form's own score: not what names it
-        if extra:
-            fp = c["flight_path"]
-            assert fp["named_by_it"] and fp["delta_bic"] > fp["threshold"] >= 30
-            assert "path of the free flights" in d["verdict"]["explanation"]
+    d = diagnose(_recording(tmp_path, True, 4).rec)
+    assert d["verdict"]["effect"] == "none", d["verdict"]
+    fp = {c["effect"]: c for c in d["candidates"]}["friction_higher_order"]["flight_path"]
+    assert fp["delta_bic"] > 25 and not fp["named_by_it"] and "without impacts" in fp["note"]
+
+
+def test_a_friction_law_named_by_its_path_where_impacts_are_mostly_seen(tmp_path):
+    """Blind tune seed 24 (the paper's rig with a damper, 0.1 % noise, displacement; friction beyond the
+    cubic, a dip of 0.75 % of F(V0) RMS, drawn by tests/blind_catalogue.py's own simulator): the weak form's
+    candidate has Delta BIC under 10, the path names it against the recording's replicates."""
+    import json
+
+    from blind_catalogue import write_for_test
+
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 24)
+    assert truth["label"] == "friction_higher_order" and truth["sensor"] == "displacement"
+    d = json.loads(json.dumps(diagnose(load_recording(csv, rig))))
+    assert d["verdict"]["effect"] == "friction_higher_order", d["verdict"]
+    c = {c["effect"]: c for c in d["candidates"]}["friction_higher_order"]
+    assert c["delta_bic"] < 10  # the weak form's own score: not what names it
+    fp = c["flight_path"]
+    assert fp["named_by_it"] and fp["delta_bic"] > fp["threshold"] >= 30
+    assert max(fp["replicates"]) < 10  # the calibrated baseline's own simulations show nothing like it
+    assert "path of the free flights" in d["verdict"]["explanation"]
