@@ -50,16 +50,17 @@ MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 
 # The held-out half scored in the README (`make catalogue`): seeds from here (odd) were generated and
 # scored once, after the methods were frozen. The earlier held-out halves (seeds 1-125, 1009-1133,
-# 2017-2141, 2143-2267, 2269-2393, 2395-2519, 2521-2645, 2647-2771, 2773-2897, 2899-3023, 3025-3149, 3151-3275, 3277-3401, 3403-3527, 3529-3653, 3655-3779, 3781-3905, 3907-4031, 4033-4157, 4159-4283, 4285-4409, 4411-4535, 4537-4661, 4663-4787, 4789-4913, 4915-5039, 5041-5165, 5167-5291, 5293-5417, 5419-5543, 5545-5669, 5671-5795) had been looked at while the methods were developed; seeds 2016-2140
+# 2017-2141, 2143-2267, 2269-2393, 2395-2519, 2521-2645, 2647-2771, 2773-2897, 2899-3023, 3025-3149, 3151-3275, 3277-3401, 3403-3527, 3529-3653, 3655-3779, 3781-3905, 3907-4031, 4033-4157, 4159-4283, 4285-4409, 4411-4535, 4537-4661, 4663-4787, 4789-4913, 4915-5039, 5041-5165, 5167-5291, 5293-5417, 5419-5543, 5545-5669, 5671-5795, 5797-5921) had been looked at while the methods were developed; seeds 2016-2140
 # even are the second tune half (4663-4787 scored once with 00efb34, docs/heldout-4662-report.md; 4789-4913
 # with the same methods, docs/heldout-4788-scores.json; the false alarms of both looked at; 4915-5039 with
 # a192df7, docs/heldout-4914-scores.json, its false alarm looked at; 5167-5291 with the methods of
 # 2c894c1 as a replicate, docs/heldout-5166-scores.json; 5041-5165 with 2c894c1, docs/heldout-5040-scores.json;
 # 5293-5417 with 68acf08, docs/heldout-5292-scores.json, its false alarm looked at; 5419-5543 with e1bb5f9,
 # docs/heldout-5418-scores.json, its false alarm looked at; 5545-5669 with 8f5a45e, docs/heldout-5544-scores.json,
-# its false alarms looked at; 5671-5795 with b7af9ba, docs/heldout-5670-scores.json, its misses looked at).
-# The next fresh half starts at 5922.
-FRESH_FIRST_SEED = 5796
+# its false alarms looked at; 5671-5795 with b7af9ba, docs/heldout-5670-scores.json, its misses looked at;
+# 5797-5921 with f1689eb, docs/heldout-5796-scores.json, its false alarm looked at).
+# The next fresh half starts at 6048.
+FRESH_FIRST_SEED = 5922
 
 # the start of the reason of each seed test that failed on its new recording, kept as a strict xfail
 RECORDING_CHANGED = ("Recording changed when the test simulators were made bit-reproducible "
