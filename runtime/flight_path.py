@@ -13,9 +13,9 @@ so each flight keeps a free state (A, B: the flight starts wherever the last imp
 offset's knots, the friction's terms and a candidate's columns are shared by every flight. The fit is
 to the displacement itself, over whole flights. The weak form (runtime/signal.py) reads the force
 balance through test functions a fifth of a period long (they must fit between impacts), which loses
-most of what a small force does to a flight: on spent held-out recordings with friction beyond the
-cubic, the weak form with the TRUE added shape as its one column reached Delta BIC -4 to 8 where this
-fit gives 14-94 (tests/test_flight_path.py checks it on a synthetic flight instead).
+most of what a small force does to a flight: on a recording simulated in tests/test_flight_path.py (a
+friction bump of 0.4 % of F(V0) beyond its cubic, 0.1 % noise) the weak form's candidate has Delta BIC -3
+and this fit 109, the bump's strength recovered within its standard error.
 
 Noise: the residual is in metres, over the recording's noise sigma; band-limited noise puts tau times
 the white level into the slow columns, so chi^2 counts N / tau samples (runtime/noise.NoiseModel.tau).
