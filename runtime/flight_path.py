@@ -75,10 +75,6 @@ class FlightPath:
 
     def __init__(self, ctx):
         self.t, self.x, self.v, self.dt = ctx.t, ctx.x, ctx.v, ctx.dt
-        self.segments = flight_segments(ctx)
-        self.rows = np.zeros(len(ctx.t), bool)
-        for a, b in self.segments:
-            self.rows[a:b] = True
         knots = ctx.wf.knot_t
         eye = np.eye(len(knots))
         offset = np.column_stack([np.interp(ctx.t, knots, eye[i]) for i in range(len(knots))])
@@ -86,10 +82,9 @@ class FlightPath:
         self.forcing = np.column_stack([offset, -v, v**2, -v**3])  # h's baseline terms
         self.omega0 = float(ctx.coef["omega"])
         self.sigma = float(ctx.sigma_x)
-        tau = ctx.noise.tau if ctx.noise is not None else 1.0
-        self.tau = float(tau)
-        self.n = int(self.rows.sum())
-        self.n_eff = self.n / max(tau, 1.0)
+        self.tau = float(ctx.noise.tau if ctx.noise is not None else 1.0)
+        self._set_segments(flight_segments(ctx))
+        self._baseline = None  # (omega, residual) of the baseline's path, computed once (baseline_fit)
         self.period = 2 * math.pi / self.omega0
         # two-fold cross-validation by alternate blocks of two periods (as the weak form's)
         self.block = (((ctx.t - ctx.t[0]) / (2 * self.period)).astype(int) % 2)
@@ -168,6 +163,13 @@ class FlightPath:
                 fd = rss(d)
         return 0.5 * (a + b)
 
+    def baseline_fit(self):
+        """(omega, residual) of the baseline's path at its best omega: shared by every law's test."""
+        if self._baseline is None:
+            w = self.best_omega()
+            self._baseline = (w, self.residual(None, w)[0])
+        return self._baseline
+
     def chi2(self, r):
         return float(np.sum(r**2)) / self.sigma**2
 
@@ -178,8 +180,7 @@ class FlightPath:
         picked on the training fold), the path's misfit, and omega refitted."""
         if self.n < 20 * (self.forcing.shape[1] + features.shape[1]):
             return None
-        w = self.best_omega()
-        r0, _ = self.residual(None, w)
+        w, r0 = self.baseline_fit()
         chi0 = self.chi2(r0)
         ln_n = math.log(max(self.n_eff, 2.0))
 
@@ -200,7 +201,7 @@ class FlightPath:
         folds = []
         for b in (0, 1):
             train = self.block != b
-            kb, rc = pick(train)
+            _, rc = pick(train)
             rb, _ = self.residual(None, w, train)
             test = self.rows & (self.block == b)
             folds.append(1 - math.sqrt(float(np.sum(rc[test] ** 2)) / max(float(np.sum(rb[test] ** 2)), 1e-300)))
@@ -244,6 +245,11 @@ def _path_dbic(c):
     return fp.get("delta_bic", -math.inf)
 
 
+def rival_delta_bic(cands, best):
+    """The path Delta BIC of the other law of the free flight beside `best` (-inf if it has none)."""
+    return max((_path_dbic(c) for c in cands if c is not best and c["effect"] in PATH_LAWS), default=-math.inf)
+
+
 def name_by_path(ctx, cands, log=lambda m: None) -> None:
     """Where no other rule named anything, a law of the free flight is named by its path (in place:
     `accepted`, and `flight_path["named_by_it"]` with the replicates' Delta BICs and the threshold): its
@@ -285,11 +291,11 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
         fpb.update(named_by_it=False, note=f"not asked: {o['effect']} takes up a misfit too (Delta BIC "
                    f"{o['delta_bic']:.0f}), and what acts in the flights may be it")
         return
-    rival = _path_dbic(laws[1]) if len(laws) > 1 else -math.inf
-    if rival > PATH_RIVAL * fpb["delta_bic"] or sum(fpb["cv_gains"]) <= 0:
-        fpb["named_by_it"] = False
-        fpb["note"] = ("the other law of the free flight reaches %.0f beside it" % rival if rival > PATH_RIVAL * fpb["delta_bic"]
-                       else "no gain on held-out data")
+    rival = rival_delta_bic(cands, best)
+    ambiguous = rival > PATH_RIVAL * fpb["delta_bic"]
+    if ambiguous or sum(fpb["cv_gains"]) <= 0:
+        fpb.update(named_by_it=False, note=f"the other law of the free flight reaches {rival:.0f} beside it"
+                   if ambiguous else "no gain on held-out data")
         return
     reps = []
     for c, _status, _law, _note in calibrated_replicates(ctx):

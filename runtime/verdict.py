@@ -373,12 +373,6 @@ def _noise_understated(ctx: Ctx, wg, structure, floor_share):
             "structure": structure, "noise_level_understated": True}
 
 
-def _other_path_dbic(cands, best):
-    """The flight-path Delta BIC of the other law of the free flight (runtime/flight_path.py), -inf if none."""
-    return max([(c.get("flight_path") or {}).get("delta_bic", -math.inf) for c in cands
-                if c is not best and "flight_path" in c] or [-math.inf])
-
-
 def decide(ctx: Ctx, cands, mismatch):
     """(verdict dict, the accepted candidate or None): the best accepted candidate, `none` when the
     baseline fits to within noise, `unexplained` otherwise."""
@@ -494,10 +488,12 @@ def decide(ctx: Ctx, cands, mismatch):
                      f"the other (named above {2 * CONTACT_LR:g} together, {CONTACT_LR_EACH:g} each); the baseline "
                      f"misfits most at {mismatch['summary']}.")
         elif by_path:
+            from .flight_path import rival_delta_bic
+
             fp = best["flight_path"]
             where = (f" Evidence: the path of the free flights, each fitted whole as eq. (6)'s solution from its "
                      f"own state: Delta BIC {fp['delta_bic']:.0f} (the other law of the free flight reaches "
-                     f"{max(_other_path_dbic(cands, best), -99):.0f}), {fp['gain'] * 100:.1f} % RMS gain, held out "
+                     f"{max(rival_delta_bic(cands, best), -99):.0f}), {fp['gain'] * 100:.1f} % RMS gain, held out "
                      f"{fp['cv_gains'][0] * 100:.1f} % and {fp['cv_gains'][1] * 100:.1f} %; on {len(fp['replicates'])} "
                      f"replicates of the calibrated baseline the same law reaches {max(fp['replicates']):.0f} at most "
                      f"(named above {fp['threshold']:.0f}); by the weak form's local force balance (misfit "

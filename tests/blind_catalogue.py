@@ -378,9 +378,7 @@ def restarted_at_impacts(sys_on, sys_off, y_start, tq, impacts, no_stick):
     edges = [0.0] + [float(i[0]) for i in impacts if 0.0 < i[0] < tq[-1]] + [float(tq[-1]) + 1e-9]
     out = np.empty(len(tq))
     for t0, t1 in zip(edges[:-1], edges[1:]):
-        sel = (tq >= t0) & (tq < t1) if t0 == 0.0 else (tq > t0) & (tq < t1)
-        if t1 == edges[-1]:
-            sel |= tq == tq[-1]
+        sel = (tq >= t0) & (tq < t1) if t0 == 0.0 else (tq > t0) & (tq < t1)  # (the last edge lies past tq[-1])
         if not sel.any():
             continue
         y0 = y_start if t0 == 0.0 else simulate(sys_on, y_start, t0 + 1e-7, [t0 + 1e-7], raise_on_stick=no_stick).y[:, 0]
