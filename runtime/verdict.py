@@ -491,9 +491,11 @@ def decide(ctx: Ctx, cands, mismatch):
             from .flight_path import rival_delta_bic
 
             fp = best["flight_path"]
+            r = rival_delta_bic(cands, best)
+            other = f"reaches {r:.0f}" if math.isfinite(r) else "has no path test"
             where = (f" Evidence: the path of the free flights, each fitted whole as eq. (6)'s solution from its "
-                     f"own state: Delta BIC {fp['delta_bic']:.0f} (the other law of the free flight reaches "
-                     f"{max(rival_delta_bic(cands, best), -99):.0f}), {fp['gain'] * 100:.1f} % RMS gain, held out "
+                     f"own state: Delta BIC {fp['delta_bic']:.0f} (the other law of the free flight {other}), "
+                     f"{fp['gain'] * 100:.1f} % RMS gain, held out "
                      f"{fp['cv_gains'][0] * 100:.1f} % and {fp['cv_gains'][1] * 100:.1f} %; on {len(fp['replicates'])} "
                      f"replicates of the calibrated baseline the same law reaches {max(fp['replicates']):.0f} at most "
                      f"(named above {fp['threshold']:.0f}); by the weak form's local force balance (misfit "
