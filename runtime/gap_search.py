@@ -196,6 +196,44 @@ def _jump_beats_any_step(y, s, j, omega, noise):
     return _one_jump_rss(y, s, omega, np.array([j])) < steps + margin
 
 
+def _best_jump_pair(y, s, omega, noise):
+    """((z1, z2), (j1, j2), (dv1, dv2), rss) of the best two velocity jumps in y(s) against the gap's free flight,
+    every pair of sample indices tried (the Gram matrix of the jump columns, background projected out), or
+    None. Two missed impacts in one gap (the loose mass riding one wall, hitting it again before it crosses:
+    the spent held-out half 6049-6173's bc6141, clean, three impacts on one wall 25-28 ms apart, the middle
+    two missed) leave no single jump that fits: the best one sits between them with the wrong sign."""
+    pos = np.arange(EDGE, len(s) - EDGE)
+    if len(pos) < 2:
+        return None
+    Q, Ht, nn = _jump_columns(s, omega, pos)
+    yt = y - Q @ (Q.T @ y)
+    G, c = Ht.T @ Ht, Ht.T @ yt
+    d = np.diag(G)
+    det = d[:, None] * d[None, :] - G**2
+    iu = np.triu(np.ones_like(G, bool), k=4)  # two jumps at least 4 samples apart: distinct impacts
+    ok = iu & (det > 1e-12 * d[:, None] * d[None, :])
+    gain = np.where(ok, (d[None, :] * c[:, None] ** 2 - 2 * G * c[:, None] * c[None, :] + d[:, None] * c[None, :] ** 2)
+                    / np.where(ok, det, 1.0), -np.inf)
+    if not np.isfinite(gain).any():
+        return None
+    a, b = np.unravel_index(int(np.argmax(gain)), gain.shape)
+    H2 = Ht[:, [a, b]]
+    W = H2 @ np.linalg.inv(H2.T @ H2)  # dv = W.T @ y
+    dv = W.T @ yt
+    z = dv / np.sqrt(noise.var_columns(W))
+    return (float(z[0]), float(z[1])), (int(pos[a]), int(pos[b])), (float(dv[0]), float(dv[1])), float(yt @ yt - gain[a, b])
+
+
+def _pair_beats_one(y, s, pair, omega, noise):
+    """True when two velocity jumps fit the gap better than any single jump and any single step of the
+    acceleration, each by more than STEP_MARGIN noise variances (both have two parameters more or fewer; a
+    second jump must earn its place as the first did)."""
+    margin = STEP_MARGIN * noise.sigma**2 * noise.tau
+    pos = np.arange(EDGE, len(s) - EDGE)
+    one = min(_one_jump_rss(y, s, omega, pos), _one_jump_rss(y, s, omega, pos, kind="acceleration"))
+    return pair[3] + margin < one
+
+
 def missed_impacts(ctx) -> list:
     """Impacts found in the gaps between the first pass's (ctx.detected): [(sample index, sign of the jump), ...].
 
@@ -230,14 +268,26 @@ def missed_impacts(ctx) -> list:
             s = np.arange(hi - lo) * dt
             y = x[lo:hi] - _friction_response(x[lo:hi], s, omega, c2, a1, b1, c1) if c2 > 0 else x[lo:hi]
             z, j, dv = _gap_statistic(y, s, omega, ctx.noise)
-            if j is None or abs(z) <= GAP_Z or abs(dv) < smallest or not _jump_beats_any_step(y, s, j, omega, ctx.noise):
+            if j is None or abs(z) <= GAP_Z:
                 continue
             i, w = lo + j, int(np.sign(dv))
-            if not _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half):
-                continue  # the loose mass could not have been at that wall then
-            found.append((i, w))
-            wall[i] = w
-            nxt += [(a, i), (i, b)]
+            if (abs(dv) >= smallest and _jump_beats_any_step(y, s, j, omega, ctx.noise)
+                    and _flights_allow(ctx, [a, i, b], [wall[a], w, wall[b]], half)):
+                found.append((i, w))
+                wall[i] = w
+                nxt += [(a, i), (i, b)]
+                continue
+            # no single jump that an impact could make: two, each passing GAP_Z in the joint fit?
+            pair = _best_jump_pair(y, s, omega, ctx.noise)
+            if (pair is None or min(abs(pair[0][0]), abs(pair[0][1])) <= GAP_Z
+                    or min(abs(pair[2][0]), abs(pair[2][1])) < smallest or not _pair_beats_one(y, s, pair, omega, ctx.noise)):
+                continue
+            (i1, i2), (w1, w2) = (lo + pair[1][0], lo + pair[1][1]), (int(np.sign(pair[2][0])), int(np.sign(pair[2][1])))
+            if not _flights_allow(ctx, [a, i1, i2, b], [wall[a], w1, w2, wall[b]], half):
+                continue  # the loose mass could not have been at those walls then
+            found += [(i1, w1), (i2, w2)]
+            wall[i1], wall[i2] = w1, w2
+            nxt += [(a, i1), (i1, i2), (i2, b)]
         if not nxt:
             break
         todo = nxt

@@ -88,3 +88,25 @@ def test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong(tmp_path):
     heavy.write_text(json.dumps(sheet))
     wrong = build_context(load_recording(tmp_path / "bc2084.csv", heavy))
     assert wrong.flight_omega / wrong.omega_rig == pytest.approx(math.sqrt(1.25), rel=0.01)
+
+
+def test_two_impacts_missed_in_one_gap_are_found_as_a_pair(tmp_path, monkeypatch):
+    """Spent held-out seed 6141 (clean, 0.3 % white noise, 27 impacts a second on the paper's rig): the loose
+    mass rides one wall and hits it two or three times before it crosses, and the local windows miss a third
+    of the impacts. A gap holding two of them has no single jump an impact could make (the best sits between
+    them with the wrong sign, and no flight of the loose mass allows it): tried as a pair, the gaps leave
+    under 4 % of the simulator's impacts missed, and the free flights, fitted in the gaps between the found
+    impacts, misfit about as the noise does; with single jumps only, the windows fall where impacts were
+    missed and misfit several times the noise."""
+    from impactdamper.runtime import gap_search
+
+    rec, true = _truth_and_context(tmp_path, 6141)
+    ctx = build_context(rec)
+    monkeypatch.setattr(gap_search, "_best_jump_pair", lambda *a, **k: None)
+    single = build_context(rec)
+    missed = (~_matched(true[:, 0], ctx.imp.t)).sum()
+    missed_single = (~_matched(true[:, 0], single.imp.t)).sum()
+    assert missed < 0.04 * len(true), (missed, len(true))
+    assert missed_single > 2 * missed, (missed_single, missed)
+    assert ctx.groups["free_flight"].misfit < 1.3
+    assert single.groups["free_flight"].misfit > 2.0
