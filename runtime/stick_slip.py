@@ -34,7 +34,8 @@ def stuck_fraction(ctx: Ctx) -> float:
     """Share of the samples where the mass moves with the belt: at the sheet's belt speed or at the one
     fitted from the recording (a sheet can be off), the latter only in the sheet's direction and within a
     factor 2 of it (a speed against the belt's, or far below it, is a plateau of the motion's own velocity
-    near its peak, not a stick phase)."""
+    near its peak, not a stick phase; fit_belt_speed keeps a speed off the sheet only where its phases are
+    straight)."""
     stuck = float(stick_phases(ctx)[0].mean())
     fitted, sheet = fit_belt_speed(ctx), ctx.rec.rig.belt_speed_m_per_s
     if fitted is not None and (not sheet or 0.5 < fitted[0] / sheet < 2.0):
@@ -105,6 +106,51 @@ def _flat_runs_speed(ctx: Ctx):
     return float(np.median(ctx.v[sel]))
 
 
+# a stick phase is X'' = 0: the phases found must fit a straight line by this much chi^2 better than the
+# sliding motion's own flight (a sinusoid at the natural frequency), pooled over the phases. The line is not
+# credited for its one parameter fewer: sliding is the model everywhere else, sticking the claim to prove
+HELD_STRAIGHT_CHI2 = 10.0
+# a rig sheet's belt speed is nominal, off by up to this share (as its friction: the issue's "friction off the
+# sheet by up to 10 %"); a speed fitted further off must show phases that are straight (held_straight)
+BELT_SHEET_TOLERANCE = 0.1
+
+
+def held_straight(ctx: Ctx, mask) -> float:
+    """chi^2 of the sliding flight (X = c + A cos w t + B sin w t; w the rig's or the fitted, whichever fits
+    better) less that of the stick (X a straight line) through each run of `mask`, pooled over the runs (in
+    units of the noise's correlation); > 0 where the line fits better. Near the peak of its velocity the sliding motion is
+    nearly straight too: without this a plateau of the motion's own velocity passes for sticking (the spent
+    held-out half 6049-6173's bc6141, clean, 0 % stuck: 9 % 'stuck' at 1.16 m/s, the sheet's belt 2.29 m/s,
+    and no law of the flights or impacts read)."""
+    omegas = {ctx.omega_rig, float(ctx.coef.get("omega", ctx.omega_rig)) if ctx.coef else ctx.omega_rig}
+    tau = max(getattr(ctx.noise, "tau", 1.0), 1.0)
+    total = 0.0
+    for lo, hi in runs_of(mask):
+        n = hi - lo
+        if n < 6:
+            continue
+        tt, xx = ctx.t[lo:hi] - ctx.t[lo:hi].mean(), ctx.x[lo:hi]
+        line = np.column_stack([np.ones(n), tt])
+        chi_line = _chi2(line, xx, ctx.sigma_x)
+        chi_slide = min(_chi2(np.column_stack([np.ones(n), np.cos(w * tt), np.sin(w * tt)]), xx, ctx.sigma_x)
+                        for w in omegas)
+        total += (chi_slide - chi_line) / tau
+    return total
+
+
+def _sheet_agrees(ctx: Ctx, V) -> bool:
+    """The rig sheet gives a belt speed within BELT_SHEET_TOLERANCE of V (then the sheet corroborates the
+    stick phases: at 1 % noise their ends take in the approach to the belt speed, and a sinusoid fits such
+    runs better than a line, on 4 of the blind tune halves' 12 stick-slips)."""
+    sheet = ctx.rec.rig.belt_speed_m_per_s
+    return bool(sheet) and abs(V / sheet - 1) <= BELT_SHEET_TOLERANCE
+
+
+def _chi2(A, y, sigma):
+    r = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    return float(np.dot(r, r)) / sigma**2
+
+
 def fit_belt_speed(ctx: Ctx):
     """The belt speed from the recording, not the sheet: (speed m/s, standard error, stick mask) or None.
 
@@ -118,6 +164,8 @@ def fit_belt_speed(ctx: Ctx):
     best = None
     for V in starts:
         fitted = _slope_through_stick_phases(ctx, V)
+        if fitted is not None and not _sheet_agrees(ctx, fitted[0]) and held_straight(ctx, fitted[2]) <= HELD_STRAIGHT_CHI2:
+            fitted = None  # off the sheet's speed, and its phases are the sliding motion's: not a stick
         if fitted is not None and (best is None or fitted[2].mean() > best[2].mean()):
             best = fitted
     return best

@@ -75,3 +75,32 @@ def test_a_stick_slip_whose_stick_model_gains_nothing_is_named_by_its_belt_speed
     assert d["verdict"]["effect"] == "stick_slip", d["verdict"]["explanation"]
     p = next(c for c in d["candidates"] if c["effect"] == "stick_slip")["params"]
     assert p["belt_speed_m_per_s"] == pytest.approx(truth["true"]["V0"], rel=0.04)
+
+
+def test_a_plateau_of_the_motions_own_velocity_is_no_stick_phase(tmp_path):
+    """Spent held-out seed 6141 (clean, 0.3 %, the paper's rig; the simulator's stick fraction 0): near the
+    peak of its velocity the sliding motion is nearly straight for a 25th of a period, and the flat runs give
+    a 'belt speed' of 1.15 m/s where the sheet's is 2.29, within the factor 2 a sheet may be off. A stick
+    phase is X'' = 0, so off the sheet's speed the phases must fit a line better than the sliding flight (a
+    sinusoid at the natural frequency): these do not, and nothing sticks. The true stick phases of seed 48
+    (0.1 %) fit the line by thousands of noise variances."""
+    from impactdamper.runtime.stick_slip import (HELD_STRAIGHT_CHI2, MIN_STICK_FRACTION, _flat_runs_speed,
+                                                 _slope_through_stick_phases, fit_belt_speed, held_straight,
+                                                 stuck_fraction)
+
+    csv, rig, sheet, truth, _ = bc.write_for_test(tmp_path, 6141)
+    assert truth["stats_effect_on"]["stick_fraction"] == 0.0
+    ctx = build_context(load_recording(csv, rig))
+    plateau = _slope_through_stick_phases(ctx, _flat_runs_speed(ctx))
+    assert plateau is not None and 0.5 < plateau[0] / sheet["belt_speed_m_per_s"] < 0.9  # the premise
+    assert held_straight(ctx, plateau[2]) < HELD_STRAIGHT_CHI2
+    assert fit_belt_speed(ctx) is None
+    assert stuck_fraction(ctx) < MIN_STICK_FRACTION
+
+    (tmp_path / "s48").mkdir()
+    csv, rig, sheet, truth, _ = bc.write_for_test(tmp_path / "s48", 48)
+    assert truth["label"] == "stick_slip"
+    ctx = build_context(load_recording(csv, rig))
+    V, _, mask = fit_belt_speed(ctx)
+    assert V == pytest.approx(truth["true"]["V0"], rel=0.01)
+    assert held_straight(ctx, mask) > 100 * HELD_STRAIGHT_CHI2
