@@ -336,6 +336,15 @@ def _restitution_law(ctx: Ctx, nodes, res, n):
         j = 1 + int(np.argmax(steep))
         return not_a_law(f"goes from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} (+- {se_d[j]:.2g}) "
                          f"between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, faster than any contact law")
+    # and every such law falls with impact speed: a curve that rises between two nodes beyond two errors
+    # zigzags over groups of impacts the motion sorts by speed (the spent held-out half 6049-6173's clean
+    # bc6049, speeds 0.77-0.82 and 1.12-1.21 m/s: 0.885, 0.770, 0.842, 0.788, 0.733, named). From the slowest
+    # node too: its bias is upward, which hides a rise rather than makes one
+    rise = d_chi - 2 * se_d
+    if len(rise) and rise.max() > 0:
+        j = int(np.argmax(rise))
+        return not_a_law(f"rises from a restitution of {chi_nodes[j]:.3g} to {chi_nodes[j + 1]:.3g} (+- {se_d[j]:.2g}) "
+                         f"between {nodes[j]:.3g} and {nodes[j + 1]:.3g} m/s, where every contact law falls")
     # a straight-line summary of the curve over the impacts (chi0 at zero speed, its fall per m/s)
     s = np.abs(wv)
     S = np.column_stack([np.ones_like(s), -s])
