@@ -9,7 +9,9 @@ whose amplitude and phase the friction changes slowly. Each gap is fitted on its
 jump is tested at every sample inside it (generalized likelihood ratio, the noise's autocorrelation in its
 standard error). A gap whose largest |z| passes GAP_Z, whose jump is one of the velocity (no step of
 the acceleration anywhere in the gap fits it clearly better) and leaves the loose mass's flights on both
-sides inside the clearance gets the impact and is searched again on both sides.
+sides inside the clearance gets the impact and is searched again on both sides. A gap with no such single jump
+is tried for two (_best_jump_pair: the loose mass hitting one wall twice before it crosses leaves two jumps of
+one sign, and the best single one then sits between them with the wrong sign).
 """
 from __future__ import annotations
 
