@@ -258,16 +258,28 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
     baseline simulated and noised like it: runtime/null_model.calibrated_replicates) plus PATH_DBIC. Only on
     displacement recordings of a rig with a damper whose impacts are mostly seen (verdict.impacts_mostly_seen):
     no flight then crosses many missed impacts, and the impacts tell a law of u' from a law of u."""
+    if ctx.rec.displacement is None or any(c.get("accepted") for c in cands):
+        return
+    best = path_names(ctx, cands, log)
+    if best is not None:
+        best["accepted"] = True
+
+
+def path_names(ctx, cands, log=lambda m: None):
+    """The law of the free flight its path names by name_by_path's rules (its `flight_path["named_by_it"]`
+    set, and why not where it is not), or None. Also asked where the weak form cannot tell a spring law from a
+    friction law, both taking up the misfit (verdict.decide): the path's flights, each fitted whole from its
+    own state, tell a law of u' from a law of u by the impacts that change u' at a given u."""
     from .candidates import FITTERS
     from .null_model import calibrated_replicates
     from .verdict import DELTA_BIC, impacts_lost, impacts_mostly_seen
 
-    if ctx.rec.displacement is None or any(c.get("accepted") for c in cands):
-        return
+    if ctx.rec.displacement is None:
+        return None
     laws = sorted((c for c in cands if c["effect"] in PATH_LAWS and "delta_bic" in (c.get("flight_path") or {})),
                   key=lambda c: -_path_dbic(c))
     if not laws or _path_dbic(laws[0]) <= PATH_DBIC:
-        return
+        return None
     best, fpb = laws[0], laws[0]["flight_path"]
     if not ctx.rec.rig.has_damper:
         # on a motion close to a sinusoid u'^2 = A^2 - u^2: a law of u' (its even part) moves the path as a law
@@ -275,11 +287,11 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
         # a friction bump named a spring law, path Delta BIC 104 against the friction law's 11)
         fpb.update(named_by_it=False, note="not asked: without impacts a law of u' and a law of u move the "
                    "near-sinusoidal path alike")
-        return
+        return None
     if impacts_lost(ctx.visibility) or not impacts_mostly_seen(ctx):
         fpb.update(named_by_it=False, note="not asked: the impacts are not mostly seen, so flights may cross "
                    "missed ones")
-        return
+        return None
     # an effect of another kind that takes up a misfit too (Delta BIC above DELTA_BIC, named or not) acts in
     # the flights as well: a guide's drag pulls on the primary between impacts, which a law of u' takes up
     # (the held-out half 5923-6047, scored with 0ff247a: two drags named a friction law on the path, Delta
@@ -290,13 +302,13 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
         o = max(others, key=lambda c: c["delta_bic"])
         fpb.update(named_by_it=False, note=f"not asked: {o['effect']} takes up a misfit too (Delta BIC "
                    f"{o['delta_bic']:.0f}), and what acts in the flights may be it")
-        return
+        return None
     rival = rival_delta_bic(cands, best)
     ambiguous = rival > PATH_RIVAL * fpb["delta_bic"]
     if ambiguous or sum(fpb["cv_gains"]) <= 0:
         fpb.update(named_by_it=False, note=f"the other law of the free flight reaches {rival:.0f} beside it"
                    if ambiguous else "no gain on held-out data")
-        return
+        return None
     reps = []
     for c, _status, _law, _note in calibrated_replicates(ctx):
         if c is None:
@@ -308,11 +320,10 @@ def name_by_path(ctx, cands, log=lambda m: None) -> None:
                 reps.append(r["delta_bic"])
     if not reps:
         fpb.update(named_by_it=False, note="no replicate could be calibrated or tested")
-        return
+        return None
     need = PATH_NULL_FACTOR * max(max(reps), 0.0) + PATH_DBIC
     named = fpb["delta_bic"] > need
     fpb.update(replicates=reps, threshold=need, named_by_it=named)
     log(f"  {best['effect']}: flight path Delta BIC {fpb['delta_bic']:.0f} against {max(reps):.0f} at most on "
         f"{len(reps)} replicates" + ("  accepted" if named else ""))
-    if named:
-        best["accepted"] = True
+    return best if named else None

@@ -7,6 +7,7 @@ import numpy as np
 
 from .baseline import Ctx
 from .candidates import explain
+from .flight_path import path_names
 from .rivals import cannot_tell, one_or_other, rival_of, spring_or_friction
 from . import null_model
 from .misfit_location import sparse_residual
@@ -455,8 +456,19 @@ def decide(ctx: Ctx, cands, mismatch):
     by_path = bool(ok and (ok[0].get("flight_path") or {}).get("named_by_it"))
     if ok and ok[0].get("_design") is not None and not by_path:  # (the path compared both laws already)
         verdict = spring_or_friction(ctx, cands, ok[0], wg)
-        if verdict is not None:
+        picked = path_names(ctx, cands) if verdict is not None else None
+        if verdict is not None and picked is None:
             return verdict, None
+        if picked is not None:
+            # the weak form's local force balance cannot tell the two laws apart; each flight's path, fitted
+            # whole from its own state, can (spent held-out half 6049-6173's bc6075, a friction law: adds
+            # Delta BIC 4 beside the spring law, which adds -1; on the path 52 against 11)
+            picked["accepted"] = True
+            b = ok[0]["beside_other"]
+            picked["flight_path"]["breaks_tie"] = (
+                f"the two laws are not told apart (fitted together, {ok[0]['effect']} adds Delta BIC "
+                f"{b['delta_bic']:.0f} beside {b['other']}, which adds {b['other_delta_bic']:.0f} beside it)")
+            ok, by_path = [picked], True
     alternative = contact_alternative(ctx, cands, ok[0]) if ok else None
     if alternative is not None:
         fit = alternative["impact_law_contact"]
@@ -498,8 +510,10 @@ def decide(ctx: Ctx, cands, mismatch):
                      f"{fp['gain'] * 100:.1f} % RMS gain, held out "
                      f"{fp['cv_gains'][0] * 100:.1f} % and {fp['cv_gains'][1] * 100:.1f} %; on {len(fp['replicates'])} "
                      f"replicates of the calibrated baseline the same law reaches {max(fp['replicates']):.0f} at most "
-                     f"(named above {fp['threshold']:.0f}); by the weak form's local force balance (misfit "
-                     f"{ctx.groups[best['group']].misfit:.2f} x noise) no rule named it.")
+                     f"(named above {fp['threshold']:.0f}); " + (
+                         f"by the weak form's local force balance {fp['breaks_tie']}." if fp.get("breaks_tie") else
+                         f"by the weak form's local force balance (misfit {ctx.groups[best['group']].misfit:.2f} x "
+                         "noise) no rule named it."))
         elif (best.get("null_gains") or {}).get("named_by_it"):
             ng = best["null_gains"]
             where += (f" Named against this recording's own clean simulations: the same candidate gains "

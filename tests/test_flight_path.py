@@ -144,3 +144,27 @@ def test_a_friction_law_named_by_its_path_where_impacts_are_mostly_seen(tmp_path
     assert fp["named_by_it"] and fp["delta_bic"] > fp["threshold"] >= 30
     assert max(fp["replicates"]) < 10  # the calibrated baseline's own simulations show nothing like it
     assert "path of the free flights" in d["verdict"]["explanation"]
+
+
+def test_the_path_tells_a_friction_law_from_a_spring_law_where_the_weak_form_cannot(tmp_path):
+    """Spent held-out seed 6075 (the paper's rig with a damper, 0.3 % noise, displacement; friction beyond the
+    cubic, drawn by tests/blind_catalogue.py's own simulator): the weak form's laws both take up the misfit
+    and, fitted together, neither adds Delta BIC 10 beside the other (`unexplained` by the weak form alone);
+    on the path the friction law reaches several times the spring law's, and the verdict says so."""
+    import json
+
+    from blind_catalogue import write_for_test
+
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 6075)
+    assert truth["label"] == "friction_higher_order" and truth["sensor"] == "displacement"
+    d = json.loads(json.dumps(diagnose(load_recording(csv, rig))))
+    assert d["verdict"]["effect"] == "friction_higher_order", d["verdict"]
+    c = {c["effect"]: c for c in d["candidates"]}
+    b = c["friction_higher_order"]["beside_other"]
+    assert b["other"] == "spring_nonlinearity" and b["delta_bic"] < 10  # the weak form does not tell them apart
+    fp = c["friction_higher_order"]["flight_path"]
+    assert fp["named_by_it"] and "not told apart" in fp["breaks_tie"]
+    assert c["spring_nonlinearity"]["flight_path"]["delta_bic"] < 0.5 * fp["delta_bic"]
+    assert "not told apart" in d["verdict"]["explanation"]
