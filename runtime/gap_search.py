@@ -226,13 +226,32 @@ def _best_jump_pair(y, s, omega, noise):
     return (float(z[0]), float(z[1])), (int(pos[a]), int(pos[b])), (float(dv[0]), float(dv[1])), float(yt @ yt - gain[a, b])
 
 
+def _jump_and_step_rss(y, s, omega):
+    """The residual sum of squares of y(s) against the gap's background with the best velocity jump and the
+    best step of the acceleration together (every pair of samples)."""
+    pos = np.arange(EDGE, len(s) - EDGE)
+    Q, Hj, _ = _jump_columns(s, omega, pos)
+    _, Ha, _ = _jump_columns(s, omega, pos, kind="acceleration")
+    yt = y - Q @ (Q.T @ y)
+    cj, ca = Hj.T @ yt, Ha.T @ yt
+    dj, da, G = np.einsum("ij,ij->j", Hj, Hj), np.einsum("ij,ij->j", Ha, Ha), Hj.T @ Ha
+    det = dj[:, None] * da[None, :] - G**2
+    ok = det > 1e-12 * dj[:, None] * da[None, :]
+    gain = np.where(ok, (da[None, :] * cj[:, None] ** 2 - 2 * G * cj[:, None] * ca[None, :] + dj[:, None] * ca[None, :] ** 2)
+                    / np.where(ok, det, 1.0), 0.0)
+    return float(yt @ yt - gain.max())
+
+
 def _pair_beats_one(y, s, pair, omega, noise):
-    """True when two velocity jumps fit the gap better than any single jump and any single step of the
-    acceleration, each by more than STEP_MARGIN noise variances (both have two parameters more or fewer; a
-    second jump must earn its place as the first did)."""
+    """True when two velocity jumps fit the gap better than any single jump, any single step of the
+    acceleration, and any jump with a step beside it, each by more than STEP_MARGIN noise variances (a
+    second jump must earn its place as the first did; on the tune half's clean bc092, whose loose mass rides
+    its walls for a while, a jump beside a real one stood in for the change that riding makes, 9-17 ms from
+    any of the simulator's impacts, on 11 of the 33 pairs taken before the jump-and-step rival)."""
     margin = STEP_MARGIN * noise.sigma**2 * noise.tau
     pos = np.arange(EDGE, len(s) - EDGE)
-    one = min(_one_jump_rss(y, s, omega, pos), _one_jump_rss(y, s, omega, pos, kind="acceleration"))
+    one = min(_one_jump_rss(y, s, omega, pos), _one_jump_rss(y, s, omega, pos, kind="acceleration"),
+              _jump_and_step_rss(y, s, omega))
     return pair[3] + margin < one
 
 
