@@ -82,6 +82,12 @@ MOSTLY_SEEN = 0.8
 # kept 1.04-1.33 of it; a clean recording of the spent held-out half 3529-3653 (bc3583, every impact seen, the
 # free flights misfitting 1.90 x noise) gains 56 % with a friction law fitted but 18 % held out
 SEEN_FLIGHT_CV_SHARE = 0.5
+# ... or fewer of them above the noise, if those carry this share of the simulated impacts' momentum: a flight
+# across one of the rest changes little (tune bc2102, an accelerometer's spring law named by the rule above
+# with the methods of 37325bf: now 77 % of its simulated impacts above the noise, carrying 99.9 % of the
+# momentum; the only tune recording, kept diagnoses of 2b54da7, with more than 90 % of the momentum seen and
+# fewer than MOSTLY_SEEN of the impacts)
+SEEN_MOMENTUM = 0.99
 # A contact named by the shape of a displacement recording's impacts (candidates.candidate_compliance):
 # the local fits' chi^2 drop from rigid impacts to a contact of the fitted duration, with the noise's
 # covariance (a likelihood ratio), on each cross-validation block with the duration fitted on the other.
@@ -145,7 +151,10 @@ def _seen(ctx: Ctx, visible, found) -> bool:
     if getattr(ctx.noise, "lower_bound", False) or not ctx.rec.rig.has_damper:
         return False
     v = ctx.visibility
-    return bool(v and v.get("impacts") and v["visible_fraction"] >= visible and v["detected"] >= found * v["visible"])
+    if not (v and v.get("impacts")):
+        return False
+    above = v["visible_fraction"] >= visible or v.get("visible_momentum_fraction", 0.0) >= SEEN_MOMENTUM
+    return bool(above and v["detected"] >= found * v["visible"])
 
 
 def impacts_mostly_seen(ctx: Ctx) -> bool:

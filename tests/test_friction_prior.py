@@ -48,18 +48,13 @@ def test_prior_rows_give_the_gaussian_combination_of_fit_and_sheet():
     assert wf.fit()[0][blk] == pytest.approx(free, rel=1e-4)
 
 
-VISIBILITY_FLIPPED = ("seed 2102 since 93be7f2: the accelerometer's noise estimate moved by 0.05 %, and the "
-                      "null model's simulation closest to the recording became the one with the fitted damper "
-                      "(144 impacts, 77 % above the noise) instead of the sheet's (113, 98 %): impacts no longer "
-                      "mostly seen, the spring (gain 43 %, 57 % held out) no longer named below the misfit limit")
-
-
-@pytest.mark.xfail(strict=True, reason=VISIBILITY_FLIPPED)
 def test_an_even_spring_law_is_named_with_the_sheets_friction(tmp_path, capsys):
     """Blind tune seed 2102 (accelerometer, 0.3 %; the simulator's spring k (x + q x^2/L + r x^4/L^3),
     q 0.118): on a near-harmonic motion u^2 and u'^2 are both a constant and a second harmonic, so fitted
     freely the X'^2 friction term takes the even spring law's place; held to the sheet's friction
-    (within its 10 %) it cannot, and the spring is named."""
+    (within its 10 %) it cannot, and the spring is named. (A strict xfail from 93be7f2, when the null
+    model's closest simulation became the fitted damper's, 77 % of its impacts above the noise, until
+    verdict.SEEN_MOMENTUM: they carry 99.9 % of the momentum.)"""
     import json
 
     from impactdamper.cli.main import main

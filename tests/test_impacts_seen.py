@@ -57,6 +57,11 @@ def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
     assert verdict.impacts_mostly_seen(_ctx(vis=ok))
     assert verdict.impacts_mostly_seen(_ctx(displacement=False, vis=ok))
     assert not verdict.impacts_mostly_seen(_ctx(vis=dict(ok, visible_fraction=m - 0.01)))
+    # fewer above the noise, but carrying nearly all the momentum: the rest change a flight little
+    few = dict(ok, visible_fraction=m - 0.05, visible_momentum_fraction=verdict.SEEN_MOMENTUM + 0.005)
+    assert verdict.impacts_mostly_seen(_ctx(vis=few))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=dict(few, visible_momentum_fraction=verdict.SEEN_MOMENTUM - 0.01)))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=dict(few, detected=int(m * ok["visible"]) - 1)))
     assert not verdict.impacts_mostly_seen(_ctx(vis=dict(ok, detected=int(m * ok["visible"]) - 1)))
     assert not verdict.impacts_mostly_seen(_ctx(vis=ok, lower_bound=True))
     assert not verdict.impacts_mostly_seen(_ctx(damper=False))
@@ -66,20 +71,21 @@ def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
     assert verdict.impacts_mostly_seen(_ctx(vis=full))
 
 
-@pytest.mark.parametrize("seed", [2100, pytest.param(2102, marks=pytest.mark.xfail(strict=True, reason=(
-    "seed 2102 since 93be7f2: a 0.05 % change of the accelerometer's noise estimate made the null model's "
-    "closest simulation the fitted damper's (77 % of its impacts above the noise, not the sheet's 98 %)")))])
+@pytest.mark.parametrize("seed", [2100, 2102])
 def test_a_spring_law_is_named_below_the_misfit_limit_where_impacts_are_mostly_seen(tmp_path, seed):
     """Blind tune seeds 2100 (displacement, 0.1 % noise) and 2102 (accelerometer, 0.3 %), each a spring law
     of another form than the candidate's: nearly every impact seen and found, the free flights misfit less
     than the clean recordings' limit, yet the spring candidate takes more off them, fitted and held out,
-    than MIN_GAIN (no clean tune recording with its impacts mostly seen gains 2 %): named."""
+    than MIN_GAIN (no clean tune recording with its impacts mostly seen gains 2 %): named. (Seed 2102 since
+    93be7f2: the null model's closest simulation is the fitted damper's, 77 % of its impacts above the
+    noise, carrying 99.9 % of their momentum: mostly seen by SEEN_MOMENTUM, a strict xfail before it.)"""
     d, truth = _diagnose_seed(tmp_path, seed)
     assert truth["label"] == "spring_nonlinearity"
     ff = d["baseline"]["groups"]["free_flight"]["misfit"]
     assert ff < verdict.MISFIT_BY_SENSOR[truth["sensor"]]["free_flight"]
     v = d["baseline"]["impact_visibility"]
-    assert v["visible_fraction"] >= verdict.MOSTLY_SEEN and v["detected"] >= verdict.MOSTLY_SEEN * v["visible"]
+    above = v["visible_fraction"] >= verdict.MOSTLY_SEEN or v["visible_momentum_fraction"] >= verdict.SEEN_MOMENTUM
+    assert above and v["detected"] >= verdict.MOSTLY_SEEN * v["visible"]
     spring = next(c for c in d["candidates"] if c["effect"] == "spring_nonlinearity")
     assert min(spring["gain"], spring["cv_gain"]) > verdict.MIN_GAIN
     assert d["verdict"]["effect"] == "spring_nonlinearity", d["verdict"]["explanation"]
