@@ -231,13 +231,37 @@ def path_evidence(ctx, cands, log=lambda m: None) -> None:
     if not laws:
         return
     fp = FlightPath(ctx)
+    drag = drag_reaction_delta_bic(ctx, fp)
     for c in laws:
         res = fp.test(c["_forcing"])
         c["flight_path"] = res if res is not None else {
             "note": f"{fp.n} flight samples in {len(fp.segments)} flights: too few for the law's columns"}
         if res is not None:
+            if drag is not None:
+                res["drag_reaction_delta_bic"] = drag
             log(f"  {c['effect']}: flight path Delta BIC {res['delta_bic']:.1f}, held-out gains "
                 + ", ".join(f"{g * 100:.1f} %" for g in res["cv_gains"]))
+
+
+def drag_reaction_delta_bic(ctx, fp):
+    """The path Delta BIC of a guide's drag's reaction on the primary between impacts, or None (no damper,
+    or the loose mass's velocity rebuilt on under half the samples): the loose mass slides on a guide the
+    primary carries, so a drag on it pushes the primary by c (v2 - v) + mu m g sign(v2 - v), v2 its velocity
+    (ctx.v2_samples, from its flights between impacts). The larger of the two orders of those columns (the
+    test picks how many by BIC). A law of u' takes up much of that reaction (the held-out halves' drags
+    named a friction law by the path: bc5983, bc5985, bc6189, path Delta BIC 66-188 for the friction law,
+    172-199 for the drag's reaction; true friction laws named by the path, tune bc024 and spent bc6075:
+    -5 and 1)."""
+    v2 = ctx.v2_samples
+    if not ctx.rec.rig.has_damper or v2 is None or np.isfinite(v2).mean() < 0.5:
+        return None
+    rel = np.where(np.isfinite(v2), v2 - ctx.v, 0.0)
+    best = None
+    for cols in (np.column_stack([np.sign(rel), rel]), np.column_stack([rel, np.sign(rel)])):
+        r = fp.test(cols)
+        if r is not None and (best is None or r["delta_bic"] > best):
+            best = float(r["delta_bic"])
+    return best
 
 
 def _path_dbic(c):
@@ -302,6 +326,13 @@ def path_names(ctx, cands, log=lambda m: None):
         o = max(others, key=lambda c: c["delta_bic"])
         fpb.update(named_by_it=False, note=f"not asked: {o['effect']} takes up a misfit too (Delta BIC "
                    f"{o['delta_bic']:.0f}), and what acts in the flights may be it")
+        return None
+    drag = fpb.get("drag_reaction_delta_bic")
+    if drag is not None and drag > PATH_RIVAL * fpb["delta_bic"]:
+        # the reaction of a drag on the loose mass's guide moves the flights as a law of u' does (fpb's
+        # drag_reaction_delta_bic: drag_reaction_delta_bic)
+        fpb.update(named_by_it=False, note=f"a guide's drag's reaction on the primary reaches {drag:.0f} on the "
+                   "path beside it")
         return None
     rival = rival_delta_bic(cands, best)
     ambiguous = rival > PATH_RIVAL * fpb["delta_bic"]

@@ -143,6 +143,7 @@ def test_a_friction_law_named_by_its_path_where_impacts_are_mostly_seen(tmp_path
     fp = c["flight_path"]
     assert fp["named_by_it"] and fp["delta_bic"] > fp["threshold"] >= 30
     assert max(fp["replicates"]) < 10  # the calibrated baseline's own simulations show nothing like it
+    assert fp["drag_reaction_delta_bic"] < 10  # nor does a guide's drag's reaction on the primary
     assert "path of the free flights" in d["verdict"]["explanation"]
 
 
@@ -168,3 +169,24 @@ def test_the_path_tells_a_friction_law_from_a_spring_law_where_the_weak_form_can
     assert fp["named_by_it"] and "not told apart" in fp["breaks_tie"]
     assert c["spring_nonlinearity"]["flight_path"]["delta_bic"] < 0.5 * fp["delta_bic"]
     assert "not told apart" in d["verdict"]["explanation"]
+
+
+def test_a_guides_drag_is_not_taken_for_a_friction_law_on_the_path(tmp_path):
+    """Held-out seed 6189 (scored once with a9b3c15, its false alarm: a guide's drag on the third rig, 0.3 %
+    noise, displacement, drawn by tests/blind_catalogue.py's own simulator) was named a friction law beyond
+    the cubic by the path (Delta BIC 66, its replicates -1 at most), the drag candidate's own Delta BIC -7:
+    the drag's reaction on the primary, c (v2 - v) + mu m g sign(v2 - v), moves the flights as a law of u'
+    does. On the path that reaction reaches more than the friction law, so the path names nothing."""
+    import json
+
+    from blind_catalogue import write_for_test
+
+    from impactdamper.runtime.diagnose import diagnose
+
+    csv, rig, _, truth, _ = write_for_test(tmp_path, 6189)
+    assert truth["label"] == "secondary_friction" and truth["sensor"] == "displacement"
+    d = json.loads(json.dumps(diagnose(load_recording(csv, rig))))
+    assert d["verdict"]["effect"] != "friction_higher_order", d["verdict"]
+    fp = {c["effect"]: c for c in d["candidates"]}["friction_higher_order"]["flight_path"]
+    assert fp["delta_bic"] > 30 and fp["drag_reaction_delta_bic"] > fp["delta_bic"]
+    assert not fp["named_by_it"] and "drag's reaction" in fp["note"]
