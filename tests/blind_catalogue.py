@@ -44,7 +44,7 @@ VIS_MEAN = 0.02  # shift of the mean, / amplitude
 VIS_RATE = 0.15  # relative change of the impact rate
 VIS_STICK = 0.02  # fraction of time stuck (stick_slip)
 MAX_ATTEMPTS = 60  # (10 until seed 2501 found no valid draw in 10, 30 until seeds 6203 and 6281, friction beyond the
-# cubic, found none in 30: 6203 drew in 34; a seed that drew within fewer attempts is unchanged)
+# cubic, found none in 30: they drew in 34 and 35; a seed that drew within fewer attempts is unchanged)
 MIN_IMPACT_RATE = 4.0  # per second, with a damper (fewer: the damper has quenched the motion)
 MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 
