@@ -278,3 +278,63 @@ def test_a_restitution_rising_with_impact_speed_is_not_taken_for_a_restitution_l
     c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
     assert "where every contact law falls" in (c.get("note") or ""), c
     assert not c["accepted"] and d["verdict"]["effect"] != "restitution_velocity"
+
+
+def test_each_law_is_told_from_the_other_fitted_beside_it(runs):
+    """A law of u and a law of u' can take up part of each other's residual; the one named must still take
+    up its residual with the other fitted beside it (Delta BIC > 10), and more than the other then does."""
+    for effect, named, other in (("spring", "spring_nonlinearity", "friction_higher_order"),
+                                 ("friction", "friction_higher_order", "spring_nonlinearity")):
+        _, _, d, cands = runs[effect]
+        assert d["verdict"]["effect"] == named
+        rival = cands[other]
+        b = cands[named].get("beside_other")
+        if rival["delta_bic"] > 10 and rival["gain"] > 0.1:  # a rival: the joint fit must have been made
+            assert b is not None and b["other"] == other
+        if b is not None:
+            assert b["delta_bic"] > 10 and b["delta_bic"] > b["other_delta_bic"]
+
+
+def test_the_slowest_node_does_not_decide_whether_a_curve_is_a_restitution_law(tmp_path):
+    """Blind seed 3145 (0.1 % noise, displacement): e = chi (v / v_ref)^-0.44, capped at 1 by the simulator.
+    The fitted curve's slowest node (the smallest approach speeds, whose error the secondary's flight shares
+    with its jump) comes out well above 1 (on clean recordings of the tune halves 1.3-3.5 where the truth
+    is 0.75); judged on it, the true restitution was set aside as 'an impact giving energy' and a clearance
+    named instead. Judged on the other nodes, the restitution is named; since the slowest node above 1 is left
+    out of the curve (constant below its second node), the curve's first node is below 1."""
+    import blind_catalogue as bc
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 3145)
+    assert truth["label"] == "restitution_velocity"
+    d = diagnose(load_recording(csv, rig))
+    c = next(c for c in d["candidates"] if c["effect"] == "restitution_velocity")
+    assert c["applicable"], c
+    assert c["params"]["chi_node1"] <= 1.0
+    assert d["verdict"]["effect"] == "restitution_velocity"
+
+
+def test_a_restitution_curve_does_not_rest_on_a_slowest_node_above_one(tmp_path):
+    """Blind tune seed 116 (displacement, 0.3 %; the simulator's clearance 22 % longer than the sheet's,
+    one restitution): the slowest impact's approach speed is nearly zero (grazing), and a curve through it
+    read a restitution of 2.4 there, which took up Delta BIC 562 of the impact law. No passive impact returns
+    energy: that node is left out (the curve constant below its second node), and what is left shows no
+    speed dependence (the truth has none)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import blind_catalogue as bc
+
+    from impactdamper.runtime.baseline import build_context
+    from impactdamper.runtime.candidate_forms import candidate_restitution, curve_of
+    from impactdamper.runtime.recording import load_recording
+    from impactdamper.runtime.verdict import score_candidate
+
+    csv, rig, sheet, truth, t = bc.write_for_test(tmp_path, 116)
+    assert truth["label"] == "clearance_asymmetry" and truth["true"]["restitution"] is None
+    ctx = build_context(load_recording(csv, rig))
+    res = candidate_restitution(ctx)
+    nodes, chis = curve_of(res["params"])
+    assert chis[0] <= 1.0 and nodes[0] > 0.1  # (the grazing impact's speed is below 0.01 m/s)
+    s = score_candidate(ctx, "restitution_velocity", res)
+    assert s["delta_bic"] < 10, s["delta_bic"]
