@@ -61,9 +61,10 @@ MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 # its false alarms looked at; 5671-5795 with b7af9ba, docs/heldout-5670-scores.json, its misses looked at;
 # 5797-5921 with f1689eb, docs/heldout-5796-scores.json, its false alarm looked at; 5923-6047 with 0ff247a,
 # docs/heldout-5922-scores.json, its false alarms looked at; 6049-6173 with 2b54da7,
-# docs/heldout-6048-scores.json, its false alarms and misses looked at).
-# The next fresh half starts at 6300.
-FRESH_FIRST_SEED = 6174
+# docs/heldout-6048-scores.json, its false alarms and misses looked at; 6175-6299 with a9b3c15,
+# docs/heldout-6174-scores.json, its false alarm looked at).
+# The next fresh half starts at 6426.
+FRESH_FIRST_SEED = 6300
 
 # the start of the reason of each seed test that failed on its new recording, kept as a strict xfail
 RECORDING_CHANGED = ("Recording changed when the test simulators were made bit-reproducible "
