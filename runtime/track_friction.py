@@ -40,6 +40,14 @@ def candidate(ctx):
     if not rig.belt_speed_m_per_s:
         return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
                     note="needs belt_speed_m_per_s on the rig sheet (the track position is V t - X)")
+    if ctx.rec.displacement is None:
+        # an accelerometer's displacement is its double integral, whose slow wander a profile along the track
+        # (a slow, non-stationary offset) takes up as well: the tune halves' clean accelerometers without a
+        # damper gain 25-58 % with it (46-56 % held out), their displacement ones 1-4 %; the held-out half
+        # 6301-6425's clean bc6359 (1 %, band-limited) was named so (read after scoring)
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
+                    note="not read from an accelerometer: the integrated displacement's slow wander moves the "
+                    "offset as a track profile does")
     from .stick_slip import stick_phases
 
     stuck = float(stick_phases(ctx)[0].mean())
