@@ -329,8 +329,8 @@ def path_names(ctx, cands, log=lambda m: None):
         return None
     drag = fpb.get("drag_reaction_delta_bic")
     if drag is not None and drag > PATH_RIVAL * fpb["delta_bic"]:
-        # the reaction of a drag on the loose mass's guide moves the flights as a law of u' does (fpb's
-        # drag_reaction_delta_bic: drag_reaction_delta_bic)
+        # the reaction of a drag on the loose mass's guide moves the flights as a law of u' does
+        # (drag_reaction_delta_bic)
         fpb.update(named_by_it=False, note=f"a guide's drag's reaction on the primary reaches {drag:.0f} on the "
                    "path beside it")
         return None

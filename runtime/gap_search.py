@@ -198,6 +198,16 @@ def _jump_beats_any_step(y, s, j, omega, noise):
     return _one_jump_rss(y, s, omega, np.array([j])) < steps + margin
 
 
+def _pair_gains(c1, d1, c2, d2, G):
+    """(gain, ok): the drop of the residual sum of squares from fitting column i of one set and column j of
+    another together, for every (i, j), from the columns' products with the data (c1, c2), their squared
+    norms (d1, d2) and their cross products G (i, j); ok where the two are not (nearly) collinear."""
+    det = d1[:, None] * d2[None, :] - G**2
+    ok = det > 1e-12 * d1[:, None] * d2[None, :]
+    num = d2[None, :] * c1[:, None] ** 2 - 2 * G * c1[:, None] * c2[None, :] + d1[:, None] * c2[None, :] ** 2
+    return np.where(ok, num / np.where(ok, det, 1.0), 0.0), ok
+
+
 def _best_jump_pair(y, s, omega, noise):
     """((z1, z2), (j1, j2), (dv1, dv2), rss) of the best two velocity jumps in y(s) against the gap's free flight,
     every pair of sample indices tried (the Gram matrix of the jump columns, background projected out), or
@@ -211,11 +221,8 @@ def _best_jump_pair(y, s, omega, noise):
     yt = y - Q @ (Q.T @ y)
     G, c = Ht.T @ Ht, Ht.T @ yt
     d = np.diag(G)
-    det = d[:, None] * d[None, :] - G**2
-    iu = np.triu(np.ones_like(G, bool), k=4)  # two jumps at least 4 samples apart: distinct impacts
-    ok = iu & (det > 1e-12 * d[:, None] * d[None, :])
-    gain = np.where(ok, (d[None, :] * c[:, None] ** 2 - 2 * G * c[:, None] * c[None, :] + d[:, None] * c[None, :] ** 2)
-                    / np.where(ok, det, 1.0), -np.inf)
+    gain, ok = _pair_gains(c, d, c, d, G)
+    gain = np.where(np.triu(ok, k=4), gain, -np.inf)  # two jumps at least 4 samples apart: distinct impacts
     if not np.isfinite(gain).any():
         return None
     a, b = np.unravel_index(int(np.argmax(gain)), gain.shape)
@@ -233,13 +240,9 @@ def _jump_and_step_rss(y, s, omega):
     Q, Hj, _ = _jump_columns(s, omega, pos)
     _, Ha, _ = _jump_columns(s, omega, pos, kind="acceleration")
     yt = y - Q @ (Q.T @ y)
-    cj, ca = Hj.T @ yt, Ha.T @ yt
-    dj, da, G = np.einsum("ij,ij->j", Hj, Hj), np.einsum("ij,ij->j", Ha, Ha), Hj.T @ Ha
-    det = dj[:, None] * da[None, :] - G**2
-    ok = det > 1e-12 * dj[:, None] * da[None, :]
-    gain = np.where(ok, (da[None, :] * cj[:, None] ** 2 - 2 * G * cj[:, None] * ca[None, :] + dj[:, None] * ca[None, :] ** 2)
-                    / np.where(ok, det, 1.0), 0.0)
-    return float(yt @ yt - gain.max())
+    gain, ok = _pair_gains(Hj.T @ yt, np.einsum("ij,ij->j", Hj, Hj), Ha.T @ yt, np.einsum("ij,ij->j", Ha, Ha),
+                           Hj.T @ Ha)
+    return float(yt @ yt - np.where(ok, gain, 0.0).max())
 
 
 def _pair_beats_one(y, s, pair, omega, noise):

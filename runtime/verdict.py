@@ -7,7 +7,7 @@ import numpy as np
 
 from .baseline import Ctx
 from .candidates import explain
-from .flight_path import path_names
+from .flight_path import path_names, rival_delta_bic
 from .rivals import cannot_tell, one_or_other, rival_of, spring_or_friction
 from . import null_model
 from .misfit_location import sparse_residual
@@ -509,8 +509,6 @@ def decide(ctx: Ctx, cands, mismatch):
                      f"the other (named above {2 * CONTACT_LR:g} together, {CONTACT_LR_EACH:g} each); the baseline "
                      f"misfits most at {mismatch['summary']}.")
         elif by_path:
-            from .flight_path import rival_delta_bic
-
             fp = best["flight_path"]
             r = rival_delta_bic(cands, best)
             other = f"reaches {r:.0f}" if math.isfinite(r) else "has no path test"
