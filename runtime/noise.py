@@ -15,13 +15,13 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from .recording import Recording
-from .signal import integrate_acceleration, integrate_twice, odd, uniform
+from .signal import accelerometer_box, integrate_acceleration, integrate_twice, odd, uniform
 
 def acceleration_noise(rec: Recording):
     """The accelerometer's noise, measured on the acceleration, propagated to the displacement."""
     t, a, dt = uniform(rec.time, rec.acceleration)
     period = 2 * math.pi / rec.rig.omega
-    return PropagatedNoise(estimate_noise(a, period, dt), t, period)
+    return PropagatedNoise(estimate_noise(a, period, dt), t, period, box=accelerometer_box(rec))
 
 
 def noise_level(x, window=7):
@@ -109,11 +109,11 @@ class PropagatedNoise(NoiseModel):
     linear statistics are measured on those realizations (the integrated noise wanders: no short
     autocorrelation describes it)."""
 
-    def __init__(self, accel: NoiseModel, t, period, realizations=4, seed=0):
+    def __init__(self, accel: NoiseModel, t, period, realizations=4, seed=0, box=None):
         rng = np.random.default_rng(seed)
         self.accel = accel
-        self.t, self.period = t, period
-        self.samples = [integrate_twice(t, accel.sample(len(t), rng), period) for _ in range(realizations)]
+        self.t, self.period, self.box = t, period, box  # box: the integration's moving average (signal.motion_box)
+        self.samples = [integrate_twice(t, accel.sample(len(t), rng), period, box) for _ in range(realizations)]
         dt = float(t[1] - t[0])
         local = estimate_noise(self.samples[0], 40 * dt, dt)  # its short-scale part, for local fits
         super().__init__(local.sigma, local.rho, 0.0, accel.spikes, lower_bound=accel.lower_bound)
@@ -127,11 +127,11 @@ class PropagatedNoise(NoiseModel):
         return np.array([self.var(W[:, j]) for j in range(W.shape[1])])
 
     def sample(self, n, rng):
-        return integrate_twice(self.t[:n], self.accel.sample(n, rng), self.period)
+        return integrate_twice(self.t[:n], self.accel.sample(n, rng), self.period, self.box)
 
     def sample_with_velocity(self, n, rng):
         """(displacement noise, velocity noise): one realization through both integrals."""
-        return integrate_acceleration(self.t[:n], self.accel.sample(n, rng), self.period)
+        return integrate_acceleration(self.t[:n], self.accel.sample(n, rng), self.period, self.box)
 
     @property
     def kind(self):

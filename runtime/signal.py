@@ -132,11 +132,33 @@ def accelerometer_signal(rec: Recording, command: str):
     if rec.rig.static_offset_m is None:
         raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
                          "give static_offset_m on the rig sheet, or record displacement_m")
+    t, a, dt = _acceleration(rec)
+    x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega, accelerometer_box(rec))
+    return t, rec.rig.static_offset_m + x, v, a, dt
+
+
+def _acceleration(rec: Recording):
     t, a, dt = uniform(rec.time, rec.acceleration)
     if not rec.rig.has_damper:
         a, _ = despike(a, rec.rig.omega, dt)
-    x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega)
-    return t, rec.rig.static_offset_m + x, v, a, dt
+    return t, a, dt
+
+
+def accelerometer_box(rec: Recording):
+    """motion_box of the acceleration accelerometer_signal integrates, on a rig without a damper; None with
+    one (its noise's realizations pass through the same filter: noise.acceleration_noise).
+
+    Without a damper the motion is a limit cycle: over one of its periods the velocity averages zero and the
+    displacement its centre. With one, the loose mass's impacts move the primary's centre and mean velocity
+    from one period to the next, which such an average would take out with the drift (blind tune halves'
+    accelerometers, diagnosed with it: the clean ones without a damper lose their spring law's spurious
+    gain, 12-27 % -> 0-11 %, and their free flights misfit 0.80-1.24 -> 0.81-1.06 x noise; those with a
+    damper misfit more, clean bc090 1.20 -> 3.41, bc2052 0.77 -> 2.75, and of their 34 verdicts 5 right
+    ones are lost, 4 of them to `unexplained`, and 1 gained)."""
+    if rec.rig.has_damper:
+        return None
+    t, a, _ = _acceleration(rec)
+    return motion_box(t, a, 2 * math.pi / rec.rig.omega)
 
 
 def _needs_sheet(rec: Recording, command: str):
@@ -177,24 +199,67 @@ def _slow_part(t, y, spacing):
     return make_lsq_spline(t, y, kn, 3)(t)
 
 
-def integrate_acceleration(t, a, period):
+MOTION_BOX_PASSES = 3  # moving averages one motion period long, in cascade (integrate_acceleration)
+
+
+def motion_box(t, a, period):
+    """Samples in one period of the motion an acceleration records: the moving average of that length
+    whose cascade (MOTION_BOX_PASSES) cancels the motion best in the velocity, searched within
+    0.7-1.4 natural periods (an impact damper's limit cycle runs slower or faster than the spring's
+    natural frequency). Shared by the recording's integration and its noise's (noise.PropagatedNoise), so
+    both pass through the same filter."""
+    from scipy.integrate import cumulative_trapezoid
+    from scipy.ndimage import uniform_filter1d
+
+    dt = float(t[1] - t[0])
+    v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
+    v -= _slow_part(t, v, 16 * period)
+    inner = slice(int(4 * period / dt), max(int(4 * period / dt) + 1, len(v) - int(4 * period / dt)))
+    lengths = np.unique(np.round(np.linspace(0.7, 1.4, 141) * period / dt).astype(int))
+    lengths = lengths[(lengths >= 3) & (lengths < len(v) // 8)]
+    if not len(lengths):
+        return None
+    power = [float(np.mean(uniform_filter1d(v, L, mode="nearest")[inner] ** 2)) for L in lengths]
+    return int(lengths[int(np.argmin(power))])
+
+
+def _boxed(y, box):
+    from scipy.ndimage import uniform_filter1d
+
+    for _ in range(MOTION_BOX_PASSES):
+        y = uniform_filter1d(y, box, mode="nearest")
+    return y
+
+
+def integrate_acceleration(t, a, period, box=None):
     """(displacement about zero, velocity) from an acceleration: integrated twice, with the slow part
-    (a cubic spline on knots sixteen natural periods apart, which passes under a thousandth of the
-    motion) taken out of the velocity and of the displacement. A sensor's slow drift and the
-    integration constants go with it; the motion's own velocity has no slow part. The velocity is
-    the first integral itself: exact across an impact, where a smoothed derivative of the
-    displacement would spread the jump over its window."""
+    taken out of the velocity and of the displacement. A sensor's slow drift and the integration
+    constants go with it; the motion's own velocity has no slow part. The velocity is the first integral
+    itself: exact across an impact, where a smoothed derivative of the displacement would spread the jump
+    over its window.
+
+    The slow part is a cubic spline on knots sixteen natural periods apart, then, given `box` (samples in
+    one period of the motion: motion_box), what a cascade of moving averages that long keeps of the rest:
+    the spline alone leaks the motion into its fit near its knots and ends (blind tune halves'
+    accelerometers without a damper: velocity off by 0.6-1 % and displacement by 11-25 % of their RMS, in
+    slow waves; with the moving averages, whose zeros fall on the motion's harmonics, 0.02-0.11 % and
+    0.04-0.13 %). Only where the motion is a limit cycle (signal.accelerometer_box)."""
     from scipy.integrate import cumulative_trapezoid
 
     v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
     v -= _slow_part(t, v, 16 * period)
+    if box:
+        v -= _boxed(v, box)
     x = cumulative_trapezoid(v, t, initial=0.0)
-    return x - _slow_part(t, x, 16 * period), v
+    x -= _slow_part(t, x, 16 * period)
+    if box:
+        x -= _boxed(x, box)
+    return x, v
 
 
-def integrate_twice(t, a, period):
+def integrate_twice(t, a, period, box=None):
     """Displacement (about zero) from an acceleration (integrate_acceleration)."""
-    return integrate_acceleration(t, a, period)[0]
+    return integrate_acceleration(t, a, period, box)[0]
 
 
 def lstsq(A, b):
