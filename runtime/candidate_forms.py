@@ -42,18 +42,33 @@ def _bic(rss, n_res, n_eff, k):
     return n_eff * math.log(max(rss / n_res, 1e-300)) + k * math.log(max(n_eff, 2))
 
 
-def _pick_size(wf, F, sigma, rows=None):
+# A law the motion left out moves the natural frequency little: refitted with it (the X'' coefficient), the
+# frequency stays within this share of the baseline's, which the free flights measured. Kept diagnoses of
+# the tune halves and fourteen spent held-out halves: every accepted law refit it within 0.98-1.013 x; the
+# one beyond, the spent held-out bc6489 (a guide's drag on an accelerometer, read after scoring), a 7-term
+# "spring" of 3.2 k x0 at 1.78 x, was named; unnamed laws of 1.3-1.8 x took 22-49 % off clean recordings
+OMEGA_KEPT = 0.2
+
+
+def _refit_omega(wf, theta):
+    return 1 / math.sqrt(theta[wf.nh]) if theta[wf.nh] > 0 else float("nan")
+
+
+def _pick_size(wf, F, sigma, w, rows=None):
     """Number of leading basis columns (1 .. all) with the lowest BIC on `rows` of the weak form
-    (residuals over noise capped as the verdict caps them: a leftover spike does not buy a column)."""
+    (residuals over noise capped as the verdict caps them: a leftover spike does not buy a column), among
+    those whose refit keeps the natural frequency within OMEGA_KEPT of `w`; None if none does."""
     sel = np.ones(len(wf.b), bool) if rows is None else rows
     best = None
     for n in range(1, F.shape[1] + 1):
-        _, r, _ = wf.fit(F[:, :n], rows=sel)
+        theta, r, _ = wf.fit(F[:, :n], rows=sel)
+        if not abs(_refit_omega(wf, theta) / w - 1) <= OMEGA_KEPT:
+            continue
         z2 = np.minimum((r[sel] / sigma[sel]) ** 2, Z_CAP**2)
         b = _bic(float(np.sum(z2)), int(sel.sum()), sel.sum() / 4.0, n)  # windows overlap four-fold
         if best is None or b < best[0]:
             best = (b, n)
-    return best[1]
+    return None if best is None else best[1]
 
 
 def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
@@ -97,16 +112,19 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     raw[used] = raw[used] - B @ proj
     F = np.column_stack([wf.conv(-x0 * raw[:, j]) for j in range(raw.shape[1])])
     g0 = ctx.groups["free_flight"]
-    n = _pick_size(wf, F, g0.sigma)
+    n = _pick_size(wf, F, g0.sigma, w)
+    if n is None:
+        # the refit's X'' coefficient: with the law's mean stiffness and damping taken out, a law the motion
+        # left out moves the natural frequency little; one that moves it far (or leaves no oscillator) has
+        # taken the inertia's or the linear spring's place (an accelerometer's clean recording of the tune
+        # half: 4000 x)
+        w1 = _refit_omega(wf, wf.fit(F[:, :1])[0])
+        return dict(group=None, k=1, params={}, errors={}, cv_gain=0.0,
+                    note=f"refitted with any of the laws, the natural frequency moves beyond {OMEGA_KEPT * 100:.0f} % "
+                    f"(the 1-term law: {w1:.4g} rad/s, baseline {w:.4g}): the law takes up the inertia, not a force "
+                    "the baseline left out")
     theta, r, A = wf.fit(F[:, :n])
-    # the refit's X'' coefficient: with the law's mean stiffness and damping taken out, a law the motion
-    # left out moves the natural frequency little; one that halves or doubles it (or leaves no oscillator)
-    # has taken the inertia's place (an accelerometer's clean recording of the tune half: 4000 x)
-    w_refit = 1 / math.sqrt(theta[wf.nh]) if theta[wf.nh] > 0 else float("nan")
-    if not 0.5 < w_refit / w < 2.0:
-        return dict(group=None, k=n, params={}, errors={}, cv_gain=0.0,
-                    note=f"refitted with the {n}-term law, the natural frequency becomes {w_refit:.4g} rad/s "
-                    f"(baseline {w:.4g}): the law takes up the inertia, not a force the baseline left out")
+    w_refit = _refit_omega(wf, theta)
     g = Group("free_flight", r, g0.sigma, g0.n_eff, g0.block)
     cov = np.linalg.pinv(A.T @ A) * np.mean((r * wf.norm) ** 2) * 4  # four-fold window overlap
     a, ca = theta[-n:], cov[-n:, -n:]
@@ -122,7 +140,7 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     gains = []
     for b in (0, 1):  # the size picked on the training half, as the whole procedure would
         tr, te = wf.block != b, wf.block == b
-        nb = _pick_size(wf, F, g0.sigma, tr)
+        nb = _pick_size(wf, F, g0.sigma, w, tr) or 1
         _, r_base, _ = wf.fit(rows=tr)
         _, r_c, _ = wf.fit(F[:, :nb], rows=tr)
         gains.append(1 - math.sqrt(np.mean(r_c[te] ** 2) / max(np.mean(r_base[te] ** 2), 1e-300)))

@@ -7,6 +7,7 @@ import pytest
 
 SLOW = {  # node id: seconds
     "test_contact_two_signatures.py::test_a_contact_the_shape_shows_weakly_in_one_half_is_named": 40,
+    "test_free_flight_law_frequency.py::test_a_drag_on_an_accelerometer_is_not_given_a_spring_law": 37,
     "test_simulation_check.py::test_a_clean_recording_whose_named_law_blows_up_in_simulation_is_none": 60,
     "test_null_gains.py::test_a_clean_accelerometer_is_not_named_by_its_replicates": 55,
     "test_null_gains.py::test_a_restitution_curve_below_the_misfit_limit_is_named_against_its_replicates": 75,
