@@ -62,9 +62,11 @@ MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 # 5797-5921 with f1689eb, docs/heldout-5796-scores.json, its false alarm looked at; 5923-6047 with 0ff247a,
 # docs/heldout-5922-scores.json, its false alarms looked at; 6049-6173 with 2b54da7,
 # docs/heldout-6048-scores.json, its false alarms and misses looked at; 6175-6299 with a9b3c15,
-# docs/heldout-6174-scores.json, its false alarm looked at).
-# The next fresh half starts at 6426.
-FRESH_FIRST_SEED = 6300
+# docs/heldout-6174-scores.json, its false alarm looked at; 6301-6425 with 75714c3,
+# docs/heldout-6300-scores.json, its false alarm looked at; 6427-6551 with f057f14,
+# docs/heldout-6426-scores.json, its false alarms looked at).
+# The next fresh half starts at 6678.
+FRESH_FIRST_SEED = 6552
 
 # the start of the reason of each seed test that failed on its new recording, kept as a strict xfail
 RECORDING_CHANGED = ("Recording changed when the test simulators were made bit-reproducible "
