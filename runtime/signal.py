@@ -214,9 +214,10 @@ def motion_box(t, a, period):
     dt = float(t[1] - t[0])
     v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
     v -= _slow_part(t, v, 16 * period)
-    inner = slice(int(4 * period / dt), max(int(4 * period / dt) + 1, len(v) - int(4 * period / dt)))
+    end = int(4 * period / dt)  # the spline's ends are less exact: judged inside them, on a long enough recording
+    inner = slice(end, len(v) - end) if len(v) > 4 * end else slice(None)
     lengths = np.unique(np.round(np.linspace(0.7, 1.4, 141) * period / dt).astype(int))
-    lengths = lengths[(lengths >= 3) & (lengths < len(v) // 8)]
+    lengths = lengths[(lengths >= 3) & (lengths < len(v) // 3)]
     if not len(lengths):
         return None
     power = [float(np.mean(uniform_filter1d(v, L, mode="nearest")[inner] ** 2)) for L in lengths]
