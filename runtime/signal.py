@@ -203,11 +203,12 @@ MOTION_BOX_PASSES = 3  # moving averages one motion period long, in cascade (int
 
 
 def motion_box(t, a, period):
-    """Samples in one period of the motion an acceleration records: the moving average of that length
-    whose cascade (MOTION_BOX_PASSES) cancels the motion best in the velocity, searched within
-    0.7-1.4 natural periods (an impact damper's limit cycle runs slower or faster than the spring's
-    natural frequency). Shared by the recording's integration and its noise's (noise.PropagatedNoise), so
-    both pass through the same filter."""
+    """Samples in one period of the motion an acceleration records: the length of the moving average that
+    cancels the motion best in the velocity, searched within 0.7-1.4 natural periods (an impact damper's
+    limit cycle runs slower or faster than the spring's natural frequency); None with under 3 samples a
+    period or a recording shorter than three of the longest. integrate_acceleration applies a cascade of
+    MOTION_BOX_PASSES of them. Shared by the recording's integration and its noise's
+    (noise.PropagatedNoise), so both pass through the same filter."""
     from scipy.integrate import cumulative_trapezoid
     from scipy.ndimage import uniform_filter1d
 
@@ -217,8 +218,7 @@ def motion_box(t, a, period):
     end = int(4 * period / dt)  # the spline's ends are less exact: judged inside them, on a long enough recording
     inner = slice(end, len(v) - end) if len(v) > 4 * end else slice(None)
     lengths = np.unique(np.round(np.linspace(0.7, 1.4, 141) * period / dt).astype(int))
-    lengths = lengths[(lengths >= 3) & (lengths < len(v) // 3)]
-    if not len(lengths):
+    if lengths[0] < 3 or len(v) < 3 * lengths[-1]:  # too few samples a period, or too few periods
         return None
     power = [float(np.mean(uniform_filter1d(v, L, mode="nearest")[inner] ** 2)) for L in lengths]
     return int(lengths[int(np.argmin(power))])

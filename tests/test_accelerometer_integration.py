@@ -40,6 +40,16 @@ def test_moving_average_is_one_motion_period():
     assert abs(box / FS - 2 * math.pi / (0.93 * OMEGA)) < 1.5 / FS
 
 
+def test_moving_average_on_a_short_recording():
+    """A recording of a few periods: judged over the whole of it (its spline's exact interior is too short),
+    still about one motion period; under three periods, no moving average at all."""
+    t, X, V, a = _motion()
+    period = 2 * math.pi / OMEGA
+    n = int(1.0 * FS)  # 5.5 motion periods
+    assert abs(motion_box(t[:n], a[:n], period) / FS / (2 * math.pi / (0.93 * OMEGA)) - 1) < 0.05
+    assert motion_box(t[: int(0.4 * FS)], a[: int(0.4 * FS)], period) is None
+
+
 def test_velocity_and_displacement_from_a_drifting_acceleration():
     t, X, V, a = _motion()
     period = 2 * math.pi / OMEGA
