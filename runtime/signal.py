@@ -149,12 +149,13 @@ def accelerometer_box(rec: Recording):
     one (its noise's realizations pass through the same filter: noise.acceleration_noise).
 
     Without a damper the motion is a limit cycle: over one of its periods the velocity averages zero and the
-    displacement its centre. With one, the loose mass's impacts move the primary's centre and mean velocity
-    from one period to the next, which such an average would take out with the drift (blind tune halves'
-    accelerometers, diagnosed with it: the clean ones without a damper lose their spring law's spurious
-    gain, 12-27 % -> 0-11 %, and their free flights misfit 0.80-1.24 -> 0.81-1.06 x noise; those with a
-    damper misfit more, clean bc090 1.20 -> 3.41, bc2052 0.77 -> 2.75, and of their 34 verdicts 5 right
-    ones are lost, 4 of them to `unexplained`, and 1 gained)."""
+    displacement its centre. Blind tune halves' accelerometers, diagnosed with the averages: the clean ones
+    without a damper lose their spring law's spurious gain, 12-27 % -> 0-11 %, and their free flights misfit
+    0.80-1.24 -> 0.81-1.06 x noise. Those with a damper misfit more (clean bc090 1.20 -> 3.41, bc2052
+    0.77 -> 2.75; of their 34 verdicts 5 right ones lost, 4 to `unexplained`, 1 gained), though against the
+    simulator's truth the averages bring their displacement closer too (tune bc026, bc028, bc104: off by
+    0.1-2 % of its RMS instead of 11-33 %, the velocity 0.9-1.6 % instead of 1.3-2.1 %): why their misfits
+    rise is not known yet, so not with a damper."""
     if rec.rig.has_damper:
         return None
     t, a, _ = _acceleration(rec)
