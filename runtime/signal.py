@@ -133,7 +133,7 @@ def accelerometer_signal(rec: Recording, command: str):
         raise InputError(f"{rec.path}: an acceleration-only recording does not fix the static offset x0: "
                          "give static_offset_m on the rig sheet, or record displacement_m")
     t, a, dt = _acceleration(rec)
-    x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega, accelerometer_box(rec))
+    x, v = integrate_acceleration(t, a, 2 * math.pi / rec.rig.omega, _box_of(rec, t, a))
     return t, rec.rig.static_offset_m + x, v, a, dt
 
 
@@ -156,10 +156,12 @@ def accelerometer_box(rec: Recording):
     simulator's truth the averages bring their displacement closer too (tune bc026, bc028, bc104: off by
     0.1-2 % of its RMS instead of 11-33 %, the velocity 0.9-1.6 % instead of 1.3-2.1 %): why their misfits
     rise is not known yet, so not with a damper."""
-    if rec.rig.has_damper:
-        return None
-    t, a, _ = _acceleration(rec)
-    return motion_box(t, a, 2 * math.pi / rec.rig.omega)
+    return None if rec.rig.has_damper else _box_of(rec, *_acceleration(rec)[:2])
+
+
+def _box_of(rec: Recording, t, a):
+    """accelerometer_box given the acceleration `a` on the uniform grid `t` (_acceleration's)."""
+    return None if rec.rig.has_damper else motion_box(t, a, 2 * math.pi / rec.rig.omega)
 
 
 def _needs_sheet(rec: Recording, command: str):
@@ -210,12 +212,10 @@ def motion_box(t, a, period):
     period or a recording shorter than three of the longest. integrate_acceleration applies a cascade of
     MOTION_BOX_PASSES of them. Shared by the recording's integration and its noise's
     (noise.PropagatedNoise), so both pass through the same filter."""
-    from scipy.integrate import cumulative_trapezoid
     from scipy.ndimage import uniform_filter1d
 
     dt = float(t[1] - t[0])
-    v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
-    v -= _slow_part(t, v, 16 * period)
+    v = _velocity_less_spline(t, a, period)
     end = int(4 * period / dt)  # the spline's ends are less exact: judged inside them, on a long enough recording
     inner = slice(end, len(v) - end) if len(v) > 4 * end else slice(None)
     lengths = np.unique(np.round(np.linspace(0.7, 1.4, 141) * period / dt).astype(int))
@@ -223,6 +223,14 @@ def motion_box(t, a, period):
         return None
     power = [float(np.mean(uniform_filter1d(v, L, mode="nearest")[inner] ** 2)) for L in lengths]
     return int(lengths[int(np.argmin(power))])
+
+
+def _velocity_less_spline(t, a, period):
+    """The acceleration's first integral less its cubic spline on knots sixteen natural periods apart."""
+    from scipy.integrate import cumulative_trapezoid
+
+    v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
+    return v - _slow_part(t, v, 16 * period)
 
 
 def _boxed(y, box):
@@ -248,8 +256,7 @@ def integrate_acceleration(t, a, period, box=None):
     0.04-0.13 %). Only where the motion is a limit cycle (signal.accelerometer_box)."""
     from scipy.integrate import cumulative_trapezoid
 
-    v = cumulative_trapezoid(a - np.mean(a), t, initial=0.0)
-    v -= _slow_part(t, v, 16 * period)
+    v = _velocity_less_spline(t, a, period)
     if box:
         v -= _boxed(v, box)
     x = cumulative_trapezoid(v, t, initial=0.0)
