@@ -96,6 +96,8 @@ class Ctx:
     impulse_width: float | None = None  # an accelerometer's impact pulses, median RMS width in samples
     pulses: Pulses | None = None  # an accelerometer's acceleration around each isolated impact
     flight_omega: float | None = None  # rad/s, fitted on the gaps between impacts (runtime/gap_search.py)
+    flight_omega_drop: float = 0.0  # noise variances by which it fits those gaps better than the sheet's
+    flight_omega_taken: bool = False  # whether the gaps used it rather than the sheet's (gap_search.flights_prefer)
     impacts_between_others: int = 0  # of the impacts, found by the gap search (runtime/gap_search.py)
     free_flight_across_impacts: bool = False  # no window clear of impacts: the free flight fitted across them
     friction_free_fit: dict | None = None  # alpha, beta, gamma fitted without the sheet's (coef: held to it)
@@ -416,6 +418,7 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
         if found:
             again = build_context(rec, log, _respiked, _gap_found=found)
             again.flight_omega = ctx.flight_omega
+            again.flight_omega_drop, again.flight_omega_taken = ctx.flight_omega_drop, ctx.flight_omega_taken
             return again
     return ctx
 

@@ -105,7 +105,9 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
     if ctx.imp is not None:
         baseline["impacts_between_others"] = ctx.impacts_between_others
         if ctx.flight_omega is not None:  # fitted on the gaps the search ran on (rad/s), beside the sheet's
-            baseline["flight_omega_rad_per_s"] = {"fitted": ctx.flight_omega, "sheet": ctx.omega_rig}
+            baseline["flight_omega_rad_per_s"] = {"fitted": ctx.flight_omega, "sheet": ctx.omega_rig,
+                                                  "fits_gaps_better_by": ctx.flight_omega_drop,
+                                                  "used": "fitted" if ctx.flight_omega_taken else "from the rig sheet"}
         baseline["free_flight_across_impacts"] = ctx.free_flight_across_impacts
     if ctx.impulse_width is not None:
         baseline["impulse_width_samples"] = ctx.impulse_width

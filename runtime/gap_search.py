@@ -50,6 +50,12 @@ OMEGA_RANGE = (0.75, 1.35)  # of the rig sheet's omega, searched for the flights
 OMEGA_AGREES = 0.03  # |ln(fitted / sheet's)| within which the sheet's omega is kept
 OMEGA_GAPS = 24  # gaps the frequency is fitted on, at most (its cost is paid again by every null-model replicate)
 OMEGA_QUANTILE = 0.5  # of the gaps' residuals (each with its best single jump), minimised
+# the fitted frequency replaces the sheet's only where it fits the same gaps better in total by this many noise
+# variances (a likelihood ratio of e^4.5 for its one parameter, as STEP_MARGIN) and in most of them: the median is
+# flat within the noise over gaps of a fifth of a period, and its minimum wanders (the spent held-out half
+# 6553-6677's bc6597: 3.2 % low, 3 % past OMEGA_AGREES, though the sheet's fitted those gaps better by 248
+# noise variances; the misplaced single jumps then failed the loose mass's flights and 15 impacts stayed missed)
+OMEGA_LR = 9.0
 
 
 def _gap_background(s, omega):
@@ -152,6 +158,37 @@ def _one_jump_rss(y, s, omega, pos, kind="velocity"):
     return float(yt @ yt - (gain.max() if len(gain) else 0.0))
 
 
+def _gap_rss(ctx, gaps, friction, w):
+    """Each gap's residual sum of squares (m^2) at natural frequency w (rad/s): its harmonic motion about a
+    centre after the friction's response, with its best single velocity jump."""
+    w0, x, dt = ctx.omega_rig, ctx.x, ctx.dt
+    c2 = friction[0] * (w0 / w) ** 2  # the friction's force over the mass the flights' omega implies
+    r = []
+    for lo, hi in gaps:
+        s = np.arange(hi - lo) * dt
+        y = x[lo:hi] - _friction_response(x[lo:hi], s, w, c2, *friction[1:]) if c2 > 0 else x[lo:hi]
+        r.append(_one_jump_rss(y, s, w, np.arange(EDGE, len(s) - EDGE, 4)))
+    return np.array(r)
+
+
+def _omega_gaps(gaps):
+    """The gaps the frequency is fitted and tested on: at most OMEGA_GAPS, spread over the recording."""
+    return [gaps[i] for i in np.unique(np.linspace(0, len(gaps) - 1, OMEGA_GAPS).astype(int))]
+
+
+def flights_prefer(ctx, gaps, friction, fitted) -> tuple[float, bool]:
+    """(drop, taken): how much better (noise variances, summed over the gaps flight_omega used) the fitted
+    frequency fits them than the sheet's, and whether it is taken: past OMEGA_AGREES, better by OMEGA_LR in
+    total and better in most gaps (one gap's missed pair of impacts must not decide it)."""
+    if fitted is None or abs(math.log(fitted / ctx.omega_rig)) < OMEGA_AGREES:
+        return 0.0, False
+    gaps = _omega_gaps(gaps)
+    d = (_gap_rss(ctx, gaps, friction, ctx.omega_rig) - _gap_rss(ctx, gaps, friction, fitted)) / (
+        ctx.noise.sigma**2 * ctx.noise.tau)
+    drop = float(d.sum())
+    return drop, bool(drop > OMEGA_LR and np.median(d) > 0)
+
+
 def flight_omega(ctx, gaps, friction) -> float | None:
     """The free flights' natural frequency (rad/s), fitted on the gaps between the first pass's impacts: the
     omega whose harmonic motion about a centre (after the friction's response), with each gap's best single
@@ -160,19 +197,13 @@ def flight_omega(ctx, gaps, friction) -> float | None:
     period, one to four noise sigma at 0.1-0.3 % noise), so the sheet's is checked against the flights (a
     real rig's effective mass moves it by tens of per cent); the baseline's own fit runs its flights across
     the missed impacts (bc2058's omega 4 % low)."""
-    w0, x, dt = ctx.omega_rig, ctx.x, ctx.dt
+    w0 = ctx.omega_rig
     if len(gaps) < MIN_GAPS_FOR_OMEGA:
         return None  # not fitted: too few gaps to fit it on
-    gaps = [gaps[i] for i in np.unique(np.linspace(0, len(gaps) - 1, OMEGA_GAPS).astype(int))]  # spread over the recording
+    gaps = _omega_gaps(gaps)
 
     def score(w):
-        c2 = friction[0] * (w0 / w) ** 2  # the friction's force over the mass the flights' omega implies
-        r = []
-        for lo, hi in gaps:
-            s = np.arange(hi - lo) * dt
-            y = x[lo:hi] - _friction_response(x[lo:hi], s, w, c2, *friction[1:]) if c2 > 0 else x[lo:hi]
-            r.append(_one_jump_rss(y, s, w, np.arange(EDGE, len(s) - EDGE, 4)) / len(s))
-        return float(np.quantile(r, OMEGA_QUANTILE))
+        return float(np.quantile(_gap_rss(ctx, gaps, friction, w) / [hi - lo for lo, hi in gaps], OMEGA_QUANTILE))
 
     from scipy.optimize import minimize_scalar
 
@@ -275,11 +306,13 @@ def missed_impacts(ctx) -> list:
     smallest = MIN_SHARE * float(np.median(np.abs(ctx.imp.dv)))
     found = []
     bounds = sorted(wall)
-    ctx.flight_omega = flight_omega(ctx, _gaps(ctx, bounds, longest, stuck), friction)
+    gaps = _gaps(ctx, bounds, longest, stuck)
+    ctx.flight_omega = flight_omega(ctx, gaps, friction)
     # the rig sheet's where the flights agree with it: the fit scatters by up to 2 % (the loose mass riding
-    # on a wall for a while lowers a flight's frequency by sqrt(M / (M + m)))
-    fitted = ctx.flight_omega
-    omega = ctx.omega_rig if fitted is None or abs(math.log(fitted / ctx.omega_rig)) < OMEGA_AGREES else fitted
+    # on a wall for a while lowers a flight's frequency by sqrt(M / (M + m))), or fit it no better
+    ctx.flight_omega_drop, taken = flights_prefer(ctx, gaps, friction, ctx.flight_omega)
+    omega = ctx.flight_omega if taken else ctx.omega_rig
+    ctx.flight_omega_taken = taken
     c2, a1, b1, c1 = friction[0] * (ctx.omega_rig / omega) ** 2, *friction[1:]
     todo = list(zip(bounds[:-1], bounds[1:]))
     for _ in range(MAX_ROUNDS):

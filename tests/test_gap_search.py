@@ -1,10 +1,13 @@
 """Impacts the first detection pass misses are found between the others with the flight model
 (runtime/gap_search.py), checked against the blind simulator's own impact list (tests/blind_sim.py)."""
+import math
+
 import numpy as np
 import pytest
 
 import blind_catalogue as bc
 
+from impactdamper.runtime import gap_search
 from impactdamper.runtime.baseline import build_context
 from impactdamper.runtime.recording import load_recording
 
@@ -75,9 +78,9 @@ def test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong(tmp_path):
     """Blind seed 2084 (0.3 % low-pass noise, a damper): the gaps' background has no term for an error of
     omega, so the frequency is fitted on the flights between found impacts. With the true sheet it agrees
     with sqrt(k / M) to 2 %; with the sheet's mass 25 % heavier than the simulator's it comes out
-    sqrt(1.25) = 1.118 times the sheet's (the simulator's own frequency), and the gaps use it."""
+    sqrt(1.25) = 1.118 times the sheet's (the simulator's own frequency), and the gaps use it: it fits them
+    better than the sheet's, in total and in most of them."""
     import json
-    import math
 
     rec, _ = _truth_and_context(tmp_path, 2084)
     ctx = build_context(rec)
@@ -88,6 +91,24 @@ def test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong(tmp_path):
     heavy.write_text(json.dumps(sheet))
     wrong = build_context(load_recording(tmp_path / "bc2084.csv", heavy))
     assert wrong.flight_omega / wrong.omega_rig == pytest.approx(math.sqrt(1.25), rel=0.01)
+    assert wrong.flight_omega_taken and not ctx.flight_omega_taken
+
+
+def test_a_fitted_frequency_that_fits_the_gaps_no_better_than_the_sheets_is_not_used(tmp_path):
+    """Spent held-out seed 6597 (0.3 % white noise, 22 impacts a second on the paper's rig, the sheet's mass
+    and stiffness the simulator's): over gaps of a fifth of a period the median residual is flat in omega within
+    the noise and its minimum lies 3.2 % below sqrt(k / M), past OMEGA_AGREES, though the sheet's frequency fits
+    the same gaps better in total. Taken, it misplaced the gaps' jumps (wrong sign, far from the impact, no
+    flight of the loose mass allowing them) and left 15 of the simulator's 222 impacts missed, every one a
+    jump of 0.064 m/s (three quarters of the median), and the free flights ran across them."""
+    rec, true = _truth_and_context(tmp_path, 6597)
+    ctx = build_context(rec)
+    assert abs(math.log(ctx.flight_omega / ctx.omega_rig)) > gap_search.OMEGA_AGREES  # the premise
+    assert not ctx.flight_omega_taken and ctx.flight_omega_drop < 0
+    big = true[np.abs(true[:, 1]) > 0.03, 0]
+    # timed to a few samples at this noise (the missed ones were 36 ms or more from any detection)
+    assert (~_matched(big, ctx.imp.t, tol=4e-3)).sum() <= 2
+    assert (~_matched(ctx.imp.t, true[:, 0], tol=4e-3)).sum() <= 2
 
 
 def test_two_impacts_missed_in_one_gap_are_found_as_a_pair(tmp_path, monkeypatch):
