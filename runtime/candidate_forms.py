@@ -140,7 +140,10 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     gains = []
     for b in (0, 1):  # the size picked on the training half, as the whole procedure would
         tr, te = wf.block != b, wf.block == b
-        nb = _pick_size(wf, F, g0.sigma, w, tr) or 1
+        nb = _pick_size(wf, F, g0.sigma, w, tr)
+        if nb is None:  # on this half every size takes up the inertia: the procedure would fit no law, gain 0
+            gains.append(0.0)
+            continue
         _, r_base, _ = wf.fit(rows=tr)
         _, r_c, _ = wf.fit(F[:, :nb], rows=tr)
         gains.append(1 - math.sqrt(np.mean(r_c[te] ** 2) / max(np.mean(r_base[te] ** 2), 1e-300)))

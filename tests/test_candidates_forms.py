@@ -338,3 +338,23 @@ def test_a_restitution_curve_does_not_rest_on_a_slowest_node_above_one(tmp_path)
     assert chis[0] <= 1.0 and nodes[0] > 0.1  # (the grazing impact's speed is below 0.01 m/s)
     s = score_candidate(ctx, "restitution_velocity", res)
     assert s["delta_bic"] < 10, s["delta_bic"]
+
+
+def test_a_half_on_which_no_law_keeps_the_frequency_gains_nothing_held_out(tmp_path, monkeypatch):
+    """The held-out gain repeats the whole procedure on each half: where no basis size fitted on the
+    training half keeps the natural frequency (candidate_forms._pick_size gives None), the procedure fits
+    no law there, and that half's held-out gain is 0, not the 1-term law's (which the whole fit would have
+    set aside). Forced here on the tanh^2 spring's recording, whose law gains on both halves otherwise."""
+    from impactdamper.runtime import candidate_forms
+    from impactdamper.runtime.baseline import build_context
+
+    t, X, V, Xn = simulate("spring")
+    ctx = build_context(load_recording(write(tmp_path, "spring", t, Xn, PAPER)))
+    whole = candidate_forms.candidate_spring(ctx)
+    assert whole["cv_gain"] > 0.2, whole["cv_gain"]  # the premise: the law gains held out
+    pick = candidate_forms._pick_size
+    monkeypatch.setattr(candidate_forms, "_pick_size",
+                        lambda wf, F, sigma, w, rows=None: pick(wf, F, sigma, w) if rows is None else None)
+    forced = candidate_forms.candidate_spring(ctx)
+    assert forced["params"]["basis_size"] == whole["params"]["basis_size"]
+    assert forced["cv_gain"] == 0.0
