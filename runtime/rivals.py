@@ -3,7 +3,7 @@ spring law and a general friction law in the free flight; a wrong clearance and 
 restitution, a wrong clearance and a guide's drag, or a guide's drag and a speed-dependent restitution,
 in the impact law) are refitted side by side,
 and one is named only when it still adds Delta BIC > 10 beside the other while the other adds no more
-than 10 (or RIVAL_SHARE of what the first adds) beside it."""
+than 10 (or RIVAL_SHARE of what the first adds, IMPACT_LAW_RIVAL_SHARE in the impact law) beside it."""
 from __future__ import annotations
 
 import math
@@ -25,13 +25,22 @@ def _rules():
 # noise a curve's imperfect form leaves a little the rival takes up (blind tune half's bc2136, a
 # restitution: 6337 beside the clearance, the clearance 21 beside it), no more
 RIVAL_SHARE = 0.05
+# in the impact law the pairs share more: the candidates' forms are not the simulator's (a power-law
+# restitution against linear nodes), and a clearance rebuilds every flight, so what a curve leaves of a true
+# restitution a clearance takes up too. Measured on the verdicts kept from the tune halves and 13 spent
+# held-out halves (15 x 63 recordings, methods up to 654f7f3; the impact-law pairs both adding over 10):
+# where the simulator's effect was the one adding more, its rival added 0.11-0.38 of it (bc5913 a clearance
+# 0.11; restitutions bc5967 0.17, bc6673 0.21, bc5163 0.38, bc2058 0.37; a drag beside a restitution, bc6111,
+# 0.29; one restitution 0.55, bc5665); where it was the one adding less, 0.51-0.64 (clearances bc6289 0.60,
+# bc5359 0.64; contacts, which both take up, 0.51 and 0.55). Between 0.38 and 0.51
+IMPACT_LAW_RIVAL_SHARE = 0.4
 
 
-def told_apart(mine, theirs):
+def told_apart(mine, theirs, share=RIVAL_SHARE):
     """Whether a law adding Delta BIC `mine` beside its rival, which adds `theirs` beside it, is the one:
-    more than 10, while the rival adds no more than 10 or RIVAL_SHARE of it."""
+    more than 10, while the rival adds no more than 10 or `share` of it."""
     DELTA_BIC, _, _ = _rules()
-    return mine > DELTA_BIC and theirs <= max(DELTA_BIC, RIVAL_SHARE * mine)
+    return mine > DELTA_BIC and theirs <= max(DELTA_BIC, share * mine)
 
 
 def partial_chi2(ctx: Ctx, design, other):
@@ -231,7 +240,7 @@ def one_or_other(ctx: Ctx, pair, wg):
     rival = {a: b, b: a}
     beside = {e: x[rival[e]] - x["joint"] - k[e] * L for e in names}
     pick = max(beside, key=beside.get)
-    told = told_apart(beside[pick], beside[rival[pick]])
+    told = told_apart(beside[pick], beside[rival[pick]], IMPACT_LAW_RIVAL_SHARE)
     for c in pair:
         if c.get("beside_other"):  # compared with another rival before: kept, the latest in beside_other
             c.setdefault("beside_earlier", []).append(c["beside_other"])

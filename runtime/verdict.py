@@ -456,7 +456,7 @@ def decide(ctx: Ctx, cands, mismatch):
     # clearance and a guide's drag: when the best is one of a pair and the other also takes up the misfit
     # (accepted or not: the blind held-out half's bc2509, a clearance, had the restitution accepted and the
     # clearance short of it), both are fitted together; the one named must still add Delta BIC > 10 beside
-    # the other, and the other no more than 10 or its RIVAL_SHARE (rivals.told_apart; behind a better
+    # the other, and the other no more than 10 or its IMPACT_LAW_RIVAL_SHARE (rivals.told_apart; behind a better
     # candidate elsewhere, e.g. a contact, they only follow it). The drag's pair from the held-out half 2899-3023's bc2911: a drag named a clearance,
     # Delta BIC 1207 against 960, a hair inside the AMBIGUOUS ratio below
     compared = set()

@@ -161,3 +161,16 @@ def test_a_drag_and_a_restitution_curve_are_told_apart_and_the_drag_simulated_wi
     assert abs(aug["chi"] - e_true) < 0.5 * abs(base["chi"] - e_true)  # the dragged flights' law is nearer the truth
     rec = sim["recording"]["cycle_amplitude_m"]
     assert 0.7 < aug["cycle_amplitude_m"] / rec < 1.5
+
+
+def test_in_the_impact_law_a_rival_adding_under_two_fifths_does_not_hide_the_law():
+    """rivals.told_apart with the impact law's share, on pairs of Delta BIC kept from blind verdicts (both
+    adding beside each other): spent held-out bc6673's power-law restitution added 1064 beside the
+    clearance, the clearance 221 beside it (the curve's nodes are not the simulator's power law): the
+    restitution is the one. A true clearance that a curve takes up more than it does (bc6289: 57 against
+    95) is told apart for neither, and so is a contact both take up (bc6381: 998 and 546)."""
+    from impactdamper.runtime.rivals import IMPACT_LAW_RIVAL_SHARE, RIVAL_SHARE, told_apart
+
+    assert told_apart(1064, 221, IMPACT_LAW_RIVAL_SHARE) and not told_apart(1064, 221, RIVAL_SHARE)
+    assert not told_apart(95, 57, IMPACT_LAW_RIVAL_SHARE) and not told_apart(57, 95, IMPACT_LAW_RIVAL_SHARE)
+    assert not told_apart(998, 546, IMPACT_LAW_RIVAL_SHARE) and not told_apart(546, 998, IMPACT_LAW_RIVAL_SHARE)
