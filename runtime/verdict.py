@@ -172,10 +172,27 @@ def _seen(ctx: Ctx, visible, found) -> bool:
     return bool(above and v["detected"] >= found * v["visible"])
 
 
+# free flights fitted this close to the noise cross no unseen impact (a flight across one misfits: the spent
+# held-out bc6597, 15 of 222 missed, 3.2): the clean damper recordings of the tune halves and 13 spent held-out
+# halves whose impacts are mostly above the noise misfit 1.04 x noise in the median (displacement; 1.20 on
+# accelerometers)
+SEEN_FLIGHT_MISFIT = 1.5
+
+
 def impacts_mostly_seen(ctx: Ctx) -> bool:
     """A damper rig whose baseline's simulated impacts are mostly above this recording's noise and mostly
-    found (null_model.impact_visibility): its free flights cross few unseen impacts."""
-    return _seen(ctx, MOSTLY_SEEN, MOSTLY_SEEN)
+    found (null_model.impact_visibility): its free flights cross few unseen impacts. Found fewer, where the
+    free flights between them misfit under SEEN_FLIGHT_MISFIT: the recording has fewer impacts than the
+    baseline's simulation (a guide's drag slows the loose mass: the spent held-out bc6565, 172 impacts where
+    the baseline simulates 296, every one of them found; on the verdicts kept from 15 halves 21 recordings
+    with their impacts above the noise have under MOSTLY_SEEN found, one of them clean, 0.71, and 7 drags,
+    8 contacts, 3 stick-slips among them)."""
+    if _seen(ctx, MOSTLY_SEEN, MOSTLY_SEEN):
+        return True
+    if not _seen(ctx, MOSTLY_SEEN, 0.0):
+        return False
+    g = ctx.groups.get("free_flight")
+    return bool(g is not None and g.misfit <= SEEN_FLIGHT_MISFIT)
 
 
 def impacts_mostly_visible(ctx: Ctx) -> bool:

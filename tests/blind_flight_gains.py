@@ -24,8 +24,10 @@ def mostly_seen(d) -> bool:
     """verdict.impacts_mostly_seen on a diagnose output (its visibility is there only for a damper rig)."""
     b = d.get("baseline", {})
     v = b.get("impact_visibility")
+    ff = (b.get("groups") or {}).get("free_flight")
     ctx = SimpleNamespace(visibility=v, noise=SimpleNamespace(lower_bound=bool((b.get("noise") or {}).get("sigma_is_lower_bound"))),
-                          rec=SimpleNamespace(rig=SimpleNamespace(has_damper=v is not None)))
+                          rec=SimpleNamespace(rig=SimpleNamespace(has_damper=v is not None)),
+                          groups={"free_flight": SimpleNamespace(misfit=ff["misfit"])} if ff else {})
     return impacts_mostly_seen(ctx)
 
 

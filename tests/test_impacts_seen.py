@@ -15,10 +15,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 import blind_catalogue as bc  # noqa: E402
 
 
-def _ctx(displacement=True, damper=True, vis=None, lower_bound=False):
+def _ctx(displacement=True, damper=True, vis=None, lower_bound=False, flight_misfit=None):
     rig = SimpleNamespace(has_damper=damper)
     rec = SimpleNamespace(displacement=[0.0] if displacement else None, rig=rig)
-    return SimpleNamespace(rec=rec, noise=SimpleNamespace(lower_bound=lower_bound), visibility=vis)
+    groups = {} if flight_misfit is None else {"free_flight": SimpleNamespace(misfit=flight_misfit)}
+    return SimpleNamespace(rec=rec, noise=SimpleNamespace(lower_bound=lower_bound), visibility=vis, groups=groups)
 
 
 def _diagnose_seed(tmp_path, seed):
@@ -69,6 +70,27 @@ def test_mostly_seen_needs_most_impacts_above_the_noise_and_found():
     # every impact seen is mostly seen
     full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
     assert verdict.impacts_mostly_seen(_ctx(vis=full))
+    # fewer found than the baseline simulates, but free flights between them as close to the noise as clean
+    # recordings' (no flight across a missed impact): the recording has fewer impacts
+    thin = dict(full, detected=int(0.58 * 297))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=thin))
+    assert verdict.impacts_mostly_seen(_ctx(vis=thin, flight_misfit=verdict.SEEN_FLIGHT_MISFIT - 0.01))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=thin, flight_misfit=verdict.SEEN_FLIGHT_MISFIT + 0.01))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=dict(thin, visible_fraction=m - 0.01), flight_misfit=1.0))
+    assert not verdict.impacts_mostly_seen(_ctx(vis=thin, flight_misfit=1.0, lower_bound=True))
+
+
+def test_a_drag_that_thins_the_impacts_is_named_though_fewer_are_found_than_simulated(tmp_path):
+    """Spent held-out seed 6565 (0.1 % AR(1) noise, displacement, second rig; a guide's drag): the drag slows
+    the loose mass and the recording has 172 impacts where the baseline's simulation has about 296; every one of
+    the simulator's is found and the free flights between them misfit 1.2 x noise. Counted against the
+    simulation the impacts were not "mostly seen", and the drag, gaining 16 % (13 % held out) against nothing
+    on the null model's replicates, stayed `none`."""
+    d, truth = _diagnose_seed(tmp_path, 6565)
+    assert truth["label"] == "secondary_friction"
+    vis = d["baseline"]["impact_visibility"]
+    assert vis["detected"] < verdict.MOSTLY_SEEN * vis["visible"]  # the premise: fewer than simulated
+    assert d["verdict"]["effect"] == "secondary_friction", d["verdict"]
 
 
 @pytest.mark.parametrize("seed", [2100, 2102])
