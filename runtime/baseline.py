@@ -125,10 +125,10 @@ def _phase(t, x, omega):
     return np.angle(hilbert(xc))
 
 
-def _free_flight_sigma(t, x, v, omega, keep, support, knots, smooth, noise, r0, realizations=3):
+def _free_flight_sigma(t, x, v, omega, keep, support, knots, smooth, noise, r0, realizations=3, prior=None):
     """The free-flight residual's noise, by simulation: the recording plus a fresh realization of
-    its noise, fitted the same way; the change of the residuals is the noise's imprint (velocities,
-    offset and all: no formula to get wrong)."""
+    its noise, fitted the same way (the sheet's friction prior too, `prior`: WeakForm.prior); the change of
+    the residuals r0 is the noise's imprint (velocities, offset and all: no formula to get wrong)."""
     rng = np.random.default_rng(12345)
     dt = float(t[1] - t[0])
     n_sg = odd(2 * math.pi / omega / 8 / dt)
@@ -140,8 +140,9 @@ def _free_flight_sigma(t, x, v, omega, keep, support, knots, smooth, noise, r0, 
         else:
             xe = x + noise.sample(len(x), rng)
             ve = savgol_filter(xe, n_sg, 3, deriv=1, delta=dt)
-        _, r, _ = WeakForm(t, xe, ve, omega, keep_mask=keep, support_periods=support, knots=knots,
-                           smooth_offset=smooth).fit()
+        wfe = WeakForm(t, xe, ve, omega, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=smooth)
+        wfe.prior = prior
+        _, r, _ = wfe.fit()
         d.append(r - r0)
     return float(np.sqrt(np.mean(np.square(d))))
 
@@ -381,12 +382,17 @@ def build_context(rec: Recording, log=lambda m: None, _respiked=0, _gap_found=No
     knots = (2.0 if accel else 6.0) * period  # an integrated accelerometer's displacement wanders faster
     wf = WeakForm(t, x, v, omega_rig, keep_mask=keep, support_periods=support, knots=knots, smooth_offset=accel)
     theta, r, _ = wf.fit()
-    wf.sigma_noise = _free_flight_sigma(t, x, v, omega_rig, keep, support, knots, accel, noise, r)
     free_coef = wf.coefficients(theta, rec.rig.static_offset_m)
     prior_sd = None
     if rec.rig.friction:
         prior_sd = _hold_friction_to_sheet(wf, rec.rig, free_coef, r)
         theta, r, _ = wf.fit()
+    # the noise's imprint on the residual of the fit the misfit is measured on: with the sheet's prior. Refitted
+    # without it, the friction took up part of each fresh realization (the free fit is ill-conditioned on short
+    # flights: the held-out half 6679-6803's bc6723, alpha -0.88 free where the sheet says -0.056), and the
+    # imprint came out 1.7 x smaller than on the same motion with another noise draw, so its free flights
+    # misfit 1.46 x noise (0.96 with that draw) and a friction law took up the difference
+    wf.sigma_noise = _free_flight_sigma(t, x, v, omega_rig, keep, support, knots, accel, noise, r, prior=wf.prior)
     coef = wf.coefficients(theta, rec.rig.static_offset_m)
     offset = wf.offset(theta, t)
     groups = {"free_flight": _free_flight_group(wf, r, noise)}

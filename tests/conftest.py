@@ -26,6 +26,7 @@ SLOW = {  # node id: seconds
     "test_gap_search.py::test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong": 45,
     "test_gap_search.py::test_a_fitted_frequency_that_fits_the_gaps_no_better_than_the_sheets_is_not_used": 40,
     "test_impacts_seen.py::test_a_drag_that_thins_the_impacts_is_named_though_fewer_are_found_than_simulated": 70,
+    "test_free_flight_noise.py::test_the_free_flight_noise_does_not_depend_on_the_noise_draw": 60,
     # and the blind seeds' half-minute tests, so that the rest fits CI's 15 minutes (a fresh clone's .ci/run
     # took 18 min with the twelve above left out: pytest 15.7 min, its numba kernels compiled cold)
     "test_impacts_seen.py::test_a_guides_drag_is_named_by_its_gain_where_every_impact_is_seen[2076]": 43,
