@@ -51,10 +51,12 @@ OMEGA_AGREES = 0.03  # |ln(fitted / sheet's)| within which the sheet's omega is 
 OMEGA_GAPS = 24  # gaps the frequency is fitted on, at most (its cost is paid again by every null-model replicate)
 OMEGA_QUANTILE = 0.5  # of the gaps' residuals (each with its best single jump), minimised
 # the fitted frequency replaces the sheet's only where it fits the same gaps better in total by this many noise
-# variances (a likelihood ratio of e^4.5 for its one parameter, as STEP_MARGIN) and in most of them: the median is
-# flat within the noise over gaps of a fifth of a period, and its minimum wanders (the spent held-out half
-# 6553-6677's bc6597: 3.2 % low, 3 % past OMEGA_AGREES, though the sheet's fitted those gaps better by 248
-# noise variances; the misplaced single jumps then failed the loose mass's flights and 15 impacts stayed missed)
+# variances (a likelihood ratio of e^4.5 for its one parameter, as STEP_MARGIN): the median is flat within the
+# noise over gaps of a fifth of a period, and its minimum wanders (the spent held-out half 6553-6677's bc6597:
+# 3.2 % low, 3 % past OMEGA_AGREES, though the sheet's fitted those gaps better by 248 noise variances; the
+# misplaced single jumps then failed the loose mass's flights and 15 impacts stayed missed). Not also "better in
+# most gaps": the spent bc5751, a 6.7 ms contact, fits 84 better in total with 3 % less, worse in most gaps,
+# and with the sheet's its contact, named with the fitted one, was left `unexplained` beside a clearance
 OMEGA_LR = 9.0
 
 
@@ -178,15 +180,14 @@ def _omega_gaps(gaps):
 
 def flights_prefer(ctx, gaps, friction, fitted) -> tuple[float, bool]:
     """(drop, taken): how much better (noise variances, summed over the gaps flight_omega used) the fitted
-    frequency fits them than the sheet's, and whether it is taken: past OMEGA_AGREES, better by OMEGA_LR in
-    total and better in most gaps (one gap's missed pair of impacts must not decide it)."""
+    frequency fits them than the sheet's, and whether it is taken: past OMEGA_AGREES and better by OMEGA_LR."""
     if fitted is None or abs(math.log(fitted / ctx.omega_rig)) < OMEGA_AGREES:
         return 0.0, False
     gaps = _omega_gaps(gaps)
     d = (_gap_rss(ctx, gaps, friction, ctx.omega_rig) - _gap_rss(ctx, gaps, friction, fitted)) / (
         ctx.noise.sigma**2 * ctx.noise.tau)
     drop = float(d.sum())
-    return drop, bool(drop > OMEGA_LR and np.median(d) > 0)
+    return drop, bool(drop > OMEGA_LR)
 
 
 def flight_omega(ctx, gaps, friction) -> float | None:

@@ -79,7 +79,7 @@ def test_the_flights_own_frequency_is_fitted_where_the_sheet_is_wrong(tmp_path):
     omega, so the frequency is fitted on the flights between found impacts. With the true sheet it agrees
     with sqrt(k / M) to 2 %; with the sheet's mass 25 % heavier than the simulator's it comes out
     sqrt(1.25) = 1.118 times the sheet's (the simulator's own frequency), and the gaps use it: it fits them
-    better than the sheet's, in total and in most of them."""
+    better than the sheet's."""
     import json
 
     rec, _ = _truth_and_context(tmp_path, 2084)
