@@ -318,7 +318,9 @@ def test_a_restitution_curve_does_not_rest_on_a_slowest_node_above_one(tmp_path)
     one restitution): the slowest impact's approach speed is nearly zero (grazing), and a curve through it
     read a restitution of 2.4 there, which took up Delta BIC 562 of the impact law. No passive impact returns
     energy: that node is left out (the curve constant below its second node), and what is left shows no
-    speed dependence (the truth has none)."""
+    speed dependence (the truth has none). Since the gaps keep the sheet's frequency where the flights' fits
+    them no better (gap_search.flights_prefer: 7.5 % high here, worse by 14 noise variances), the impacts found
+    give a curve rising with speed, set aside before its nodes are read (not a restitution law either)."""
     import sys
     from pathlib import Path
 
@@ -334,6 +336,9 @@ def test_a_restitution_curve_does_not_rest_on_a_slowest_node_above_one(tmp_path)
     assert truth["label"] == "clearance_asymmetry" and truth["true"]["restitution"] is None
     ctx = build_context(load_recording(csv, rig))
     res = candidate_restitution(ctx)
+    if res["group"] is None:  # set aside whole: no restitution law read off the grazing impact either
+        assert "rises" in res["note"], res["note"]
+        return
     nodes, chis = curve_of(res["params"])
     assert chis[0] <= 1.0 and nodes[0] > 0.1  # (the grazing impact's speed is below 0.01 m/s)
     s = score_candidate(ctx, "restitution_velocity", res)
