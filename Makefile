@@ -57,16 +57,16 @@ clean:
 
 # the blind catalogue (tests/blind_catalogue.py), scored by tests/blind_evaluate.py: the two tune halves the
 # thresholds were chosen on (seeds 0-124 and 2016-2140 even) and a held-out half nobody had seen before it
-# was scored here (seeds 6679-6803 odd)
+# was scored here (seeds 6805-6929 odd)
 # and whether each friction_higher_order recording is visible against the best refitted cubic (the label's premise)
 .PHONY: catalogue
 catalogue: $(STAMP)
 	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/tune --half tune --jobs 2
 	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/tune-2016 --half tune --first-seed 2016 --jobs 2
-	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout-6678 --half holdout --first-seed 6678 --jobs 2
+	nice -n 10 $(BIN)/python tests/blind_catalogue.py --out catalogue/holdout-6804 --half holdout --first-seed 6804 --jobs 2
 	$(BIN)/python tests/blind_evaluate.py catalogue/tune --jobs 2 --keep catalogue/tune-diagnoses --out catalogue/tune-report.md --json catalogue/tune-scores.json
 	$(BIN)/python tests/blind_evaluate.py catalogue/tune-2016 --jobs 2 --keep catalogue/tune2-diagnoses --out catalogue/tune2-report.md --json catalogue/tune2-scores.json
-	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-6678 --jobs 2 --keep catalogue/holdout-diagnoses --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
+	$(BIN)/python tests/blind_evaluate.py catalogue/holdout-6804 --jobs 2 --keep catalogue/holdout-diagnoses --out docs/blind_catalogue.md --json catalogue/holdout-scores.json
 	$(BIN)/python tests/blind_flight_gains.py catalogue/tune:catalogue/tune-diagnoses catalogue/tune-2016:catalogue/tune2-diagnoses --json catalogue/tune-flight-gains.json
-	$(BIN)/python tests/blind_flight_gains.py catalogue/holdout-6678:catalogue/holdout-diagnoses --json catalogue/holdout-flight-gains.json
+	$(BIN)/python tests/blind_flight_gains.py catalogue/holdout-6804:catalogue/holdout-diagnoses --json catalogue/holdout-flight-gains.json
 	$(BIN)/python tests/blind_friction_premise.py catalogue/tune catalogue/tune-2016 --out docs/blind_friction_premise.json --jobs 2

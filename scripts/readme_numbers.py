@@ -439,7 +439,7 @@ REGISTRY = {
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     # the held-out halves scored before the last one (kept in the repository: docs/heldout-<first>-scores.json)
     **{f"prev{first}_{tag}_{what}": Entry(("file", f"docs/heldout-{first}-scores.json"), ("summary", level, key), "{:d}")
-       for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654, 3780, 3906, 4032, 4158, 4284, 4410, 4536, 4914, 5040, 5292, 5418, 5544, 5670, 5796, 5922, 6048, 6174, 6300, 6426, 6552) for tag, level in (("all", "all"),)
+       for first in (2394, 2520, 2646, 2772, 2898, 3024, 3150, 3276, 3402, 3528, 3654, 3780, 3906, 4032, 4158, 4284, 4410, 4536, 4914, 5040, 5292, 5418, 5544, 5670, 5796, 5922, 6048, 6174, 6300, 6426, 6552, 6678) for tag, level in (("all", "all"),)
        for what, key in (("right", "right"), ("fa", "false_alarms"))},
     **{f"{half}_{what}": Entry(("file", f"catalogue/{half}-scores.json"), _named_right(what == "clean_right"), "{:d}")
        for half in ("holdout", "tune", "tune2") for what in ("clean_right", "effects_right")},

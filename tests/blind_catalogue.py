@@ -65,9 +65,10 @@ MIN_AMPLITUDE_D0 = 0.7  # with a damper, amplitude >= 0.7 d/2 (else quenched)
 # docs/heldout-6174-scores.json, its false alarm looked at; 6301-6425 with 75714c3,
 # docs/heldout-6300-scores.json, its false alarm looked at; 6427-6551 with f057f14,
 # docs/heldout-6426-scores.json, its false alarms looked at; 6553-6677 with 654f7f3,
-# docs/heldout-6552-scores.json, its false alarm and misses looked at).
-# The next fresh half starts at 6804.
-FRESH_FIRST_SEED = 6678
+# docs/heldout-6552-scores.json, its false alarm and misses looked at; 6679-6803 with c06f625,
+# docs/heldout-6678-scores.json, its false alarm looked at).
+# The next fresh half starts at 6930.
+FRESH_FIRST_SEED = 6804
 
 # the start of the reason of each seed test that failed on its new recording, kept as a strict xfail
 RECORDING_CHANGED = ("Recording changed when the test simulators were made bit-reproducible "
