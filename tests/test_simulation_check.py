@@ -240,7 +240,9 @@ def test_a_named_effect_whose_simulation_blows_up_contradicts_it():
 def test_a_clean_recording_whose_named_law_blows_up_in_simulation_is_none(tmp_path):
     # the spent held-out half 5419-5543's clean displacement bc5419 (0.1 %, every impact seen): a friction law
     # beyond the cubic gained 21 % (26 % held out) by the mostly-seen rule, but simulated as fitted it
-    # diverges (runtime/simulation_check._run_status), which sets it aside: the verdict is decided again
+    # diverges (runtime/simulation_check._run_status), which sets it aside: the verdict is decided again. Since
+    # the free-flight noise is measured with the sheet's friction prior (baseline._free_flight_sigma) the law
+    # may not pass the naming rules at all; then it must not be accepted
     from impactdamper.runtime.diagnose import diagnose
     from impactdamper.runtime.recording import load_recording
 
@@ -251,4 +253,5 @@ def test_a_clean_recording_whose_named_law_blows_up_in_simulation_is_none(tmp_pa
     out = diagnose(load_recording(csv, rig))
     assert out["verdict"]["effect"] == "none"
     law = next(c for c in out["candidates"] if c["effect"] == "friction_higher_order")
-    assert "diverges" in law.get("note", "")
+    if "diverges" not in law.get("note", ""):
+        assert not law["accepted"], law.get("note")
