@@ -137,12 +137,13 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     rms = float(math.sqrt(max(a @ M @ a, 0.0)))
     grad = M @ a / rms if rms > 0 else None
     rms_se = float(math.sqrt(abs(grad @ ca @ grad))) if grad is not None else float(math.sqrt(abs(np.trace(M @ ca))))
-    gains = []
+    gains, no_law = [], 0
     for b in (0, 1):  # the size picked on the training half, as the whole procedure would
         tr, te = wf.block != b, wf.block == b
         nb = _pick_size(wf, F, g0.sigma, w, tr)
         if nb is None:  # on this half every size takes up the inertia: the procedure would fit no law, gain 0
             gains.append(0.0)
+            no_law += 1
             continue
         _, r_base, _ = wf.fit(rows=tr)
         _, r_c, _ = wf.fit(F[:, :nb], rows=tr)
@@ -171,8 +172,10 @@ def candidate_basis(ctx: Ctx, name, on_velocity, prefix, orders, keep):
     law = dict(a=a.copy(), proj=proj[:, :n].copy(), centre=centre, half=half,
                refit=wf.coefficients(theta, ctx.coef["x0"]))
     # the whole basis as forcing of the flights (runtime/flight_path.py: the law judged by the path it gives)
+    note = (f"held out: on {no_law} of the 2 cross-validation halves no basis size keeps the natural frequency "
+            f"within {OMEGA_KEPT * 100:.0f} %, so no law is fitted there and its held-out gain counts 0") if no_law else None
     return dict(group=g, k=n, params=params, errors=errors, cv_gain=float(np.mean(gains)), design=F[:, :n], law=law,
-                forcing=-x0 * raw)
+                forcing=-x0 * raw, **({"note": note} if note else {}))
 
 
 def candidate_spring(ctx: Ctx):

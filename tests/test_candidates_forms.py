@@ -363,3 +363,4 @@ def test_a_half_on_which_no_law_keeps_the_frequency_gains_nothing_held_out(tmp_p
     forced = candidate_forms.candidate_spring(ctx)
     assert forced["params"]["basis_size"] == whole["params"]["basis_size"]
     assert forced["cv_gain"] == 0.0
+    assert "counts 0" in forced["note"] and "note" not in whole  # said in the output, not silent
