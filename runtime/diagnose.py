@@ -42,7 +42,7 @@ from .recording import Recording
 from .flight_path import name_by_path, path_evidence
 from .misfit_location import localize
 from .null_gains import name_against_null
-from .verdict import decide, impacts_lost, lost_phrase, score_candidate
+from .verdict import decide, impacts_lost, lost_phrase, mostly_seen_by, score_candidate
 
 
 def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="png") -> dict:
@@ -113,6 +113,8 @@ def diagnose(rec: Recording, log=lambda m: None, plots_dir=None, plots_format="p
         baseline["impulse_width_samples"] = ctx.impulse_width
     if ctx.visibility is not None:
         baseline["impact_visibility"] = ctx.visibility
+        # whether the rules for impacts mostly seen apply, and why (verdict.mostly_seen_by)
+        baseline["impacts_mostly_seen"] = mostly_seen_by(ctx)
     if ctx.il is not None:
         p, q = ctx.il[3]
         baseline["params"].update(rm=float(q), chi=float(p[0] * (1 + q) - 1))

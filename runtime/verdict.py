@@ -187,12 +187,17 @@ def impacts_mostly_seen(ctx: Ctx) -> bool:
     the baseline simulates 296, every one of them found; on the verdicts kept from 15 halves 21 recordings
     with their impacts above the noise have under MOSTLY_SEEN found, one of them clean, 0.71, and 7 drags,
     8 contacts, 3 stick-slips among them)."""
+    return mostly_seen_by(ctx) is not None
+
+
+def mostly_seen_by(ctx: Ctx) -> str | None:
+    """Why impacts_mostly_seen holds ("found", or "free flights' misfit" where fewer were found), or None."""
     if _seen(ctx, MOSTLY_SEEN, MOSTLY_SEEN):
-        return True
+        return "found"
     if not _seen(ctx, MOSTLY_SEEN, 0.0):
-        return False
+        return None
     g = ctx.groups.get("free_flight")
-    return bool(g is not None and g.misfit <= SEEN_FLIGHT_MISFIT)
+    return "free flights' misfit" if g is not None and g.misfit <= SEEN_FLIGHT_MISFIT else None
 
 
 def impacts_mostly_visible(ctx: Ctx) -> bool:

@@ -345,3 +345,12 @@ def test_sticking_confirmed_comes_before_a_larger_delta_bic():
     assert v["effect"] == "stick_slip", v["explanation"]
     assert "does not fit the free flights better" in v["explanation"]
     assert "rig sheet's belt speed" in v["explanation"]
+
+
+def test_the_output_says_why_impacts_count_as_mostly_seen():
+    """verdict.mostly_seen_by, which diagnose writes as baseline.impacts_mostly_seen: the reason the gate holds."""
+    full = {"impacts": 300, "visible": 297, "visible_fraction": 0.99, "detected": 296}
+    thin = dict(full, detected=int(0.58 * 297))
+    assert verdict.mostly_seen_by(_ctx(vis=full)) == "found"
+    assert verdict.mostly_seen_by(_ctx(vis=thin, flight_misfit=1.0)) == "free flights' misfit"
+    assert verdict.mostly_seen_by(_ctx(vis=thin, flight_misfit=2.0)) is None
